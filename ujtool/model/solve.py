@@ -1,0 +1,390 @@
+"""The two estimators of the base model (SPEC section 3): ``paper`` and ``fast``.
+
+Both solve the same physics: joint angles proportional to the generalized torques of the
+tendons (uniform stiffness, tensions scaled per tendon), tendon displacements met by the
+taut tendons, slack tendons carrying no tension, joint limits as mechanical stops.
+
+Tension scale. ``tension_scale[i]`` is tendon i's tension at its base way point divided by
+the joint stiffness (N / (N mm / rad) = rad/mm): the joint angle it produces per mm of lever
+arm. ``model.stretch`` (mm^2) multiplies it to give the tendon's elongation in mm.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import minimize, nnls
+
+from . import kinematics
+from .tendons import TendonSet, TendonState, tendon_state
+
+Array = NDArray[np.float64]
+Solver = Literal["fast", "paper"]
+
+
+@dataclass(frozen=True, eq=False)
+class Chain:
+    """A universal-joint chain with its tendons, as plain arrays (radians, mm).
+
+    ``joint_stiffness`` (n,) is relative (1 = uniform, the paper's assumption); effects of
+    the discrepancy library may set it.
+    """
+
+    link_lengths: Array
+    way_points: Array
+    end_links: Array
+    bend_limit: float
+    friction: float = 0.0
+    stretch: float = 0.0
+    tendon_names: tuple[str, ...] = ()
+    joint_stiffness: Array | None = None
+
+    @cached_property
+    def tendons(self) -> TendonSet:
+        return TendonSet.from_way_points(self.way_points, self.link_lengths)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.link_lengths)
+
+    @property
+    def n_tendons(self) -> int:
+        return int(self.way_points.shape[0])
+
+    @cached_property
+    def _compliance(self) -> Array:
+        if self.joint_stiffness is None:
+            return np.ones(2 * self.n_joints)
+        return np.repeat(1.0 / np.asarray(self.joint_stiffness, dtype=float), 2)
+
+    @cached_property
+    def _scales(self) -> tuple[Array, Array, Array]:
+        """Per tendon: sigma (mm^2, displacement per unit tension scale at q = 0), lever
+        scale rho (mm) and the largest tension scale t_max considered before a pull is
+        declared unreachable."""
+        st = tendon_state(self.tendons, np.zeros(2 * self.n_joints), 0.0,
+                          np.ones(self.n_tendons), jacobian=False)
+        sigma = np.maximum((st.grad ** 2).sum(axis=1), 1e-9)
+        counts = np.maximum(self.tendons.cross.sum(axis=1), 1.0)
+        rho = np.sqrt(sigma / counts)
+        t_max = 1e3 * self.bend_limit / rho
+        return sigma, rho, t_max
+
+    def state(self, q: ArrayLike, gamma: ArrayLike, jacobian: bool = True) -> TendonState:
+        return tendon_state(self.tendons, np.asarray(q, dtype=float), self.friction,
+                            np.asarray(gamma, dtype=float), jacobian)
+
+    def displacement(self, q: ArrayLike) -> Array:
+        """Tendon displacements (m,) mm at joint state q."""
+        return self.state(q, np.ones(self.n_tendons), jacobian=False).displacement
+
+    def backbone(self, q: ArrayLike) -> Array:
+        return kinematics.backbone(q, self.link_lengths)
+
+    def tip(self, q: ArrayLike) -> Array:
+        return kinematics.tip_position(q, self.link_lengths)
+
+    def replace(self, **changes: object) -> Chain:
+        from dataclasses import replace
+        return replace(self, **changes)  # type: ignore[arg-type]
+
+
+@dataclass
+class Equilibrium:
+    """A shape estimate.
+
+    joint_angles (2n,) rad; tension_scale (m,) rad/mm (see module doc); slack (m,) bool;
+    reached (m,) displacement that reaches the robot, mm; feasible is False when a commanded
+    displacement lies beyond the joint limits (the shape is then the closest feasible one).
+    """
+
+    joint_angles: Array
+    tension_scale: Array
+    slack: Array
+    reached: Array
+    commanded: Array
+    gamma: Array
+    converged: bool
+    feasible: bool
+    solver: str
+    iterations: int
+    chain: Chain = field(repr=False)
+    residual: float = 0.0
+
+    @property
+    def joint_angles_deg(self) -> Array:
+        return np.degrees(self.joint_angles)
+
+    @property
+    def relative_tension(self) -> Array:
+        """Tensions normalised to the largest (0 for slack tendons)."""
+        top = self.tension_scale.max(initial=0.0)
+        return self.tension_scale / top if top > 0 else np.zeros_like(self.tension_scale)
+
+    @property
+    def tip(self) -> Array:
+        return self.chain.tip(self.joint_angles)
+
+    @property
+    def backbone(self) -> Array:
+        return self.chain.backbone(self.joint_angles)
+
+    @property
+    def at_limit(self) -> Array:
+        """(2n,) bool: joint axes resting on their mechanical stop."""
+        return np.abs(self.joint_angles) >= self.chain.bend_limit * (1 - 1e-9)
+
+
+def _as_vector(values: ArrayLike | None, m: int, default: float) -> Array:
+    if values is None:
+        return np.full(m, default)
+    out = np.asarray(values, dtype=float).reshape(-1)
+    if out.shape != (m,):
+        raise ValueError(f"expected {m} values, got {out.shape[0]}")
+    return out
+
+
+def initial_guess(chain: Chain, commanded: Array, gamma: Array) -> tuple[Array, Array]:
+    """Linearized equilibrium at the straight robot: ``q = sum t_i tau_i(0)`` with
+    ``t >= 0`` from non-negative least squares on ``d_j = grad d_j(0) . q``."""
+    st = chain.state(np.zeros(2 * chain.n_joints), gamma, jacobian=False)
+    torque = st.torque * chain._compliance
+    gram = st.grad @ torque.T  # (m, m): d_j per unit t_i
+    if not np.any(commanded > 0):
+        return np.zeros(2 * chain.n_joints), np.zeros(chain.n_tendons)
+    t, _ = nnls(gram, np.maximum(commanded, 0.0))
+    q = np.clip(t @ torque, -chain.bend_limit, chain.bend_limit)
+    return q, t
+
+
+# -- fast: semismooth Newton on the square system ---------------------------------------
+
+def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
+               q0: ArrayLike | None = None, t0: ArrayLike | None = None,
+               tol: float = 1e-11, max_iter: int = 60) -> Equilibrium:
+    """Equilibrium as a square nonsmooth system solved by Newton's method.
+
+    Unknowns x = [q (2n), t (m)]. Equations:
+    ``q - clip(C (sum_i t_i tau_i(q)), +-limit) = 0`` (stops as a clip; C the compliance)
+    and per tendon ``mid(sigma t, d(q) - d_cmd + stretch t, sigma (t - t_max)) = 0``
+    (slack complementarity, plus an upper bound that flags unreachable pulls).
+    """
+    m, n2 = chain.n_tendons, 2 * chain.n_joints
+    commanded = _as_vector(commanded, m, 0.0)
+    gamma = _as_vector(gamma, m, 1.0)
+    if q0 is None or t0 is None:
+        q, t = initial_guess(chain, commanded, gamma)
+    else:
+        q, t = np.array(q0, dtype=float), np.maximum(np.array(t0, dtype=float), 0.0)
+    sigma, rho, t_max = chain._scales
+    lim, comp, c = chain.bend_limit, chain._compliance, chain.stretch
+    weights = np.concatenate([np.ones(n2), 1.0 / rho])
+
+    eye = np.eye(n2)
+    diag_t = n2 + np.arange(m)
+
+    def evaluate(q: Array, t: Array) -> tuple[Array, Callable[[], Array], TendonState]:
+        st = chain.state(q, gamma, jacobian=False)
+        torque = comp * (t @ st.torque)
+        free = np.abs(torque) < lim
+        f = np.empty(n2 + m)
+        f[:n2] = q - np.clip(torque, -lim, lim)
+        gap = st.displacement - commanded + c * t
+        lower, upper = sigma * t, sigma * (t - t_max)
+        taut = (gap <= lower) & (gap >= upper)
+        f[n2:] = np.where(taut, gap, np.where(gap > lower, lower, upper))
+
+        def jacobian() -> Array:  # deferred: not needed once converged
+            J = np.zeros((n2 + m, n2 + m))
+            fc = (free * comp)[:, None]
+            J[:n2, :n2] = eye - fc * st.torque_jacobian(t)
+            J[:n2, n2:] = -fc * st.torque.T
+            J[n2:, :n2] = taut[:, None] * st.grad
+            J[diag_t, diag_t] = np.where(taut, c, sigma)
+            return J
+
+        return f, jacobian, st
+
+    f, J, st = evaluate(q, t)
+    err = np.abs(weights * f)
+    merit = 0.5 * float(err @ err)
+    it = 0
+    while err.max() >= tol and it < max_iter:
+        it += 1
+        jac = J()
+        try:
+            step = np.linalg.solve(jac, -f)
+            if not np.all(np.isfinite(step)):
+                raise np.linalg.LinAlgError
+        except np.linalg.LinAlgError:
+            step = np.linalg.lstsq(jac, -f, rcond=None)[0]
+        # A joint never needs to move more than its whole range in one step.
+        biggest = np.abs(step[:n2]).max(initial=0.0)
+        alpha = min(1.0, 2 * lim / biggest) if biggest > 0 else 1.0
+        while True:  # backtracking on the merit; the Jacobian at the trial point is reused
+            qn, tn = q + alpha * step[:n2], np.maximum(t + alpha * step[n2:], 0.0)
+            fn, Jn, stn = evaluate(qn, tn)
+            errn = np.abs(weights * fn)
+            mn = 0.5 * float(errn @ errn)
+            if mn <= (1 - 1e-4 * alpha) * merit or alpha < 1e-6:
+                break
+            alpha *= 0.5
+        q, t, f, J, st, err, merit = qn, tn, fn, Jn, stn, errn, mn
+    converged = bool(err.max() < 1e3 * tol)
+    return _result(chain, q, t, st, commanded, gamma, converged, "fast", it, float(err.max()))
+
+
+def _result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
+            gamma: Array, converged: bool, solver: str, it: int, residual: float) -> Equilibrium:
+    _, _, t_max = chain._scales
+    q = np.clip(q, -chain.bend_limit, chain.bend_limit)
+    reached = commanded - chain.stretch * t
+    saturated = t >= 0.999 * t_max
+    # A pull beyond the limits leaves the tendon short of its command (or at t_max).
+    short = st.displacement < reached - 1e-6
+    feasible = bool(not np.any(saturated | short))
+    slack = t <= 0
+    return Equilibrium(q, np.where(slack, 0.0, t), slack, st.displacement, commanded, gamma,
+                       converged, feasible, solver, it, chain, residual)
+
+
+# -- paper: normalized moments vs normalized angles, SLSQP ------------------------------
+
+def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
+                q0: ArrayLike | None = None, max_iter: int = 500) -> Equilibrium:
+    """The published formulation: minimize ``|m/|m| - q/|q||^2`` with SLSQP.
+
+    Variables: joint angles and, for the second and later taut tendons, their tension
+    relative to the first (>= 0); equality constraints: the taut tendons' displacements;
+    bounds: the joint limits. Gradients by finite differences (scipy's default), as a
+    straightforward implementation of the paper would have them. Which tendons are taut is
+    found by an outer active-set loop: a slack tendon whose path would exceed its free length
+    joins, a taut one whose relative tension falls to zero with the cost above tolerance
+    leaves.
+    """
+    m, n2 = chain.n_tendons, 2 * chain.n_joints
+    commanded = _as_vector(commanded, m, 0.0)
+    gamma = _as_vector(gamma, m, 1.0)
+    lim, comp, c = chain.bend_limit, chain._compliance, chain.stretch
+    guess_q, guess_t = initial_guess(chain, commanded, gamma)
+    if q0 is not None:
+        guess_q = np.asarray(q0, dtype=float)
+    active = [i for i in range(m) if commanded[i] > 1e-12]
+    if not active:
+        q = np.zeros(n2)
+        st = chain.state(q, gamma, jacobian=False)
+        return _result(chain, q, np.zeros(m), st, commanded, gamma, True, "paper", 0, 0.0)
+    tried: set[tuple[int, ...]] = set()
+    total_iter = 0
+    while True:
+        ref = max(active, key=lambda i: (guess_t[i], commanded[i]))
+        others = [i for i in active if i != ref]
+        q, rel, cost, nit = _slsqp(chain, commanded, gamma, ref, others, guess_q,
+                                   guess_t, max_iter)
+        total_iter += nit
+        tried.add(tuple(sorted(active)))
+        st = chain.state(q, gamma, jacobian=False)
+        moment = comp * (st.torque[ref] + rel @ st.torque[others]) if others else \
+            comp * st.torque[ref]
+        scale = np.linalg.norm(q) / max(np.linalg.norm(moment), 1e-300)
+        t = np.zeros(m)
+        t[ref] = scale
+        t[others] = rel * scale
+        violated = [i for i in range(m) if i not in active
+                    and st.displacement[i] < commanded[i] - c * t[i] - 1e-7]
+        dropped = [i for j, i in enumerate(others) if rel[j] < 1e-9 and cost > 1e-10]
+        change = None
+        if violated:
+            worst = min(violated, key=lambda i: st.displacement[i] - commanded[i])
+            change = sorted(active + [worst])
+        elif dropped:
+            change = sorted(set(active) - {dropped[0]})
+        if change is None or tuple(change) in tried:
+            break
+        active, guess_q = change, q
+        guess_t = np.maximum(t, guess_t)
+    return _result(chain, q, t, st, commanded, gamma, cost < 1e-8, "paper", total_iter,
+                   float(np.sqrt(cost)))
+
+
+def _slsqp(chain: Chain, commanded: Array, gamma: Array, ref: int, others: list[int],
+           q0: Array, t0: Array, max_iter: int) -> tuple[Array, Array, float, int]:
+    n2 = 2 * chain.n_joints
+    lim, comp, c = chain.bend_limit, chain._compliance, chain.stretch
+    taut = [ref] + others
+
+    def split(z: Array) -> tuple[Array, Array]:
+        return z[:n2], z[n2:]
+
+    def moments(z: Array) -> tuple[Array, Array, TendonState]:
+        q, rel = split(z)
+        st = chain.state(q, gamma, jacobian=False)
+        mom = comp * (st.torque[ref] + (rel @ st.torque[others] if others else 0.0))
+        return q, mom, st
+
+    def cost(z: Array) -> float:
+        q, mom, _ = moments(z)
+        nq, nm = np.linalg.norm(q), np.linalg.norm(mom)
+        if nq < 1e-300 or nm < 1e-300:
+            return 4.0
+        return float(np.sum((mom / nm - q / nq) ** 2))
+
+    def equality(z: Array) -> Array:
+        q, mom, st = moments(z)
+        scale = np.linalg.norm(q) / max(np.linalg.norm(mom), 1e-300)
+        rel = np.concatenate([[1.0], split(z)[1]])
+        return st.displacement[taut] - commanded[taut] + c * scale * rel
+
+    t_ref = max(t0[ref], 1e-12)
+    z0 = np.concatenate([q0, np.maximum(t0[others] / t_ref, 0.0)])
+    if np.linalg.norm(z0[:n2]) < 1e-9:
+        z0[:n2] = 1e-4 * comp * chain.state(np.zeros(n2), gamma, False).torque[ref]
+    bounds = [(-lim, lim)] * n2 + [(0.0, None)] * len(others)
+    res = minimize(cost, z0, method="SLSQP", bounds=bounds,
+                   constraints=[{"type": "eq", "fun": equality}],
+                   options={"maxiter": max_iter, "ftol": 1e-13})
+    q, rel = split(res.x)
+    return np.clip(q, -lim, lim), np.maximum(rel, 0.0), float(res.fun), int(res.nit)
+
+
+def solve(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
+          solver: Solver = "fast", **kwargs: object) -> Equilibrium:
+    """Estimate the shape for commanded displacements (mm); see ``solve_fast``/``solve_paper``.
+
+    When a displacement is beyond the joint limits the result is the closest feasible shape
+    (every commanded pull scaled back until it is reachable), with ``feasible`` False.
+    """
+    fn = solve_fast if solver == "fast" else solve_paper
+    if solver not in ("fast", "paper"):
+        raise ValueError(f"solver must be 'fast' or 'paper', got {solver!r}")
+    eq = fn(chain, commanded, gamma, **kwargs)  # type: ignore[operator]
+    if eq.feasible and eq.converged:
+        return eq
+    return _closest_feasible(chain, np.asarray(commanded, dtype=float), gamma, fn, eq)
+
+
+def _closest_feasible(chain: Chain, commanded: Array, gamma: ArrayLike | None,
+                      fn: object, failed: Equilibrium) -> Equilibrium:
+    lo, hi, best = 0.0, 1.0, None
+    pulls = np.maximum(commanded, 0.0)
+    base = np.minimum(commanded, 0.0)
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        eq = fn(chain, base + mid * pulls, gamma)  # type: ignore[operator]
+        if eq.feasible and eq.converged:
+            lo, best = mid, eq
+        else:
+            hi = mid
+        if hi - lo < 1e-6:
+            break
+    if best is None:
+        return failed
+    best.feasible = False
+    best.commanded = commanded
+    return best
+
