@@ -352,8 +352,8 @@ def _check(robot: Robot, source: str) -> None:
         if t.end_link is not None and t.end_link > n:
             fail(f"{key}.end_link", f"must be 1..{n} (the robot has {n} links), got {t.end_link}")
         if isinstance(t, HelicalTendon):
-            if not ri < t.radius < ro:
-                fail(f"{key}.radius", f"must lie inside the tube wall ({ri:g} < radius < {ro:g} "
+            if not ri <= t.radius <= ro:
+                fail(f"{key}.radius", f"must lie within the tube wall ({ri:g} <= radius <= {ro:g} "
                      f"mm), got {t.radius:g}")
         else:
             e = t.end_link or len(t.links)
@@ -365,9 +365,9 @@ def _check(robot: Robot, source: str) -> None:
                 for j, p in enumerate(pair)]
             for sub, p in pts:
                 r = math.hypot(p[0], p[1])
-                if not ri < r < ro:
-                    fail(f"{key}.{sub}", f"way point must lie inside the tube wall ({ri:g} < "
-                         f"radius < {ro:g} mm), got radius {r:.3g}")
+                if not ri <= r <= ro:
+                    fail(f"{key}.{sub}", f"way point must lie within the tube wall ({ri:g} <= "
+                         f"radius <= {ro:g} mm), got radius {r:.3g}")
     for name in robot.model.effects:
         if name not in SPEC_EFFECTS:
             fail(f"model.effects.{name}", f"unknown effect; valid: {', '.join(SPEC_EFFECTS)}")

@@ -137,7 +137,7 @@ class Equilibrium:
     @property
     def at_limit(self) -> Array:
         """(2n,) bool: joint axes resting on their mechanical stop."""
-        return np.abs(self.joint_angles) >= self.chain.bend_limit * (1 - 1e-9)
+        return np.abs(self.joint_angles) >= self.chain.bend_limit - 1e-6
 
 
 def _as_vector(values: ArrayLike | None, m: int, default: float) -> Array:

@@ -1,0 +1,12 @@
+"""ujtool: design and calibration of universal-jointed tendon-driven continuum robots."""
+
+from .api import Estimator, Shape, estimate, load, motion_direction
+from .description import Robot, dump_description, load_description, parse_description
+from .errors import DescriptionError, InfeasibleError, InputError, UjtoolError
+
+__version__ = "0.1.0"
+__all__ = [
+    "DescriptionError", "Estimator", "InfeasibleError", "InputError", "Robot", "Shape",
+    "UjtoolError", "dump_description", "estimate", "load", "load_description",
+    "motion_direction", "parse_description",
+]

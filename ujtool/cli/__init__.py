@@ -1,0 +1,13 @@
+"""Command-line interface: ``ujtool <command>``. Each command parses, calls the core, prints."""
+
+from __future__ import annotations
+
+from . import estimate  # noqa: F401  (registers the command)
+from ._app import app
+
+
+def main() -> None:
+    app()
+
+
+__all__ = ["app", "main"]

@@ -1,0 +1,145 @@
+"""``ujtool estimate``: shapes from tendon displacements."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+from rich.table import Table
+
+from ..api import Estimator, Shape, load
+from ..data import read_actuation, write_backbones
+from ..errors import InfeasibleError, InputError
+from ._app import command, err, out, print_json
+
+
+def parse_displacements(items: list[str]) -> dict[str, float]:
+    """``["h1=3", "h2=2.5"]`` -> {"h1": 3.0, "h2": 2.5}; one-line errors otherwise."""
+    result: dict[str, float] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise InputError(f"--tendon: expected NAME=MM (e.g. h1=3.0), got {item!r}")
+        try:
+            result[name] = float(value)
+        except ValueError:
+            raise InputError(f"--tendon {name}: expected a displacement in mm, got "
+                             f"{value!r}") from None
+        if not np.isfinite(result[name]):
+            raise InputError(f"--tendon {name}: expected a finite displacement, got {value!r}")
+    return result
+
+
+@command()
+def estimate(
+    robot: Path = typer.Argument(..., help="Robot description (YAML)."),
+    tendon: list[str] = typer.Option([], "--tendon", "-t", metavar="NAME=MM",
+                                     help="Tendon displacement in mm (>= 0 pulls). Tendons "
+                                          "not named are loose."),
+    release: list[str] = typer.Option([], "--release", metavar="NAME",
+                                      help="Tendon being released (Capstan gamma = -1)."),
+    solver: str = typer.Option("fast", help="'fast' (Newton) or 'paper' (SLSQP as published)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the SPEC JSON object."),
+    plot: Path | None = typer.Option(None, help="Draw the shape to this PNG."),
+    input_csv: Path | None = typer.Option(None, "--input", help="SPEC actuation.csv to "
+                                          "estimate sample by sample."),
+    out_csv: Path | None = typer.Option(None, "--out", help="With --input: write backbone "
+                                        "points per sample here (CSV)."),
+) -> None:
+    """Estimate the robot's shape from tendon displacements."""
+    desc = load(robot)
+    est = Estimator(desc, solver=solver)  # type: ignore[arg-type]
+    if input_csv is not None:
+        if tendon or release:
+            raise InputError("--input takes displacements from the file; drop --tendon/--release")
+        if out_csv is None and not json_out:
+            raise InputError("--input needs --out shapes.csv (or --json)")
+        _estimate_file(est, input_csv, out_csv, json_out, plot)
+        return
+    if out_csv is not None:
+        raise InputError("--out goes with --input actuation.csv")
+    if not tendon:
+        raise InputError(f"give at least one --tendon NAME=MM; tendons: "
+                         f"{', '.join(desc.tendon_names)}")
+    shape = est.estimate(parse_displacements(tendon), releasing=release)
+    if json_out:
+        print_json({"samples": [shape.to_json()]})
+    else:
+        _print_shape(shape, desc.length_mm)
+    if plot is not None:
+        from ..plots import plot_shape
+        plot_shape(plot, [shape], title=f"{desc.name}: " + ", ".join(tendon),
+                   tube_radius=desc.tube.outer_diameter / 2)
+        err.print(f"wrote {plot}")
+    if not shape.feasible:
+        short = {k: v for k, v in shape.reached_mm.items()
+                 if shape.equilibrium.commanded[shape.names.index(k)] > v + 1e-6}
+        reach = ", ".join(f"{k} reaches {v:.2f} mm" for k, v in short.items())
+        raise InfeasibleError(f"{robot}: the commanded displacement is beyond the joint limits "
+                              f"(bend_limit {desc.joint.bend_limit:g} deg); shown: the closest "
+                              f"feasible shape, where {reach}")
+
+
+def _print_shape(shape: Shape, length: float) -> None:
+    eq = shape.equilibrium
+    joints = Table(title="joint angles (deg)", title_justify="left")
+    for col in ("joint", "alpha", "beta", ""):
+        joints.add_column(col, justify="right")
+    stops = eq.at_limit.reshape(-1, 2)
+    for k, (a, b) in enumerate(shape.joint_angles_deg.reshape(-1, 2)):
+        joints.add_row(str(k + 1), f"{a + 0.0:8.3f}".replace("-0.000", " 0.000"),
+                       f"{b + 0.0:8.3f}".replace("-0.000", " 0.000"),
+                       "at stop" if stops[k].any() else "")
+    out.print(joints)
+    tens = Table(title="tendons", title_justify="left")
+    for col in ("tendon", "commanded (mm)", "taken up (mm)", "rel. tension", "state"):
+        tens.add_column(col, justify="right")
+    for i, name in enumerate(shape.names):
+        cmd = eq.commanded[i]
+        tens.add_row(name, "loose" if not np.isfinite(cmd) else f"{cmd:.3f}",
+                     f"{eq.reached[i]:.3f}", f"{shape.tensions[name]:.3f}",
+                     "slack" if eq.slack[i] else ("released" if eq.gamma[i] < 0 else "taut"))
+    out.print(tens)
+    x, y, z = shape.tip_mm
+    flag = "" if shape.feasible else "   [bold red]INFEASIBLE: closest feasible shape[/]"
+    out.print(f"tip (mm): x={x:.3f}  y={y:.3f}  z={z:.3f}   deflection "
+              f"{np.hypot(x, y):.2f} mm ({100 * np.hypot(x, y) / length:.1f}% of length)"
+              f"   solver={eq.solver}{flag}", markup=True)
+
+
+def _estimate_file(est: Estimator, path: Path, out_csv: Path | None, json_out: bool,
+                   plot: Path | None) -> None:
+    table = read_actuation(path, est.names)
+    shapes: list[Shape] = []
+    with Progress("estimating", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=err, transient=True, disable=len(table.samples) < 50) as bar:
+        task = bar.add_task("", total=len(table.samples))
+        for shape in est.estimate_sequence(table.displacement, table.samples,
+                                           progress=lambda: bar.advance(task)):
+            shapes.append(shape)
+    if out_csv is not None:
+        write_backbones(out_csv, [s.sample for s in shapes], shapes[0].arc_lengths_mm,
+                        [s.backbone_mm for s in shapes])
+        err.print(f"wrote {out_csv}: {len(shapes)} samples x {len(shapes[0].arc_lengths_mm)} "
+                  "backbone points")
+    bad = [s.sample for s in shapes if not s.feasible]
+    if json_out:
+        print_json({"samples": [s.to_json() for s in shapes]})
+    else:
+        tips = np.array([s.tip_mm for s in shapes])
+        out.print(f"{len(shapes)} samples from {path}; tip range x [{tips[:, 0].min():.1f}, "
+                  f"{tips[:, 0].max():.1f}] y [{tips[:, 1].min():.1f}, {tips[:, 1].max():.1f}] "
+                  f"z [{tips[:, 2].min():.1f}, {tips[:, 2].max():.1f}] mm")
+    if plot is not None:
+        from ..plots import plot_shape
+        pick = [shapes[i] for i in np.linspace(0, len(shapes) - 1, min(6, len(shapes))).astype(int)]
+        plot_shape(plot, pick, title=f"{path.name}: {len(pick)} of {len(shapes)} samples",
+                   labels=[f"sample {s.sample}" for s in pick])
+        err.print(f"wrote {plot}")
+    if bad:
+        err.print(f"[yellow]warning:[/] samples beyond the joint limits (closest feasible shape "
+                  f"used): {', '.join(map(str, bad[:20]))}{' ...' if len(bad) > 20 else ''}",
+                  markup=True)

@@ -1,0 +1,122 @@
+"""Datasets (SPEC section 4) <-> arrays, with pandas. Errors name the file and column."""
+
+from __future__ import annotations
+
+import re
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from .errors import InputError
+
+Array = NDArray[np.float64]
+_EXTRA = re.compile(r"^(?P<tendon>[A-Za-z][A-Za-z0-9_]*)\.(?P<kind>current|position)$")
+
+
+class DataWarning(UserWarning):
+    """Isolated bad rows were excluded; the message names them."""
+
+
+@dataclass
+class Actuation:
+    """An actuation table: samples (N,), time (N,) s, displacement (N, m) mm, columns as in
+    the robot description; ``extras`` holds the optional ``<tendon>.current/.position``."""
+
+    samples: NDArray[np.int64]
+    time: Array
+    displacement: Array
+    tendons: tuple[str, ...]
+    extras: pd.DataFrame
+
+
+def _read_csv(path: Path) -> pd.DataFrame:
+    if not path.is_file():
+        raise InputError(f"{path}: file not found")
+    try:
+        frame = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a readable CSV file ({str(exc).splitlines()[0]})") from None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    return frame
+
+
+def _numeric(frame: pd.DataFrame, path: Path, columns: list[str]) -> pd.DataFrame:
+    for col in columns:
+        converted = pd.to_numeric(frame[col], errors="coerce")
+        bad = converted.isna() & frame[col].notna()
+        if bad.any():
+            row = int(np.flatnonzero(bad.to_numpy())[0]) + 2  # header is line 1
+            raise InputError(f"{path}: column {col!r} line {row}: expected a number, "
+                             f"got {frame[col].iloc[row - 2]!r}")
+        frame[col] = converted
+    return frame
+
+
+def read_actuation(path: str | Path, tendons: tuple[str, ...] | list[str]) -> Actuation:
+    """Read ``actuation.csv``: columns sample, time, one per tendon (mm), optional extras.
+
+    Raises ``InputError`` for missing or unknown columns, duplicate or unordered samples;
+    rows with missing values are excluded with a ``DataWarning`` that names them.
+    """
+    path = Path(path)
+    frame = _read_csv(path)
+    tendons = tuple(tendons)
+    required = ["sample", "time", *tendons]
+    missing = [c for c in required if c not in frame.columns]
+    if missing:
+        raise InputError(f"{path}: missing column {missing[0]!r}; expected sample, time and "
+                         f"one column per tendon ({', '.join(tendons)})")
+    extra_cols = []
+    for col in frame.columns:
+        if col in required:
+            continue
+        match = _EXTRA.match(col)
+        if not match or match["tendon"] not in tendons:
+            raise InputError(f"{path}: unknown column {col!r}; valid: sample, time, "
+                             f"{', '.join(tendons)}, <tendon>.current, <tendon>.position")
+        extra_cols.append(col)
+    frame = _numeric(frame, path, required + extra_cols)
+    if len(frame) == 0:
+        raise InputError(f"{path}: no samples")
+    bad = frame[required].isna().any(axis=1).to_numpy()
+    if bad.all():
+        raise InputError(f"{path}: every row has a missing value")
+    if bad.any():
+        names = ", ".join(str(int(s)) if pd.notna(s) else f"line {i + 2}"
+                          for i, s in zip(np.flatnonzero(bad), frame["sample"][bad], strict=True))
+        warnings.warn(f"{path}: excluded rows with missing values: samples {names}",
+                      DataWarning, stacklevel=2)
+        frame = frame[~bad].reset_index(drop=True)
+    samples = frame["sample"].to_numpy()
+    if not np.all(np.equal(np.mod(samples, 1), 0)):
+        raise InputError(f"{path}: column 'sample' must hold whole numbers")
+    samples = samples.astype(np.int64)
+    dup = pd.Series(samples).duplicated()
+    if dup.any():
+        raise InputError(f"{path}: column 'sample': sample {samples[dup.to_numpy()][0]} "
+                         "appears twice; samples must be unique")
+    if np.any(np.diff(samples) <= 0):
+        raise InputError(f"{path}: column 'sample' must increase (samples in time order)")
+    return Actuation(samples, frame["time"].to_numpy(float),
+                     frame[list(tendons)].to_numpy(float), tendons,
+                     frame[extra_cols].copy())
+
+
+def write_backbones(path: str | Path, samples: list[int], arc: Array,
+                    backbones: list[Array]) -> None:
+    """Write backbone points per sample: columns sample, point, s, x, y, z (base frame, mm)."""
+    rows = []
+    for sample, pts in zip(samples, backbones, strict=True):
+        block = pd.DataFrame(pts, columns=["x", "y", "z"])
+        block.insert(0, "s", arc)
+        block.insert(0, "point", np.arange(len(pts)))
+        block.insert(0, "sample", sample)
+        rows.append(block)
+    frame = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(
+        columns=["sample", "point", "s", "x", "y", "z"])
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    frame.to_csv(path, index=False, float_format="%.6f")

@@ -1,0 +1,80 @@
+"""Every picture ujtool draws, in one place (matplotlib, no display needed)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from mpl_toolkits.mplot3d.axes3d import Axes3D  # noqa: E402
+
+from .model.kinematics import link_frames, world_way_points  # noqa: E402
+
+TENDON_COLOURS = plt.get_cmap("tab10").colors
+
+
+def set_equal_3d(ax: Axes3D, points: np.ndarray) -> None:
+    """Equal scale on all three axes around the given points (N, 3)."""
+    lo, hi = np.nanmin(points, axis=0), np.nanmax(points, axis=0)
+    centre, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1.0) * 1.05
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+
+
+def _tube_ring(radius: float, z: float, frame: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    a = np.linspace(0, 2 * np.pi, 33)
+    ring = np.stack([radius * np.cos(a), radius * np.sin(a), np.full_like(a, z)], axis=1)
+    return origin + ring @ frame.T
+
+
+def plot_shape(path: str | Path, shapes: Sequence, *, title: str = "",
+               tube_radius: float | None = None, labels: Sequence[str] | None = None) -> Path:
+    """Draw estimated shapes: backbone, link outlines and tendon paths, equal axes.
+
+    ``shapes`` are ``ujtool.Shape`` objects of one robot (drawn over each other).
+    """
+    fig = plt.figure(figsize=(7.5, 7.5))
+    ax = fig.add_subplot(projection="3d")
+    every = []
+    for j, shape in enumerate(shapes):
+        eq = shape.equilibrium
+        chain = eq.chain
+        pts = shape.backbone_mm
+        every.append(pts)
+        label = labels[j] if labels else "backbone"
+        ax.plot(*pts.T, "-", color="0.15", lw=2.5, label=label if j == 0 or labels else None)
+        ax.plot(*pts[:-1].T, "o", color="0.15", ms=4,
+                label="joints" if j == 0 else None)
+        frames, origins = link_frames(eq.joint_angles, chain.link_lengths)
+        if tube_radius:
+            for k in range(chain.n_joints):
+                for z in (0.0, chain.link_lengths[k]):
+                    ring = _tube_ring(tube_radius, z, frames[k], origins[k])
+                    ax.plot(*ring.T, color="0.6", lw=0.6)
+        wp = world_way_points(eq.joint_angles, chain.link_lengths, chain.way_points)
+        for i, name in enumerate(shape.names):
+            colour = TENDON_COLOURS[i % len(TENDON_COLOURS)]
+            tension = shape.tensions[name]
+            style = "-" if tension > 0 else ":"
+            tag = f"{name} ({'slack' if tension <= 0 else f'T={tension:.2f}'})"
+            ax.plot(*wp[i].T, style, color=colour, lw=1.4, label=tag if j == 0 else None)
+            every.append(wp[i])
+        ax.plot(*pts[-1], "*", color="crimson", ms=12, label="tip" if j == 0 else None)
+    set_equal_3d(ax, np.vstack(every))
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_zlabel("z (mm)")
+    ax.set_title(title)
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
