@@ -78,8 +78,9 @@ def estimate(
         short = {k: v for k, v in shape.reached_mm.items()
                  if shape.equilibrium.commanded[shape.names.index(k)] > v + 1e-6}
         reach = ", ".join(f"{k} reaches {v:.2f} mm" for k, v in short.items())
-        raise InfeasibleError(f"{robot}: the commanded displacement is beyond the joint limits "
-                              f"(bend_limit {desc.joint.bend_limit:g} deg); shown: the closest "
+        raise InfeasibleError(f"{robot}: the commanded displacements cannot all be reached "
+                              f"within the joint limits (bend_limit {desc.joint.bend_limit:g} "
+                              f"deg) and the other tendons' lengths; shown: the closest "
                               f"feasible shape, where {reach}")
 
 

@@ -256,7 +256,7 @@ def _result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
 # -- paper: normalized moments vs normalized angles, SLSQP ------------------------------
 
 def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
-                q0: ArrayLike | None = None, max_iter: int = 500) -> Equilibrium:
+                q0: ArrayLike | None = None, max_iter: int = 200) -> Equilibrium:
     """The published formulation: minimize ``|m/|m| - q/|q||^2`` with SLSQP.
 
     Variables: joint angles and, for the second and later taut tendons, their tension
@@ -356,16 +356,20 @@ def solve(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
           solver: Solver = "fast", **kwargs: object) -> Equilibrium:
     """Estimate the shape for commanded displacements (mm); see ``solve_fast``/``solve_paper``.
 
-    When a displacement is beyond the joint limits the result is the closest feasible shape
-    (every commanded pull scaled back until it is reachable), with ``feasible`` False.
+    When the displacements cannot all be reached (joint limits, or tendons held against
+    the pull) the ``fast`` result is the closest feasible shape (every commanded pull scaled
+    back until it is reachable); ``paper`` returns SLSQP's closest point. ``feasible`` is
+    False in both cases.
     """
-    fn = solve_fast if solver == "fast" else solve_paper
     if solver not in ("fast", "paper"):
         raise ValueError(f"solver must be 'fast' or 'paper', got {solver!r}")
-    eq = fn(chain, commanded, gamma, **kwargs)  # type: ignore[operator]
+    if solver == "paper":
+        # SLSQP already returns the closest point it reaches within the bounds.
+        return solve_paper(chain, commanded, gamma, **kwargs)  # type: ignore[arg-type]
+    eq = solve_fast(chain, commanded, gamma, **kwargs)  # type: ignore[arg-type]
     if eq.feasible and eq.converged:
         return eq
-    return _closest_feasible(chain, np.asarray(commanded, dtype=float), gamma, fn, eq)
+    return _closest_feasible(chain, np.asarray(commanded, dtype=float), gamma, solve_fast, eq)
 
 
 def _closest_feasible(chain: Chain, commanded: Array, gamma: ArrayLike | None,
