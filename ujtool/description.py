@@ -121,10 +121,26 @@ class Manufacturing(_Strict):
     min_wall: Annotated[Num, Field(gt=0)] = 0.4
     joint_density: Annotated[Num, Field(gt=0)] = 7.9
     link_density: Annotated[Num, Field(gt=0)] = 1.2
+    # Joint geometry of `design parts` (docs/readme/design-parts.md): pivot lobe radius (mm),
+    # lobe-to-socket and neck-to-slot clearance (mm), material left above each socket (mm),
+    # width of the printed neck carrying a lobe (mm), extra swing the neck slots allow past
+    # the bend limit so the relieved edges, not the pivots, are the stop (deg).
+    pivot_radius: Annotated[Num, Field(gt=0)] = 1.2
+    pivot_clearance: Annotated[Num, Field(gt=0)] = 0.05
+    socket_web: Annotated[Num, Field(gt=0)] = 1.0
+    neck_width: Annotated[Num, Field(gt=0)] = 1.8
+    stop_margin: Annotated[Num, Field(ge=0, le=10)] = 2.0
 
 
 class Servo(_Strict):
-    """One Dynamixel servo pulling one tendon over a spool (mm, mA)."""
+    """One Dynamixel servo pulling one tendon over a spool (mm, mA).
+
+    ``zero``: present position (ticks) at zero displacement, written by ``actuate --zero``
+    (unless ``actuators.zero_file`` names a file for it); ``current_limit``: written to the
+    servo's Current Limit and checked against Present Current every cycle (mA);
+    ``max_displacement``: no command pulls this tendon further, nor releases it further
+    than its negative (mm).
+    """
 
     tendon: str
     id: Annotated[Int, Field(ge=0, le=252)]
@@ -136,12 +152,24 @@ class Servo(_Strict):
 
 
 class Actuators(_Strict):
-    """Servo bus for `actuate` (SPEC 1), with project extensions documented in the README."""
+    """Servo bus for `actuate` (SPEC 1), with project extensions documented in the README.
+
+    ``mode``: servo operating mode; ``profile_velocity``: the servo's own speed cap (0.229
+    rpm units, 0 = none); ``zero_file``: YAML file (relative to the description) holding
+    ``{tendon: zero ticks}`` instead of ``servos[].zero``; ``max_axes_at_stop``: joint axes
+    a planned shape may rest on their mechanical stop; ``approach_speed``: mm/s of the move
+    from where the tendons are to the first target; ``retries``: extra tries of a cycle's
+    bus exchange before a communication timeout stops the run.
+    """
 
     port: str = "/dev/ttyUSB0"
     baudrate: Annotated[Int, Field(gt=0)] = 57600
     mode: Literal["extended_position", "current_based_position"] = "current_based_position"
-    profile_velocity: Annotated[Int, Field(ge=0)] = 0
+    profile_velocity: Annotated[Int, Field(ge=0, le=32767)] = 0
+    zero_file: str | None = None
+    max_axes_at_stop: Annotated[Int, Field(ge=0)] = 0
+    approach_speed: Annotated[Num, Field(gt=0)] = 5.0
+    retries: Annotated[Int, Field(ge=0, le=10)] = 2
     servos: list[Servo] = Field(default_factory=list)
 
 

@@ -78,3 +78,29 @@ def plot_shape(path: str | Path, shapes: Sequence, *, title: str = "",
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_plan(path: str | Path, time_s: np.ndarray, displacement_mm: np.ndarray,
+              tendons: Sequence[str], *, title: str = "",
+              limits_mm: Sequence[float] | None = None) -> Path:
+    """Planned tendon displacement (mm) over time (s), one line per tendon; dashed lines
+    at each tendon's ``max_displacement`` when given."""
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for i, name in enumerate(tendons):
+        colour = TENDON_COLOURS[i % len(TENDON_COLOURS)]
+        ax.plot(time_s, displacement_mm[:, i], color=colour, lw=1.6, label=name)
+        if limits_mm is not None:
+            for sign in (1, -1):
+                ax.axhline(sign * limits_mm[i], color=colour, ls="--", lw=0.8, alpha=0.6)
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("displacement (mm, > 0 pulls)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

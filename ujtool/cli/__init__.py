@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from . import actuate  # noqa: F401
 from . import estimate  # noqa: F401  (registers the command)
 from ._app import app
 

@@ -1,0 +1,47 @@
+"""Gaits: tendon displacement over time, as plain functions other code can call.
+
+The helical rolling gait of the paper's locomotion demo drives three tendons 120 deg apart
+with the same sinusoid, each a third of a period later than the one before, so the
+direction of the bend (and of the helix it makes) turns once per period and the robot rolls
+along the tube. Amplitude ramps in and out over half a period so nothing starts with a jump.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+GAITS = ("helical-roll",)
+
+
+def helical_roll(time_s: NDArray[np.float64] | None = None, *, frequency_hz: float,
+                 amplitude_mm: float, cycles: float = 1.0, tendons: int = 3,
+                 offset_mm: float = 0.0, ramp_cycles: float = 0.5,
+                 rate_hz: float = 50.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The helical rolling gait: ``d_i(t) = offset + w(t) A cos(2 pi f t - 2 pi i / k)``.
+
+    Tendon i (0-based, k = ``tendons``) lags tendon 0 by i/k of a period; one tendon is
+    pulled while the others are paid out (the sum stays ``k * offset``, as bending alone
+    needs). ``w`` rises from 0 to 1 over ``ramp_cycles`` periods (raised cosine), holds for
+    ``cycles`` periods and falls again.
+
+    Returns
+    -------
+    time_s : (N,) seconds, sampled at ``rate_hz`` unless given.
+    displacement_mm : (N, k) per tendon.
+    """
+    if frequency_hz <= 0 or not np.isfinite(frequency_hz):
+        raise ValueError(f"frequency must be > 0 Hz, got {frequency_hz}")
+    if cycles <= 0 or ramp_cycles < 0:
+        raise ValueError("cycles must be > 0 and ramp_cycles >= 0")
+    period = 1.0 / frequency_hz
+    ramp, total = ramp_cycles * period, (cycles + 2 * ramp_cycles) * period
+    if time_s is None:
+        time_s = np.arange(int(np.floor(total * rate_hz + 1e-9)) + 1) / rate_hz
+    t = np.asarray(time_s, dtype=float)
+    envelope = np.ones_like(t)
+    if ramp > 0:
+        rise, fall = np.clip(t / ramp, 0, 1), np.clip((total - t) / ramp, 0, 1)
+        envelope = 0.5 * (1 - np.cos(np.pi * np.minimum(rise, fall)))
+    phase = 2 * np.pi * frequency_hz * t[:, None] - 2 * np.pi * np.arange(tendons) / tendons
+    return t, offset_mm + amplitude_mm * envelope[:, None] * np.cos(phase)

@@ -1,0 +1,254 @@
+"""What `actuate` will command, and the checks it must pass before anything moves.
+
+A ``Plan`` is displacement (mm) per servo-driven tendon at the control rate. ``check_plan``
+holds it against the servo limits (displacement range, goal-position range, speed, current
+limit) and against the model: the estimated shape for the commanded displacements must be
+reachable (``Shape.feasible``) with no more joint axes on their stops than
+``actuators.max_axes_at_stop``. A violation raises with a message naming where and what.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from ..api import FREE, Estimator, motion_direction
+from ..description import Actuators, Robot, Servo
+from ..errors import DescriptionError, InfeasibleError, InputError
+from .bus import DEFAULT_VELOCITY_LIMIT, MAX_CURRENT_LIMIT_MA
+from .units import POSITION_RANGE, VELOCITY_UNIT_RPM, mm_to_ticks, rpm_to_mm_s
+
+Array = NDArray[np.float64]
+MAX_RATE_HZ = 1000.0
+MAX_MODEL_CHECKS = 240
+_LOGGED = re.compile(r"^(?P<tendon>[A-Za-z][A-Za-z0-9_]*)\.(current|position)$")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Displacements (N, k) mm of the servo-driven ``tendons`` at ``time`` (N,) s from 0."""
+
+    time: Array
+    displacement: Array
+    tendons: tuple[str, ...]
+    source: str
+    rate_hz: float
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.time[-1]) if len(self.time) else 0.0
+
+
+@dataclass
+class PlanCheck:
+    """What the checks found: peaks per tendon, and the model's view of the plan."""
+
+    max_mm: dict[str, float] = field(default_factory=dict)
+    min_mm: dict[str, float] = field(default_factory=dict)
+    max_speed_mm_s: dict[str, float] = field(default_factory=dict)
+    speed_limit_mm_s: dict[str, float] = field(default_factory=dict)
+    model_checks: int = 0
+    max_joint_angle_deg: float = 0.0
+    max_axes_at_stop: int = 0
+
+
+def actuators_of(robot: Robot, source: str = "description") -> Actuators:
+    """The description's ``actuators`` section, which `actuate` needs, with servos."""
+    act = robot.actuators
+    if act is None or not act.servos:
+        raise DescriptionError(source, "actuators", "missing: `actuate` needs actuators.port, "
+                               "baudrate and servos (tendon, id, spool_radius, direction)")
+    return act
+
+
+# -- building plans ---------------------------------------------------------------------------
+
+def read_sequence(path: str | Path, robot: Robot, rate_hz: float) -> Plan:
+    """A sequence CSV (``time`` s, one column of mm per servo-driven tendon) at the control
+    rate, by linear interpolation. ``sample`` and ``<tendon>.current/.position`` columns
+    (as in an actuation log) are accepted and ignored, so a log can be replayed."""
+    path = Path(path)
+    servos = actuators_of(robot).servos
+    names = [s.tendon for s in servos]
+    if not path.is_file():
+        raise InputError(f"{path}: file not found")
+    try:
+        frame = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a readable CSV file ({str(exc).splitlines()[0]})") from None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    for col in frame.columns:
+        if col in ("time", "sample", *names) or _LOGGED.match(col):
+            continue
+        hint = (f"tendon {col!r} has no servo in actuators.servos" if col in robot.tendon_names
+                else "unknown column")
+        raise InputError(f"{path}: {hint}; valid columns: time, {', '.join(names)}")
+    missing = [c for c in ("time", *names) if c not in frame.columns]
+    if missing:
+        raise InputError(f"{path}: missing column {missing[0]!r}; expected time (s) and one "
+                         f"displacement column (mm) per servo tendon: {', '.join(names)}")
+    if len(frame) == 0:
+        raise InputError(f"{path}: no rows")
+    for col in ("time", *names):
+        values = pd.to_numeric(frame[col], errors="coerce")
+        bad = ~np.isfinite(values.to_numpy(dtype=float))
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise InputError(f"{path}: column {col!r} line {row + 2}: expected a number, got "
+                             f"{frame[col].iloc[row]!r}")
+        frame[col] = values
+    t = frame["time"].to_numpy(float)
+    if np.any(np.diff(t) <= 0):
+        row = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 3
+        raise InputError(f"{path}: column 'time' line {row}: times must increase")
+    return interpolate(t - t[0], frame[names].to_numpy(float), tuple(names),
+                       rate_hz, source=str(path))
+
+
+def interpolate(time_s: Array, displacement: Array, tendons: tuple[str, ...], rate_hz: float,
+                source: str) -> Plan:
+    """Resample breakpoints (time from 0) at the control rate, end point included."""
+    check_rate(rate_hz)
+    steps = int(math.floor(float(time_s[-1]) * rate_hz + 1e-9))
+    t = np.arange(steps + 1) / rate_hz
+    if t[-1] < time_s[-1] - 1e-9:
+        t = np.append(t, time_s[-1])
+    table = np.column_stack([np.interp(t, time_s, displacement[:, j])
+                             for j in range(displacement.shape[1])])
+    return Plan(t, table, tendons, source, rate_hz)
+
+
+def check_rate(rate_hz: float) -> None:
+    if not (0 < rate_hz <= MAX_RATE_HZ) or not math.isfinite(rate_hz):
+        raise InputError(f"--rate must be in (0, {MAX_RATE_HZ:g}] Hz, got {rate_hz:g}")
+
+
+def gait_plan(robot: Robot, gait: str, *, frequency_hz: float, amplitude_mm: float,
+              cycles: float, rate_hz: float, offset_mm: float = 0.0) -> Plan:
+    """The named gait for the description's first three servo tendons."""
+    from .gaits import GAITS, helical_roll
+
+    check_rate(rate_hz)
+    if gait not in GAITS:
+        raise InputError(f"--gait must be one of {', '.join(GAITS)}, got {gait!r}")
+    servos = actuators_of(robot).servos
+    if len(servos) != 3:
+        raise InputError(f"--gait {gait} drives three tendons; actuators.servos lists "
+                         f"{len(servos)}")
+    for name, value, low in (("--frequency", frequency_hz, 0.0), ("--cycles", cycles, 0.0)):
+        if not value > low or not math.isfinite(value):
+            raise InputError(f"{name} must be > 0, got {value:g}")
+    if not math.isfinite(amplitude_mm) or amplitude_mm < 0:
+        raise InputError(f"--amplitude must be >= 0 mm, got {amplitude_mm:g}")
+    t, d = helical_roll(frequency_hz=frequency_hz, amplitude_mm=amplitude_mm, cycles=cycles,
+                        offset_mm=offset_mm, rate_hz=rate_hz)
+    source = (f"{gait} gait, {frequency_hz:g} Hz, amplitude {amplitude_mm:g} mm, "
+              f"{cycles:g} cycles")
+    return Plan(t, d, tuple(s.tendon for s in servos), source, rate_hz)
+
+
+def with_approach(plan: Plan, start_mm: Array, speed_mm_s: float) -> Plan:
+    """The plan preceded by a straight move from ``start_mm`` (where the tendons are) to its
+    first target at ``speed_mm_s``; unchanged when already there (within 0.01 mm)."""
+    gap = float(np.max(np.abs(plan.displacement[0] - start_mm)))
+    if gap < 0.01:
+        return plan
+    steps = max(2, int(math.ceil(gap / speed_mm_s * plan.rate_hz)))
+    s = np.arange(steps)[:, None] / steps
+    lead = start_mm[None, :] + s * (plan.displacement[0] - start_mm)[None, :]
+    t = np.concatenate([np.arange(steps) / plan.rate_hz, plan.time + steps / plan.rate_hz])
+    return replace(plan, time=t, displacement=np.vstack([lead, plan.displacement]),
+                   source=f"{plan.source} (after a {gap:.2f} mm approach)")
+
+
+# -- checks ------------------------------------------------------------------------------------
+
+def speed_limit_mm_s(servo: Servo, profile_velocity: int) -> float:
+    """Fastest tendon speed the servo follows: Profile Velocity when set, else its default
+    Velocity Limit (320 x 0.229 rpm = 73 rpm)."""
+    units = profile_velocity or DEFAULT_VELOCITY_LIMIT
+    return rpm_to_mm_s(units * VELOCITY_UNIT_RPM, servo.spool_radius)
+
+
+def check_plan(robot: Robot, plan: Plan, zeros: dict[str, int], *,
+               model: bool = True) -> PlanCheck:
+    """Hold every target of ``plan`` against servo limits and the model; raise on the first
+    violation (``InputError`` / ``DescriptionError`` / ``InfeasibleError``)."""
+    act = actuators_of(robot)
+    report = PlanCheck()
+    at = plan.time
+    for j, servo in enumerate(act.servos):
+        key = f"actuators.servos[{j}]"
+        name, column = servo.tendon, plan.displacement[:, j]
+        if servo.current_limit > MAX_CURRENT_LIMIT_MA:
+            raise DescriptionError("description", f"{key}.current_limit", f"must be <= "
+                                   f"{MAX_CURRENT_LIMIT_MA} mA (XC330-T288-T), got "
+                                   f"{servo.current_limit:g}")
+        k = int(np.argmax(np.abs(column)))
+        if abs(column[k]) > servo.max_displacement:
+            verb = "pulls" if column[k] > 0 else "releases"
+            raise InputError(f"{plan.source}: {verb} tendon {name} to {column[k]:.2f} mm at "
+                             f"t={at[k]:.2f} s; {key}.max_displacement allows "
+                             f"±{servo.max_displacement:g} mm. Nothing was sent.")
+        ticks = mm_to_ticks(column, servo.spool_radius, servo.direction, zeros[name])
+        outside = (ticks < POSITION_RANGE[0]) | (ticks > POSITION_RANGE[1])
+        if outside.any():
+            k = int(np.flatnonzero(outside)[0])
+            raise InputError(f"{plan.source}: tendon {name} at t={at[k]:.2f} s needs goal "
+                             f"position {ticks[k]} ticks, outside the servo's range "
+                             f"{POSITION_RANGE[0]}..{POSITION_RANGE[1]} (check its zero)")
+        limit = speed_limit_mm_s(servo, act.profile_velocity)
+        speed = np.abs(np.diff(column)) / np.maximum(np.diff(at), 1e-9) if len(at) > 1 else [0.0]
+        k = int(np.argmax(speed))
+        if speed[k] > limit * 1.0001:
+            raise InputError(f"{plan.source}: tendon {name} moves at {speed[k]:.1f} mm/s at "
+                             f"t={at[k]:.2f} s; servo {servo.id} follows at most {limit:.1f} mm/s "
+                             f"on its {servo.spool_radius:g} mm spool"
+                             + (" (actuators.profile_velocity)" if act.profile_velocity else ""))
+        report.max_mm[name], report.min_mm[name] = float(column.max()), float(column.min())
+        report.max_speed_mm_s[name], report.speed_limit_mm_s[name] = float(speed[k]), limit
+    if model:
+        _check_model(robot, plan, act, report)
+    return report
+
+
+def model_samples(plan: Plan, limit: int = MAX_MODEL_CHECKS) -> NDArray[np.int64]:
+    """Samples the model check visits: evenly spread (at most ``limit``) plus each tendon's
+    extreme samples and the last one."""
+    n = len(plan.time)
+    picks = set(np.linspace(0, n - 1, min(n, limit)).round().astype(int).tolist())
+    picks.update(np.argmax(plan.displacement, axis=0).tolist())
+    picks.update(np.argmin(plan.displacement, axis=0).tolist())
+    picks.add(n - 1)
+    return np.array(sorted(picks), dtype=np.int64)
+
+
+def _check_model(robot: Robot, plan: Plan, act: Actuators, report: PlanCheck) -> None:
+    est = Estimator(robot)
+    full = np.full((len(plan.time), len(est.names)), FREE)
+    for j, name in enumerate(plan.tendons):
+        full[:, est.names.index(name)] = plan.displacement[:, j]
+    gammas = motion_direction(np.where(np.isfinite(full), full, 0.0))
+    for k in model_samples(plan):
+        shape = est.estimate(full[k], gamma=gammas[k])
+        report.model_checks += 1
+        stops = int(shape.equilibrium.at_limit.sum())
+        report.max_axes_at_stop = max(report.max_axes_at_stop, stops)
+        report.max_joint_angle_deg = max(report.max_joint_angle_deg,
+                                         float(np.abs(shape.joint_angles_deg).max(initial=0)))
+        pulls = ", ".join(f"{n}={v:.2f}" for n, v in zip(plan.tendons, plan.displacement[k],
+                                                           strict=True))
+        where = f"{plan.source}: at t={plan.time[k]:.2f} s ({pulls} mm)"
+        if not shape.feasible:
+            raise InfeasibleError(f"{where} the model finds no shape within the joint limits "
+                                  f"(bend_limit {robot.joint.bend_limit:g} deg). Nothing was sent.")
+        if stops > act.max_axes_at_stop:
+            raise InfeasibleError(f"{where} {stops} joint axes rest on their mechanical stop; "
+                                  f"actuators.max_axes_at_stop allows {act.max_axes_at_stop}. "
+                                  "Nothing was sent.")

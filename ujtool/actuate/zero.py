@@ -1,0 +1,165 @@
+"""Tendon zeros: the servo position (ticks) at zero displacement, recorded and stored.
+
+Where they live is the description's choice: ``actuators.zero_file`` (a YAML file of
+``{tendon: ticks}``, relative to the description) when set, else each servo's
+``zero:`` key, which ``store_zeros`` writes back into the description file in place,
+keeping its comments and layout.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ..description import Robot, parse_description
+from ..errors import DescriptionError, HardwareError
+from .bus import ServoBus
+from .plan import actuators_of
+from .run import check_state, safe_bus
+from .units import mm_to_ticks
+
+SETTLE_TICKS = 3  # a servo moving less than this over SETTLE_S has stopped
+SETTLE_S = 0.25
+
+
+def zero_file(robot: Robot, description_path: str | Path) -> Path | None:
+    name = actuators_of(robot).zero_file
+    return None if name is None else Path(description_path).parent / name
+
+
+def load_zeros(robot: Robot, description_path: str | Path) -> dict[str, int]:
+    """Zero ticks per servo tendon (from ``zero_file`` when set, else ``servos[].zero``)."""
+    servos = actuators_of(robot, str(description_path)).servos
+    path = zero_file(robot, description_path)
+    if path is None:
+        return {s.tendon: s.zero for s in servos}
+    if not path.is_file():
+        raise DescriptionError(str(description_path), "actuators.zero_file",
+                               f"{path} not found; record zeros with `ujtool actuate "
+                               f"{description_path} --zero`")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError:
+        raise DescriptionError(str(path), "", "not valid YAML") from None
+    if not isinstance(data, dict):
+        raise DescriptionError(str(path), "", "expected {tendon: zero ticks, ...}")
+    names = [s.tendon for s in servos]
+    for key, value in data.items():
+        if key not in names:
+            raise DescriptionError(str(path), str(key), f"no servo pulls this tendon; servo "
+                                   f"tendons: {', '.join(names)}")
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise DescriptionError(str(path), str(key), f"expected whole ticks, got {value!r}")
+    missing = [n for n in names if n not in data]
+    if missing:
+        raise DescriptionError(str(path), missing[0], "missing zero; record zeros with "
+                               f"`ujtool actuate {description_path} --zero`")
+    return {n: int(data[n]) for n in names}
+
+
+def store_zeros(robot: Robot, description_path: str | Path, zeros: dict[str, int]) -> Path:
+    """Write zeros where the description says; returns the file written."""
+    path = zero_file(robot, description_path)
+    if path is not None:
+        body = yaml.safe_dump({n: int(v) for n, v in zeros.items()}, sort_keys=False)
+        path.write_text(f"# tendon zeros (servo ticks) recorded by `ujtool actuate --zero`\n{body}")
+        return path
+    path = Path(description_path)
+    text = _with_zeros(path.read_text(), [zeros[s.tendon] for s in actuators_of(robot).servos])
+    check = load_description_text(text, str(path))
+    if [s.zero for s in actuators_of(check).servos] != [zeros[s.tendon] for s in
+                                                        actuators_of(robot).servos]:
+        raise DescriptionError(str(path), "actuators.servos", "could not write zero: into the "
+                               "file; set actuators.zero_file to keep zeros in a file of their own")
+    path.write_text(text)
+    return path
+
+
+def load_description_text(text: str, source: str) -> Robot:
+    return parse_description(yaml.safe_load(text), source=source)
+
+
+def _with_zeros(text: str, zeros: list[int]) -> str:
+    """The description text with each servo's ``zero:`` set, all else kept byte for byte."""
+    root = yaml.compose(text)
+    servos = _child(_child(root, "actuators"), "servos")
+    if servos is None or len(servos.value) != len(zeros):
+        raise DescriptionError("description", "actuators.servos", "not found in the file text")
+    edits: list[tuple[int, int, str]] = []
+    for node, zero in zip(servos.value, zeros, strict=True):
+        value = _child(node, "zero")
+        if value is not None:
+            edits.append((value.start_mark.index, value.end_mark.index, str(zero)))
+        elif node.flow_style:
+            end = node.end_mark.index - 1  # the closing brace
+            while text[end - 1] in " \t":
+                end -= 1
+            edits.append((end, end, f", zero: {zero}"))
+        else:
+            key, last = node.value[0][0], node.value[-1][1]
+            eol = text.find("\n", last.end_mark.index)
+            eol = len(text) if eol < 0 else eol
+            edits.append((eol, eol, "\n" + " " * key.start_mark.column + f"zero: {zero}"))
+    for start, end, new in sorted(edits, reverse=True):
+        text = text[:start] + new + text[end:]
+    return text
+
+
+def _child(node: Any, key: str) -> Any:
+    if node is None or not isinstance(node, yaml.MappingNode):
+        return None
+    for k, v in node.value:
+        if k.value == key:
+            return v
+    return None
+
+
+def record_zero(robot: Robot, *, port: str | None = None, take_up_ma: float | None = None,
+                timeout_s: float = 10.0) -> dict[str, int]:
+    """Present position of every servo, as its tendon's zero.
+
+    With ``take_up_ma``, each servo first reels its tendon in with that current limit
+    (current-based position mode) until it stalls on the taut tendon, so the zero is where
+    slack ends; a servo that runs its whole ``max_displacement`` without stalling is a
+    fault (tendon not attached?). Torque is off again at the end.
+    """
+    act = actuators_of(robot)
+    servos = act.servos
+    with safe_bus(robot, port, lambda: "while recording zeros") as bus:
+        bus.configure("current_based_position", [take_up_ma or s.current_limit for s in servos])
+        state = bus.read_state()
+        check_state(bus, state, np.array([np.inf] * len(servos)), 0.0)
+        if take_up_ma is None:
+            return dict(zip([s.tendon for s in servos], map(int, state.position), strict=True))
+        reach = [int(mm_to_ticks(s.max_displacement, s.spool_radius, s.direction, int(p)))
+                 for s, p in zip(servos, state.position, strict=True)]
+        bus.enable("current_based_position", [take_up_ma] * len(servos), 0, state.position)
+        bus.write_goals(reach)
+        final = _settle(bus, timeout_s, reach)
+        return dict(zip([s.tendon for s in servos], map(int, final), strict=True))
+
+
+def _settle(bus: ServoBus, timeout_s: float, reach: list[int]) -> np.ndarray:
+    start = time.monotonic()
+    history: list[tuple[float, np.ndarray]] = []
+    while True:
+        state = bus.read_state()
+        now = time.monotonic() - start
+        check_state(bus, state, np.full(len(bus.ids), np.inf), now)
+        history.append((now, state.position.copy()))
+        done = [abs(int(p) - r) <= SETTLE_TICKS for p, r in zip(state.position, reach, strict=True)]
+        if any(done):
+            i = done.index(True)
+            raise HardwareError(f"{bus.who(bus.ids[i])}: reeled in its whole max_displacement "
+                                "without meeting tension; is the tendon attached?")
+        old = [p for t, p in history if t <= now - SETTLE_S]
+        if old and np.all(np.abs(state.position - old[-1]) < SETTLE_TICKS):
+            return state.position
+        if now > timeout_s:
+            raise HardwareError(f"servos still moving after {timeout_s:g} s of taking up slack")
+        time.sleep(0.01)
+

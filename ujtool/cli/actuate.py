@@ -1,0 +1,135 @@
+"""``ujtool actuate``: run a sequence or a gait on the servos, safely, and log it."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.progress import BarColumn, Progress, TextColumn
+from rich.table import Table
+
+from ..actuate import (
+    check_plan,
+    execute,
+    gait_plan,
+    load_zeros,
+    read_sequence,
+    record_zero,
+    store_zeros,
+)
+from ..actuate.plan import Plan, PlanCheck, actuators_of
+from ..actuate.units import mm_to_ticks
+from ..api import load
+from ..errors import InputError
+from ._app import command, err, out
+
+
+@command()
+def actuate(
+    robot: Annotated[Path, typer.Argument(help="Robot description (YAML) with actuators.")],
+    sequence: Annotated[Path | None, typer.Argument(
+        help="CSV: time (s) and one displacement column (mm) per servo tendon.")] = None,
+    port: Annotated[str | None, typer.Option(help="Serial port (default: actuators.port).")] = None,
+    rate: Annotated[float, typer.Option(help="Control rate, Hz.")] = 50.0,
+    log: Annotated[Path | None, typer.Option(
+        help="Dataset folder to write (actuation.csv, meta.yaml); default "
+             "runs/actuate-<date-time>.")] = None,
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", help="Check and print the plan; open no port.")] = False,
+    gait: Annotated[str | None, typer.Option(
+        help="Run a gait instead of a sequence: helical-roll.")] = None,
+    frequency: Annotated[float, typer.Option(help="Gait frequency, Hz.")] = 0.33,
+    amplitude: Annotated[float | None, typer.Option(help="Gait amplitude, mm.")] = None,
+    cycles: Annotated[float, typer.Option(
+        help="Gait cycles at full amplitude (plus half a cycle of ramp in and out).")] = 1.0,
+    offset: Annotated[float, typer.Option(
+        help="Gait: displacement every tendon oscillates about, mm.")] = 0.0,
+    plot: Annotated[Path | None, typer.Option(
+        help="Draw the planned displacement over time (PNG).")] = None,
+    zero: Annotated[bool, typer.Option(
+        "--zero", help="Record the servos' present positions as every tendon's zero.")] = False,
+    take_up_slack: Annotated[float | None, typer.Option(
+        metavar="MA", help="With --zero: first reel each tendon in at this current limit "
+                           "(mA).")] = None,
+) -> None:
+    """Drive the tendons with Dynamixel servos: a sequence, a gait, or recording the zero."""
+    desc = load(robot)
+    act = actuators_of(desc, str(robot))
+    if sum([sequence is not None, gait is not None, zero]) != 1:
+        raise InputError("give exactly one of SEQUENCE.csv, --gait helical-roll or --zero")
+    if zero:
+        _zero(desc, robot, port, take_up_slack, dry_run)
+        return
+    if take_up_slack is not None:
+        raise InputError("--take-up-slack goes with --zero")
+    if gait is not None:
+        if amplitude is None:
+            raise InputError("--gait needs --amplitude MM")
+        plan = gait_plan(desc, gait, frequency_hz=frequency, amplitude_mm=amplitude,
+                         cycles=cycles, rate_hz=rate, offset_mm=offset)
+    else:
+        assert sequence is not None
+        plan = read_sequence(sequence, desc, rate)
+    zeros = load_zeros(desc, robot)
+    if plot is not None:
+        from ..plots import plot_plan
+
+        plot_plan(plot, plan.time, plan.displacement, plan.tendons, title=plan.source,
+                  limits_mm=[s.max_displacement for s in act.servos])
+        err.print(f"wrote {plot}")
+    report = check_plan(desc, plan, zeros)
+    _print_plan(plan, report, desc, zeros)
+    if dry_run:
+        out.print("dry run: every check passed; no port opened, nothing sent")
+        return
+    folder = log or Path("runs") / time.strftime("actuate-%Y%m%d-%H%M%S")
+    zero_text = ", ".join(f"{k}={v}" for k, v in zeros.items())
+    notes = (f"ujtool actuate: {plan.source}; {plan.rate_hz:g} Hz; mode {act.mode}; port "
+             f"{port or act.port}; zeros (ticks) {zero_text}")
+    with Progress(TextColumn("{task.description}"), BarColumn(), console=err,
+                  transient=True) as bar:
+        task = bar.add_task("starting", total=1)
+
+        def show(k: int, n: int, t: float, pos: np.ndarray, cur: np.ndarray) -> None:
+            parts = "  ".join(f"{name} {p:6.2f} mm {c:4.0f} mA"
+                              for name, p, c in zip(plan.tendons, pos, cur, strict=True))
+            bar.update(task, completed=(k + 1) / n, description=f"t={t:6.2f} s  {parts}")
+
+        result = execute(desc, plan, zeros, robot_path=robot, port=port, log_dir=folder,
+                         notes=notes, progress=show)
+    peaks = ", ".join(f"{k} {v:.0f} mA" for k, v in result.max_current_ma.items())
+    out.print(f"done: {result.cycles} cycles in {result.duration_s:.2f} s ({result.rate_hz:.1f} "
+              f"Hz achieved, {result.late_cycles} late); peak current {peaks}; torque off")
+    out.print(f"log: {result.log_dir}/actuation.csv, meta.yaml")
+
+
+def _zero(desc, robot: Path, port: str | None, take_up: float | None, dry_run: bool) -> None:  # noqa: ANN001
+    if dry_run:
+        raise InputError("--zero reads the servos; it has no --dry-run")
+    zeros = record_zero(desc, port=port, take_up_ma=take_up)
+    written = store_zeros(desc, robot, zeros)
+    out.print("zero recorded (ticks): " + ", ".join(f"{k}={v}" for k, v in zeros.items()))
+    out.print(f"stored in {written}")
+
+
+def _print_plan(plan: Plan, report: PlanCheck, desc, zeros: dict[str, int]) -> None:  # noqa: ANN001
+    servos = actuators_of(desc).servos
+    table = Table(title=f"plan: {plan.source}", title_justify="left")
+    for col in ("tendon", "servo", "min (mm)", "max (mm)", "limit (mm)", "peak speed (mm/s)",
+                "speed limit", "goal ticks"):
+        table.add_column(col, justify="right")
+    for j, s in enumerate(servos):
+        name = s.tendon
+        ticks = mm_to_ticks(plan.displacement[:, j], s.spool_radius, s.direction, zeros[name])
+        table.add_row(name, str(s.id), f"{report.min_mm[name]:.2f}", f"{report.max_mm[name]:.2f}",
+                      f"±{s.max_displacement:g}", f"{report.max_speed_mm_s[name]:.2f}",
+                      f"{report.speed_limit_mm_s[name]:.1f}", f"{ticks.min()}..{ticks.max()}")
+    out.print(table)
+    out.print(f"{len(plan.time)} cycles at {plan.rate_hz:g} Hz over {plan.duration_s:.2f} s; "
+              f"model: {report.model_checks} samples checked, largest joint angle "
+              f"{report.max_joint_angle_deg:.1f} deg of {desc.joint.bend_limit:g}, at most "
+              f"{report.max_axes_at_stop} axes on a stop (allowed "
+              f"{actuators_of(desc).max_axes_at_stop})")
