@@ -143,7 +143,7 @@ class Estimator:
         g = self.gamma_vector(releasing) if gamma is None else np.asarray(gamma, dtype=float)
         kwargs: dict[str, Any] = {}
         if warm and self._last is not None and self.solver == "fast":
-            kwargs = {"q0": self._last.joint_angles, "t0": self._last.tension_scale}
+            kwargs = {"previous": self._last}
         elif warm and self._last is not None:
             kwargs = {"q0": self._last.joint_angles}
         eq = solve(self.chain, d, g, solver=self.solver, **kwargs)

@@ -147,15 +147,15 @@ def safe_bus(robot: Robot, port: str | None, what: Callable[[], str],
         raise HardwareError(f"{first}; {off}")
 
 
-def check_state(bus: ServoBus, state: BusState, limits: Array, t: float) -> None:
+def check_state(bus: ServoBus, state: BusState, limits: Array) -> None:
     """Hardware error bits and present current against each servo's limit."""
     for i, dxl_id in enumerate(bus.ids):
         if state.error[i]:
             raise HardwareError(f"{bus.who(dxl_id)}: {hardware_error_text(int(state.error[i]))} "
-                                f"(Hardware Error Status) at t={t:.2f} s")
+                                "(Hardware Error Status)")
         if abs(state.current[i]) > limits[i]:
             raise HardwareError(f"{bus.who(dxl_id)}: present current {state.current[i]:.0f} mA "
-                                f"over its current_limit {limits[i]:g} mA at t={t:.2f} s")
+                                f"over its current_limit {limits[i]:g} mA")
 
 
 def execute(robot: Robot, plan: Plan, zeros: dict[str, int], *, robot_path: str | Path,
@@ -172,7 +172,7 @@ def execute(robot: Robot, plan: Plan, zeros: dict[str, int], *, robot_path: str 
         if not clock["running"]:
             return "before anything moved"
         kept = f"; log kept up to sample {log.rows - 1}" if log and log.rows else ""
-        return f"at cycle {clock['cycle']} (t={clock['t']:.2f} s){kept}"
+        return f"at cycle {clock['cycle']}, t={clock['t']:.2f} s{kept}"
 
     def to_mm(ticks: NDArray[np.int64]) -> Array:
         return np.array([ticks_to_mm(ticks[j], s.spool_radius, s.direction, zeros[s.tendon])
@@ -182,7 +182,7 @@ def execute(robot: Robot, plan: Plan, zeros: dict[str, int], *, robot_path: str 
     with safe_bus(robot, port, where, log.close if log else None) as bus:
         bus.configure(act.mode, limits)
         state = bus.read_state()
-        check_state(bus, state, limits, 0.0)
+        check_state(bus, state, limits)
         full = with_approach(plan, to_mm(state.position), act.approach_speed)
         if full is not plan:
             check_plan(robot, full, zeros)
@@ -203,7 +203,7 @@ def execute(robot: Robot, plan: Plan, zeros: dict[str, int], *, robot_path: str 
             state = bus.read_state()
             t = time.monotonic() - t0
             clock["cycle"], clock["t"] = k, t
-            check_state(bus, state, limits, t)
+            check_state(bus, state, limits)
             position = to_mm(state.position)
             peak = np.maximum(peak, np.abs(state.current))
             if log is not None:

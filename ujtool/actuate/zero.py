@@ -132,7 +132,7 @@ def record_zero(robot: Robot, *, port: str | None = None, take_up_ma: float | No
     with safe_bus(robot, port, lambda: "while recording zeros") as bus:
         bus.configure("current_based_position", [take_up_ma or s.current_limit for s in servos])
         state = bus.read_state()
-        check_state(bus, state, np.array([np.inf] * len(servos)), 0.0)
+        check_state(bus, state, np.full(len(servos), np.inf))
         if take_up_ma is None:
             return dict(zip([s.tendon for s in servos], map(int, state.position), strict=True))
         reach = [int(mm_to_ticks(s.max_displacement, s.spool_radius, s.direction, int(p)))
@@ -149,7 +149,7 @@ def _settle(bus: ServoBus, timeout_s: float, reach: list[int]) -> np.ndarray:
     while True:
         state = bus.read_state()
         now = time.monotonic() - start
-        check_state(bus, state, np.full(len(bus.ids), np.inf), now)
+        check_state(bus, state, np.full(len(bus.ids), np.inf))
         history.append((now, state.position.copy()))
         done = [abs(int(p) - r) <= SETTLE_TICKS for p, r in zip(state.position, reach, strict=True)]
         if any(done):

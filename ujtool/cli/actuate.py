@@ -118,8 +118,7 @@ def _zero(desc, robot: Path, port: str | None, take_up: float | None, dry_run: b
 def _print_plan(plan: Plan, report: PlanCheck, desc, zeros: dict[str, int]) -> None:  # noqa: ANN001
     servos = actuators_of(desc).servos
     table = Table(title=f"plan: {plan.source}", title_justify="left")
-    for col in ("tendon", "servo", "min (mm)", "max (mm)", "limit (mm)", "peak speed (mm/s)",
-                "speed limit", "goal ticks"):
+    for col in ("tendon", "id", "min mm", "max mm", "limit", "mm/s", "max mm/s", "goal ticks"):
         table.add_column(col, justify="right")
     for j, s in enumerate(servos):
         name = s.tendon

@@ -64,7 +64,7 @@ def estimate(
     if not tendon:
         raise InputError(f"give at least one --tendon NAME=MM; tendons: "
                          f"{', '.join(desc.tendon_names)}")
-    shape = est.estimate(parse_displacements(tendon), releasing=release)
+    shape = est.estimate(parse_displacements(tendon), releasing=release, sample=0)
     if json_out:
         print_json({"samples": [shape.to_json()]})
     else:

@@ -115,6 +115,7 @@ class Equilibrium:
     iterations: int
     chain: Chain = field(repr=False)
     residual: float = 0.0
+    jacobian: Array | None = field(default=None, repr=False)  # last Newton matrix (fast)
 
     @property
     def joint_angles_deg(self) -> Array:
@@ -166,18 +167,24 @@ def initial_guess(chain: Chain, commanded: Array, gamma: Array) -> tuple[Array, 
 
 def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
                q0: ArrayLike | None = None, t0: ArrayLike | None = None,
-               tol: float = 1e-11, max_iter: int = 60) -> Equilibrium:
+               tol: float = 1e-11, max_iter: int = 60,
+               previous: Equilibrium | None = None) -> Equilibrium:
     """Equilibrium as a square nonsmooth system solved by Newton's method.
 
     Unknowns x = [q (2n), t (m)]. Equations:
     ``q - clip(C (sum_i t_i tau_i(q)), +-limit) = 0`` (stops as a clip; C the compliance)
     and per tendon ``mid(sigma t, d(q) - d_cmd + stretch t, sigma (t - t_max)) = 0``
     (slack complementarity, plus an upper bound that flags unreachable pulls).
+
+    ``previous``: an estimate for nearby displacements; its solution and last Newton matrix
+    give a first-order (continuation) prediction, so one Newton step usually suffices.
     """
     m, n2 = chain.n_tendons, 2 * chain.n_joints
     commanded = _as_vector(commanded, m, 0.0)
     gamma = _as_vector(gamma, m, 1.0)
-    if q0 is None or t0 is None:
+    if previous is not None:
+        q, t = _predict(previous, commanded, n2)
+    elif q0 is None or t0 is None:
         q, t = initial_guess(chain, commanded, gamma)
     else:
         q, t = np.array(q0, dtype=float), np.maximum(np.array(t0, dtype=float), 0.0)
@@ -187,6 +194,7 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
 
     eye = np.eye(n2)
     diag_t = n2 + np.arange(m)
+    jac = None
 
     def evaluate(q: Array, t: Array) -> tuple[Array, Callable[[], Array], TendonState]:
         st = chain.state(q, gamma, jacobian=False)
@@ -236,7 +244,29 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
             alpha *= 0.5
         q, t, f, J, st, err, merit = qn, tn, fn, Jn, stn, errn, mn
     converged = bool(err.max() < 1e3 * tol)
-    return _result(chain, q, t, st, commanded, gamma, converged, "fast", it, float(err.max()))
+    eq = _result(chain, q, t, st, commanded, gamma, converged, "fast", it, float(err.max()))
+    eq.jacobian = jac
+    return eq
+
+
+def _predict(previous: Equilibrium, commanded: Array, n2: int) -> tuple[Array, Array]:
+    """Euler predictor: J dx = d(commanded) on the taut rows (F_taut = d(q) - d_cmd + ...)."""
+    q, t = previous.joint_angles.copy(), previous.tension_scale.copy()
+    if previous.jacobian is None:
+        return q, t
+    both = np.isfinite(commanded) & np.isfinite(previous.commanded) & ~previous.slack
+    delta = np.where(both, commanded - np.where(both, previous.commanded, 0.0), 0.0)
+    if not np.any(delta):
+        return q, t
+    rhs = np.concatenate([np.zeros(n2), delta])
+    try:
+        dx = np.linalg.solve(previous.jacobian, rhs)
+    except np.linalg.LinAlgError:
+        return q, t
+    if not np.all(np.isfinite(dx)):
+        return q, t
+    lim = previous.chain.bend_limit
+    return np.clip(q + dx[:n2], -lim, lim), np.maximum(t + dx[n2:], 0.0)
 
 
 def _result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
@@ -341,14 +371,22 @@ def _slsqp(chain: Chain, commanded: Array, gamma: Array, ref: int, others: list[
         return st.displacement[taut] - commanded[taut] + c * scale * rel
 
     t_ref = max(t0[ref], 1e-12)
-    z0 = np.concatenate([q0, np.maximum(t0[others] / t_ref, 0.0)])
-    if np.linalg.norm(z0[:n2]) < 1e-9:
-        z0[:n2] = 1e-4 * comp * chain.state(np.zeros(n2), gamma, False).torque[ref]
-    bounds = [(-lim, lim)] * n2 + [(0.0, None)] * len(others)
-    res = minimize(cost, z0, method="SLSQP", bounds=bounds,
-                   constraints=[{"type": "eq", "fun": equality}],
+    q_init = np.array(q0, dtype=float)
+    if np.linalg.norm(q_init) < 1e-12:
+        q_init = 1e-4 * comp * chain.state(np.zeros(n2), gamma, False).torque[ref]
+    # Conditioning only: SLSQP works on q / q_scale so that tiny bends (|q| near its
+    # finite-difference step) are as well resolved as large ones.
+    q_scale = max(float(np.abs(q_init).max()), 1e-300)
+    z0 = np.concatenate([q_init / q_scale, np.maximum(t0[others] / t_ref, 0.0)])
+
+    def unscale(z: Array) -> Array:
+        return np.concatenate([z[:n2] * q_scale, z[n2:]])
+
+    bounds = [(-lim / q_scale, lim / q_scale)] * n2 + [(0.0, None)] * len(others)
+    res = minimize(lambda z: cost(unscale(z)), z0, method="SLSQP", bounds=bounds,
+                   constraints=[{"type": "eq", "fun": lambda z: equality(unscale(z))}],
                    options={"maxiter": max_iter, "ftol": 1e-13})
-    q, rel = split(res.x)
+    q, rel = split(unscale(res.x))
     return np.clip(q, -lim, lim), np.maximum(rel, 0.0), float(res.fun), int(res.nit)
 
 

@@ -1,0 +1,1 @@
+"""Joint and link geometry (manifold3d) for `ujtool design`; exporters at the edge."""
