@@ -221,7 +221,7 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
     f, J, st = evaluate(q, t)
     err = np.abs(weights * f)
     merit = 0.5 * float(err @ err)
-    it = 0
+    it = stalls = 0
     while err.max() >= tol and it < max_iter:
         it += 1
         jac = J()
@@ -242,7 +242,13 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
             if mn <= (1 - 1e-4 * alpha) * merit or alpha < 1e-6:
                 break
             alpha *= 0.5
+        stalled = mn > 0.999 * merit
         q, t, f, J, st, err, merit = qn, tn, fn, Jn, stn, errn, mn
+        # No progress twice in a row: an unreachable command (the caller then searches the
+        # closest reachable one) rather than a slow approach; stop instead of iterating on.
+        stalls = stalls + 1 if stalled else 0
+        if stalls >= 3:
+            break
     converged = bool(err.max() < 1e3 * tol)
     eq = _result(chain, q, t, st, commanded, gamma, converged, "fast", it, float(err.max()))
     eq.jacobian = jac
@@ -417,15 +423,17 @@ def _closest_feasible(chain: Chain, commanded: Array, gamma: ArrayLike | None,
     base = np.minimum(commanded, 0.0)
     for _ in range(30):
         mid = 0.5 * (lo + hi)
-        eq = fn(chain, base + mid * pulls, gamma)  # type: ignore[operator]
+        eq = fn(chain, base + mid * pulls, gamma, max_iter=25, previous=best)  # type: ignore
         if eq.feasible and eq.converged:
             lo, best = mid, eq
         else:
             hi = mid
-        if hi - lo < 1e-6:
+        if hi - lo < 1e-5:
             break
-    if best is None:
-        return failed
+    if best is None:  # nothing of the pull is reachable: the robot stays as without it
+        best = fn(chain, base, gamma)  # type: ignore[operator]
+        if not best.converged:
+            return failed
     best.feasible = False
     best.commanded = commanded
     return best
