@@ -151,8 +151,10 @@ def test_antagonist_paid_out_too_little_is_taut():
     shape = ujtool.estimate(_antagonistic(), {"east": 4.0, "west": -3.8})
     # The outer tendon lengthens by ~3.96 mm at that bend, so 3.8 mm is not enough: it holds
     # the robot back (the pull cannot be completed) and is reported, not hidden.
-    assert "west" not in shape.slack and not shape.feasible
-    assert shape.reached_mm["east"] < 4.0
+    assert not shape.feasible
+    assert shape.reached_mm["east"] < 4.0 - 0.05
+    # The closest feasible shape is where west reaches its full free length.
+    assert abs(shape.reached_mm["west"] - (-3.8)) < 1e-3
 
 
 def test_pull_against_a_held_antagonist_is_flagged_and_stays_within_limits():
