@@ -104,3 +104,30 @@ def plot_plan(path: str | Path, time_s: np.ndarray, displacement_mm: np.ndarray,
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_assembly(path: str | Path, vertices: np.ndarray, faces: np.ndarray, *,
+                  title: str = "", max_faces: int = 60000) -> Path:
+    """Shaded render of a triangle mesh (vertices (V, 3) mm, faces (F, 3)), equal axes."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    tris = vertices[faces[:: max(1, len(faces) // max_faces)]]
+    normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True) + 1e-12
+    light = np.array([0.4, -0.6, 0.7]) / np.linalg.norm([0.4, -0.6, 0.7])
+    shade = 0.35 + 0.65 * np.clip(normal @ light, 0, 1)
+    fig = plt.figure(figsize=(6, 8))
+    ax = fig.add_subplot(projection="3d")
+    ax.add_collection3d(Poly3DCollection(tris, facecolors=plt.cm.Greys(0.25 + 0.6 * shade),
+                                         edgecolors="none"))
+    set_equal_3d(ax, vertices)
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_zlabel("z (mm)")
+    ax.set_title(title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -22,8 +22,8 @@ import numpy as np
 from ..description import Robot
 
 Array = np.ndarray
-TUBE_SEGMENTS = 256        # facets of a tube cylinder (chord sag < 0.001 mm at 15 mm)
-EDGE_STEP = math.radians(0.5)  # sampling of curved cut edges
+TUBE_SEGMENTS = 144        # facets of a tube cylinder (chord sag < 0.002 mm at 15 mm)
+EDGE_STEP = math.radians(1.0)  # sampling of curved cut edges
 SEAM = math.pi / 4         # azimuth of the pattern's seam: between two pivots, no cut there
 
 
@@ -199,7 +199,7 @@ def _dense(poly: Array, step: float = 0.002) -> Array:
 
 
 def radial_extrusion(polys: list[Array], r_inner: float, r_outer: float,
-                     refine: float = 0.35) -> mf.Manifold:
+                     refine: float = 1.0) -> mf.Manifold:
     """Solid swept by (theta, z) polygons along every radius from r_inner to r_outer."""
     if not polys:
         return mf.Manifold()

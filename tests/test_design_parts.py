@@ -1,0 +1,164 @@
+"""`design parts`: meshes, closed forms, the mechanical stop, the flat pattern, channels."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import ezdxf
+import manifold3d as mf
+import numpy as np
+import pytest
+
+import ujtool
+from ujtool.description import tendon_way_points
+from ujtool.design.joint import SEAM, module_volume_estimate
+from ujtool.design.links import link_volume_estimate
+from ujtool.design.parts import build_design, pose_assembly
+from ujtool.model.kinematics import rot_x, rot_y
+
+ROOT = Path(__file__).resolve().parents[1]
+BUILDABLE = ROOT / "docs" / "examples" / "ujtdcr-170-buildable.yaml"
+
+
+@pytest.fixture(scope="module")
+def robot() -> ujtool.Robot:
+    return ujtool.load(BUILDABLE)
+
+
+@pytest.fixture(scope="module")
+def design(robot):
+    return build_design(robot, str(BUILDABLE))
+
+
+def _pose(solid: mf.Manifold, rot: np.ndarray) -> mf.Manifold:
+    return solid.transform(np.column_stack([rot, np.zeros(3)]))
+
+
+def test_every_part_is_one_watertight_body_with_its_genus(design):
+    m = len(design.robot.tendons)
+    assert design.joint.solid.genus() == 1  # a ring; the keyholes open onto its edges
+    assert len(design.joint.solid.decompose()) == 1
+    for part in [design.base, *design.links]:
+        assert part.solid.status() == mf.Error.NoError
+        assert len(part.solid.decompose()) == 1
+        # a tube ring plus one through-hole per tendon channel
+        assert part.solid.genus() == 1 + m, part.name
+        from ujtool.design.export import to_trimesh
+        assert to_trimesh(part.solid).is_watertight
+
+
+def test_volumes_match_closed_forms(design):
+    assert design.joint.volume_mm3 == pytest.approx(module_volume_estimate(design.geometry),
+                                                    rel=0.02)
+    r = design.robot.manufacturing.tendon_channel_diameter / 2
+    for spec, part in zip(design.specs, [design.base] + [design.links[i] for i in
+                                                          design.link_of], strict=True):
+        assert part.volume_mm3 == pytest.approx(link_volume_estimate(spec, design.geometry, r),
+                                                rel=0.02), spec.name
+
+
+@pytest.mark.parametrize("axis", ["x", "y"])
+def test_bend_limit_is_a_mechanical_stop(design, axis):
+    lam = math.radians(design.robot.joint.bend_limit)
+    module = design.joint.solid
+    if axis == "x":  # module turns about x against the proximal link (the base here)
+        fixed, moving, turn = design.base.solid, module, rot_x
+    else:  # distal link turns about the module's y
+        fixed, moving, turn = module, design.links[design.link_of[0]].solid, rot_y
+    for sign in (1, -1):
+        below = (fixed ^ _pose(moving, turn(sign * (lam - math.radians(0.5))))).volume()
+        past = (fixed ^ _pose(moving, turn(sign * (lam + math.radians(1.0))))).volume()
+        assert below == 0.0
+        assert past > 1e-3
+    assert math.degrees(design.findings.bend_limit) == pytest.approx(
+        design.robot.joint.bend_limit, abs=0.05)
+
+
+def test_dxf_reloads_and_wraps_onto_the_solids_cut_edges(design, tmp_path):
+    from ujtool.design.export import export_dxf, to_trimesh
+
+    g = design.geometry
+    export_dxf(g, tmp_path / "joint.dxf")
+    doc = ezdxf.readfile(tmp_path / "joint.dxf")
+    assert doc.units == ezdxf.units.MM
+    outlines = [e for e in doc.modelspace() if e.dxftype() == "LWPOLYLINE"]
+    assert outlines and all(e.closed and e.dxf.layer == "CUT" for e in outlines)
+    def wrap(pts: np.ndarray) -> np.ndarray:
+        theta = pts[:, 0] / g.r_outer + SEAM
+        return np.column_stack([g.r_outer * np.cos(theta), g.r_outer * np.sin(theta),
+                                pts[:, 1]])
+
+    circumference = 2 * math.pi * g.r_outer
+    vertices, dense = [], []
+    for e in outlines:
+        loop = np.array(e.get_points("xy"))
+        vertices.append(loop)
+        for a, b in zip(loop, np.roll(loop, -1, axis=0), strict=True):
+            if abs(a[0] - b[0]) < 1e-9 and min(abs(a[0]), abs(a[0] - circumference)) < 1e-6:
+                continue  # a seam edge: joined by the rotary axis, not cut
+            dense.append(a + (b - a) * np.linspace(0, 1, 50)[:, None])
+    wrapped, wrapped_dense = wrap(np.vstack(vertices)), wrap(np.vstack(dense))
+    mesh = to_trimesh(design.joint.solid)
+    v = mesh.vertices
+    on_outer = np.abs(np.hypot(v[:, 0], v[:, 1]) - g.r_outer) < 1e-3
+    # the solid's cut edges: where a face of the outer surface (radial normal) meets a cut
+    # face (normal across the radius)
+    centre = mesh.triangles_center
+    radial = centre[:, :2] / np.linalg.norm(centre[:, :2], axis=1, keepdims=True)
+    along = np.abs(np.sum(mesh.face_normals[:, :2] * radial, axis=1))
+    pair = along[mesh.face_adjacency]
+    sizable = (mesh.area_faces > 1e-4)[mesh.face_adjacency].all(axis=1)  # no slivers
+    is_cut = (pair.max(axis=1) > 0.99) & (pair.min(axis=1) < 0.2) & sizable
+    edges = mesh.face_adjacency_edges[is_cut]
+    edges = edges[on_outer[edges].all(axis=1)]
+    edge_pts = v[np.unique(edges)]
+    # the solid is wrapped in two halves joined at SEAM + pi; their union leaves sub-micron
+    # steps there and at the seam which this face-normal test would count as cuts
+    az = np.mod(np.arctan2(edge_pts[:, 1], edge_pts[:, 0]) - SEAM + math.pi / 2,
+                math.pi) - math.pi / 2  # from the nearer of SEAM and SEAM + pi
+    edge_pts = edge_pts[np.abs(az) > math.radians(0.5)]
+    az = np.mod(np.arctan2(wrapped[:, 1], wrapped[:, 0]) - SEAM + math.pi / 2,
+                math.pi) - math.pi / 2
+    wrapped = wrapped[np.abs(az) > math.radians(1.5)]
+    from scipy.spatial import cKDTree
+
+    d_pattern, _ = cKDTree(edge_pts).query(wrapped)
+    d_solid, _ = cKDTree(wrapped_dense).query(edge_pts)
+    assert d_pattern.max() < 0.02  # every pattern vertex is on a cut edge of the solid
+    far = edge_pts[d_solid > 0.02]
+    assert d_solid.max() < 0.02, (np.degrees(np.arctan2(far[:, 1], far[:, 0]))[:5], far[:5, 2])
+
+
+def _hole_centre(solid: mf.Manifold, z: float, guess: np.ndarray) -> np.ndarray:
+    loops = [p for p in solid.slice(z).to_polygons() if len(p) <= 64]
+    best = min(loops, key=lambda p: np.linalg.norm(p.mean(axis=0) - guess[:2]))
+    return np.array([*best.mean(axis=0), z])
+
+
+@pytest.mark.parametrize("which", ["p0", "h1"])  # parallel and helical
+def test_channels_pass_through_their_way_points(design, which):
+    robot = design.robot
+    i = robot.tendon_names.index(which)
+    wp = tendon_way_points(robot)
+    for k, spec in enumerate(design.specs[1:]):
+        solid = design.links[design.link_of[k]].solid
+        p, q = wp[i, 2 * k + 1], wp[i, 2 * k + 2]
+        z0, z1 = spec.body[0] + 0.3, spec.body[1] - 0.3
+        a = _hole_centre(solid, z0, p + (q - p) * (z0 - p[2]) / (q[2] - p[2]))
+        b = _hole_centre(solid, z1, p + (q - p) * (z1 - p[2]) / (q[2] - p[2]))
+        axis = (b - a) / np.linalg.norm(b - a)
+        for w in (p, q):
+            off = (w - a) - ((w - a) @ axis) * axis
+            assert np.linalg.norm(off) < 0.05, (which, k)
+
+
+def test_assembly_posed_by_the_estimate_stays_apart(robot, design):
+    shape = ujtool.estimate(robot, {"p0": 2.0})
+    q = np.radians(shape.joint_angles_deg)
+    assembly = pose_assembly(design, q)
+    n = robot.n_joints
+    assert len(assembly.decompose()) == 2 * n + 1
+    assert assembly.volume() == pytest.approx(
+        design.base.volume_mm3 + n * design.joint.volume_mm3
+        + sum(design.links[i].volume_mm3 for i in design.link_of), rel=1e-6)

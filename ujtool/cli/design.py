@@ -1,0 +1,53 @@
+"""``ujtool design``: hardware from the robot description (``parts``; more to come)."""
+# ruff: noqa: B008  (typer declares options as call defaults)
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from ..api import estimate, load
+from ..errors import InputError
+from ._app import app, err, handles_errors, out
+from .estimate import parse_displacements
+
+design_app = typer.Typer(no_args_is_help=True,
+                         help="Design hardware from the robot description: joint modules, "
+                              "links, cut patterns.")
+app.add_typer(design_app, name="design")
+
+
+def parts(
+    robot: Path = typer.Argument(..., help="Robot description (YAML)."),
+    out_dir: Path = typer.Option(..., "--out", help="Folder to write the parts into."),
+    pose_from: Path | None = typer.Option(None, "--pose-from", help="Description whose "
+                                          "estimate poses assembly.stl (default: ROBOT)."),
+    tendon: list[str] = typer.Option([], "--tendon", "-t", metavar="NAME=MM",
+                                     help="Pose the assembly at these tendon displacements."),
+) -> None:
+    """Write joint.stl/.3mf/.dxf/.svg, link_NN.stl, base.stl, assembly.stl/.png and
+    design.json."""
+    from ..design.report import write_parts
+
+    desc = load(robot)
+    q = None
+    if pose_from is not None and not tendon:
+        raise InputError("--pose-from needs at least one --tendon NAME=MM")
+    if tendon:
+        pose_desc = load(pose_from) if pose_from is not None else desc
+        if pose_desc.n_joints != desc.n_joints:
+            raise InputError(f"--pose-from {pose_from}: {pose_desc.n_joints} joints, but "
+                             f"{robot} has {desc.n_joints}")
+        q = np.radians(estimate(pose_desc, parse_displacements(tendon)).joint_angles_deg)
+    with err.status("building parts", spinner="dots"):
+        written = write_parts(desc, out_dir, source=str(robot), joint_angles=q)
+    for path, what in written:
+        out.print(f"{path}  {what}")
+    if q is not None:
+        out.print(f"assembly posed at max |angle| {math.degrees(np.abs(q).max()):.2f} deg")
+
+
+design_app.command("parts")(handles_errors(parts))

@@ -1,0 +1,160 @@
+"""Manufacturability checks of `design parts`: one-line DescriptionErrors naming the key.
+
+Each check measures the geometry (not a rule of thumb) and says what would be valid.
+``check_design`` also marks channels that run centred through a pivot neck (a hollow
+pivot: the channel is continued through the neck and lobe) and returns what it found.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..description import Robot
+from ..errors import DescriptionError
+from .joint import JointGeometry
+from .links import LinkSpec
+
+
+@dataclass
+class Findings:
+    """What the checks measured (mm, rad)."""
+
+    min_web: float
+    min_wall: float
+    bend_limit: float
+    narrowest_slot: float
+
+
+def _max_realizable(robot: Robot, geom: JointGeometry, body_min: float) -> float:
+    lo, hi = 0.0, 89.0
+    shortest = float(robot.link_lengths.min())
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        g = JointGeometry(**{**geom.__dict__, "bend_limit": math.radians(mid)})
+        ok = shortest - 2 * g.face >= body_min and _slot_fits(g)
+        lo, hi = (mid, hi) if ok else (lo, mid)
+    return lo
+
+
+def _slot_fits(g: JointGeometry) -> bool:
+    # the x-axis neck slot must stay inside its quarter where it leaves the module's edge
+    depth = -float(g.bottom_edge(np.array(math.pi / 4)))
+    return bool(g.slot_half_width(np.array(depth)) <= g.r_inner * math.sin(math.pi / 4)
+                and g.socket_radius < g.r_inner * math.sin(math.pi / 8))
+
+
+def check_design(robot: Robot, geom: JointGeometry, specs: list[LinkSpec],
+                 source: str) -> Findings:
+    """Raise DescriptionError for the first violated constraint; extend hollow-pivot channels."""
+    man = robot.manufacturing
+
+    def fail(key: str, msg: str) -> None:
+        raise DescriptionError(source, key, msg)
+
+    n = robot.n_joints
+    body_min = 2 * man.min_wall
+    shortest = float(robot.link_lengths[:-1].min()) if n > 1 else math.inf
+    if shortest - 2 * geom.face < body_min or not _slot_fits(geom):
+        best = _max_realizable(robot, geom, body_min)
+        fail("joint.bend_limit", f"{robot.joint.bend_limit:g} deg cannot be realized by this "
+             f"tube: the relief needs link faces {geom.face:.2f} mm from each joint centre "
+             f"(links of {shortest:g} mm) and neck slots within a quarter turn; at most "
+             f"{best:.1f} deg with these manufacturing settings")
+    if geom.narrowest_slot() < man.kerf:
+        fail("manufacturing.neck_width", f"the neck slot ({geom.narrowest_slot():.3f} mm) is "
+             f"narrower than the kerf ({man.kerf:g} mm); widen the neck")
+    web = geom.webs()
+    if web < man.min_web - 1e-6:
+        key = ("manufacturing.socket_web" if man.socket_web < man.min_web
+               else "manufacturing.min_web")
+        fail(key, f"the joint module's narrowest web is {web:.3f} mm, below min_web "
+             f"{man.min_web:g} mm; raise manufacturing.socket_web or lower joint.bend_limit")
+    r = man.tendon_channel_diameter / 2
+    wall = math.inf
+    for spec in specs:
+        wall = min(wall, _check_link(robot, geom, spec, r, man.min_wall, source))
+    return Findings(min_web=web, min_wall=wall, bend_limit=geom.realized_bend_limit(),
+                    narrowest_slot=geom.narrowest_slot())
+
+
+def _tkey(robot: Robot, i: int) -> str:
+    return f"tendons[{i}]"
+
+
+def _check_link(robot: Robot, geom: JointGeometry, spec: LinkSpec, r: float,
+                min_wall: float, source: str) -> float:
+    names = robot.tendon_names
+    z0, z1 = spec.body
+    zs = np.linspace(z0, z1, 61)
+    wall = math.inf
+    pts = {}
+    for c in spec.channels:
+        p = c.at_z(zs)
+        rho = np.hypot(p[:, 0], p[:, 1])
+        inner, outer = float(rho.min() - r - geom.r_inner), float(geom.r_outer - rho.max() - r)
+        if min(inner, outer) < min_wall - 1e-9:
+            side = "inner" if inner < outer else "outer"
+            raise DescriptionError(source, _tkey(robot, c.tendon),
+                                   f"the channel of tendon {names[c.tendon]} in {spec.name} "
+                                   f"leaves {min(inner, outer):.3f} mm to the tube's {side} "
+                                   f"wall, below manufacturing.min_wall {min_wall:g} mm; keep "
+                                   f"the channel within {geom.r_inner + r + min_wall:g}..."
+                                   f"{geom.r_outer - r - min_wall:g} mm of the axis")
+        wall = min(wall, inner, outer)
+        pts[c.tendon] = p
+    ids = list(pts)
+    for a in range(len(ids)):
+        for b in range(a + 1, len(ids)):
+            gap = float(_segment_distance(pts[ids[a]], pts[ids[b]])) - 2 * r
+            if gap < min_wall - 1e-9:
+                what = "intersects" if gap < 0 else f"comes within {gap:.3f} mm of"
+                raise DescriptionError(source, _tkey(robot, ids[b]),
+                                       f"the channel of tendon {names[ids[b]]} {what} the "
+                                       f"channel of {names[ids[a]]} in {spec.name} (need "
+                                       f"manufacturing.min_wall {min_wall:g} mm between them)")
+            wall = min(wall, gap)
+    for azimuth, pivot_z in spec.prongs:
+        face = z0 if pivot_z < z0 else z1
+        lo, hi = sorted((pivot_z, face))
+        top = pivot_z - geom.lobe_radius if pivot_z < face else pivot_z + geom.lobe_radius
+        for c in spec.channels:
+            p = c.at_z(np.linspace(lo - geom.lobe_radius, hi, 41))
+            cs, sn = math.cos(azimuth), math.sin(azimuth)
+            x, y = p[:, 0] * cs + p[:, 1] * sn, -p[:, 0] * sn + p[:, 1] * cs
+            reach = np.abs(y) - r
+            if not ((x > 0) & (reach < geom.neck_half_width)).any():
+                continue
+            spare = geom.neck_half_width - float(np.abs(y).max()) - r
+            if spare < min_wall - 1e-9:
+                raise DescriptionError(source, _tkey(robot, c.tendon),
+                                       f"the channel of tendon {names[c.tendon]} in "
+                                       f"{spec.name} cuts the pivot neck at azimuth "
+                                       f"{math.degrees(azimuth):g} deg ({spare:.3f} mm wall "
+                                       f"left, need {min_wall:g}); move it at least "
+                                       f"{geom.neck_half_width + r + min_wall:.2f} mm off the "
+                                       "pivot or onto its centre")
+            wall = min(wall, spare)
+            # a hollow pivot: the channel continues through the neck and out of the lobe
+            if pivot_z < face:
+                c.z0 = min(c.z0, top - 0.5)
+            else:
+                c.z1 = max(c.z1, top + 0.5)
+    return wall
+
+
+def _segment_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest distance between two sampled lines (N, 3), refined on the closest pair."""
+    d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+    i, j = np.unravel_index(np.argmin(d), d.shape)
+    u, v = a[-1] - a[0], b[-1] - b[0]
+    w0 = a[0] - b[0]
+    aa, bb, cc, dd, ee = u @ u, u @ v, v @ v, u @ w0, v @ w0
+    den = aa * cc - bb * bb
+    if den < 1e-12:
+        return float(d[i, j])
+    s = np.clip((bb * ee - cc * dd) / den, 0, 1)
+    t = np.clip((aa * ee - bb * dd) / den, 0, 1)
+    return float(min(d[i, j], np.linalg.norm(a[0] + s * u - b[0] - t * v)))

@@ -1,0 +1,67 @@
+"""Write every file of `design parts` into a folder; nothing is written if a check fails."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..description import Robot
+from .export import export_3mf, export_dxf, export_json, export_stl, export_svg, to_trimesh
+from .parts import Design, build_design, pose_assembly
+
+
+def summary(design: Design) -> dict:
+    """design.json: part list with counts, volumes and masses, and what the checks found."""
+    geom, f = design.geometry, design.findings
+    parts = [design.joint, design.base, *design.links]
+    return {
+        "robot": design.robot.name,
+        "parts": [{"name": p.name, "file": f"{p.name}.stl", "count": p.count,
+                   "links": p.members or None, "volume_mm3": round(p.volume_mm3, 3),
+                   "density_g_cm3": p.density, "mass_g": round(p.mass_g, 4)} for p in parts],
+        "total_mass_g": round(sum(p.mass_g * p.count for p in parts), 3),
+        "bend_limit_deg": {"described": design.robot.joint.bend_limit,
+                           "realized": round(math.degrees(f.bend_limit), 4)},
+        "min_web_mm": round(f.min_web, 4),
+        "min_wall_mm": round(f.min_wall, 4),
+        "narrowest_slot_mm": round(f.narrowest_slot, 4),
+        "joint": {"axis_offset_mm": 0.0, "link_face_mm": round(geom.face, 4),
+                  "half_gap_mm": design.robot.joint.half_gap,
+                  "pivot_radius_mm": geom.lobe_radius, "socket_radius_mm": geom.socket_radius,
+                  "module_height_mm": round(2 * geom.z_far - 0.5, 4)},
+    }
+
+
+def write_parts(robot: Robot, out_dir: Path, source: str = "<description>",
+                joint_angles: np.ndarray | None = None) -> list[tuple[Path, str]]:
+    """Build, then write; returns (path, description) of every file written."""
+    design = build_design(robot, source)  # raises before anything is written
+    assembly = pose_assembly(design, joint_angles)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[tuple[Path, str]] = []
+
+    def note(name: str, what: str) -> Path:
+        path = out_dir / name
+        written.append((path, what))
+        return path
+
+    g = design.geometry
+    export_stl(design.joint.solid, note("joint.stl", f"joint module x{design.joint.count}"))
+    export_3mf(design.joint.solid, note("joint.3mf", "joint module (3MF, mm)"), "joint")
+    export_dxf(g, note("joint.dxf", "unrolled cut pattern, mm, layer CUT"))
+    export_svg(g, note("joint.svg", "unrolled cut pattern drawing"))
+    export_stl(design.base.solid, note("base.stl", "base adapter (joint 1's x-axis lobes)"))
+    for p in design.links:
+        export_stl(p.solid, note(f"{p.name}.stl", f"link x{p.count} (links "
+                                 f"{', '.join(map(str, p.members))})"))
+    export_stl(assembly, note("assembly.stl", "whole robot, posed"))
+    from ..plots import plot_assembly
+
+    mesh = to_trimesh(assembly)
+    plot_assembly(note("assembly.png", "rendered assembly"), mesh.vertices, mesh.faces,
+                  title=f"{robot.name}: {len(design.links)} distinct links, "
+                        f"{robot.n_joints} joints")
+    export_json(summary(design), note("design.json", "part list, masses, checks"))
+    return written
