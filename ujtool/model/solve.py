@@ -421,14 +421,14 @@ def _closest_feasible(chain: Chain, commanded: Array, gamma: ArrayLike | None,
     lo, hi, best = 0.0, 1.0, None
     pulls = np.maximum(commanded, 0.0)
     base = np.minimum(commanded, 0.0)
-    for _ in range(30):
+    for _ in range(40):
         mid = 0.5 * (lo + hi)
         eq = fn(chain, base + mid * pulls, gamma, max_iter=25, previous=best)  # type: ignore
         if eq.feasible and eq.converged:
             lo, best = mid, eq
         else:
             hi = mid
-        if hi - lo < 1e-5:
+        if hi - lo < 1e-9:
             break
     if best is None:  # nothing of the pull is reachable: the robot stays as without it
         best = fn(chain, base, gamma)  # type: ignore[operator]
