@@ -130,6 +130,9 @@ class Manufacturing(_Strict):
     socket_web: Annotated[Num, Field(gt=0)] = 1.0
     neck_width: Annotated[Num, Field(gt=0)] = 1.8
     stop_margin: Annotated[Num, Field(ge=0, le=10)] = 2.0
+    # Bore of the printed links (mm; default: the tube's inner diameter). Smaller than the
+    # tube's, it gives tendons in the joint module's open centre a printed channel wall.
+    link_inner_diameter: Annotated[Num, Field(gt=0)] | None = None
 
 
 class Servo(_Strict):
@@ -424,3 +427,68 @@ def _plain(obj: Any) -> Any:
     if isinstance(obj, float) and obj.is_integer():
         return float(obj)
     return obj
+
+
+# -- writing values back into a description file, keeping its comments and layout -------------
+
+def _yaml_flow(value: Any) -> str:
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_yaml_flow(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_yaml_flow(v) for v in value) + "]"
+    if isinstance(value, float):
+        return f"{value:.6g}" if abs(value) >= 1e-4 or value == 0 else f"{value:.6e}"
+    return yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+
+
+def update_description_text(text: str, updates: dict[str, Any], source: str = "<text>") -> str:
+    """The description text with dotted keys set (``{"model.friction": 0.12}``).
+
+    Existing values are replaced where they stand; missing keys are added to their parent
+    mapping (or as a new top-level block). Everything else, comments included, is kept byte
+    for byte. The result is validated.
+    """
+    for key, value in updates.items():
+        text = _set_key(text, key.split("."), value)
+    parse_description(yaml.safe_load(text), source=source)
+    return text
+
+
+def _node_child(node: Any, key: str) -> Any:
+    if isinstance(node, yaml.MappingNode):
+        for k, v in node.value:
+            if k.value == key:
+                return v
+    return None
+
+
+def _set_key(text: str, path: list[str], value: Any) -> str:
+    root = yaml.compose(text)
+    parent, node = None, root
+    depth = 0
+    for depth, part in enumerate(path):  # noqa: B007
+        parent, node = node, _node_child(node, part)
+        if node is None:
+            break
+    if node is not None:  # replace the value where it stands
+        start, end = node.start_mark.index, node.end_mark.index
+        return text[:start] + _yaml_flow(value) + text[end:]
+    rest = path[depth:]
+    nested: Any = value
+    for part in reversed(rest[1:]):
+        nested = {part: nested}
+    if parent is root and depth == 0 or not isinstance(parent, yaml.MappingNode) \
+            or not parent.value:
+        if depth != 0:
+            raise DescriptionError("description", ".".join(path[:depth]),
+                                   "cannot add a key to an empty or non-mapping value")
+        block = yaml.safe_dump({rest[0]: nested}, sort_keys=False, default_flow_style=None)
+        return text.rstrip("\n") + "\n" + block
+    if parent.flow_style:
+        end = parent.end_mark.index - 1
+        return text[:end].rstrip() + f", {rest[0]}: {_yaml_flow(nested)}" + text[end:]
+    first_key, last_value = parent.value[0][0], parent.value[-1][1]
+    eol = text.find("\n", last_value.end_mark.index)
+    eol = len(text) if eol < 0 else eol
+    line = " " * first_key.start_mark.column + f"{rest[0]}: {_yaml_flow(nested)}"
+    return text[:eol] + "\n" + line + text[eol:]

@@ -131,3 +131,89 @@ def plot_assembly(path: str | Path, vertices: np.ndarray, faces: np.ndarray, *,
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_calibration(folder: str | Path, report: object) -> list[Path]:
+    """The calibration report's pictures: measured vs model shapes for a few test samples,
+    tip error per sample (before / after / frictionless), error along the arc length."""
+    import numpy as np
+
+    from .model.kinematics import euler_xyz
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    cal = report.calibrator  # type: ignore[attr-defined]
+    params, split = report.params, report.split  # type: ignore[attr-defined]
+    out = []
+    # 1. shapes
+    test = split.test
+    pick = test[np.linspace(0, len(test) - 1, min(4, len(test))).astype(int)]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 5.5))
+    rot = euler_xyz(np.radians(params[5:8]))
+    chain = cal._chain(params)
+    for j, k in enumerate(pick):
+        colour = TENDON_COLOURS[j % len(TENDON_COLOURS)]
+        eq = cal._estimate(chain, int(k), None)
+        model = eq.backbone
+        sample = int(cal.dataset.samples[k])
+        if cal.dataset.fbg is not None:
+            s, pts = cal.dataset.fbg[sample]
+            meas = pts @ rot.T + params[2:5]
+        else:
+            meas = (rot @ cal.dataset.tip[sample] + params[2:5])[None, :]
+        for ax, (a, b, la, lb) in zip(axes, [(0, 2, "x", "z"), (1, 2, "y", "z")], strict=True):
+            ax.plot(model[:, a], model[:, b], "-o", color=colour, ms=3, lw=1.8,
+                    label=f"model, sample {sample}")
+            ax.plot(meas[:, a], meas[:, b], ".", color=colour, ms=3, alpha=0.6,
+                    label=f"measured, sample {sample}")
+            ax.set_xlabel(f"{la} (mm)")
+            ax.set_ylabel(f"{lb} (mm)")
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="best")
+    fig.suptitle("held-out shapes: measured (dots) vs calibrated model (lines), base frame")
+    fig.tight_layout()
+    out.append(folder / "shapes.png")
+    fig.savefig(out[-1], dpi=110)
+    plt.close(fig)
+    # 2. tip error per sample
+    fig, ax = plt.subplots(figsize=(10, 4))
+    for name, scores, style in [("before", report.before, "0.6"),  # type: ignore[attr-defined]
+                                ("frictionless baseline", report.baseline, "tab:orange"),  # type: ignore[attr-defined]
+                                ("calibrated", report.after, "tab:blue")]:  # type: ignore[attr-defined]
+        if not scores:
+            continue
+        xs = np.concatenate([scores["train"].samples, scores["test"].samples])
+        ys = np.concatenate([scores["train"].tip_mm, scores["test"].tip_mm])
+        order = np.argsort(xs)
+        ax.plot(xs[order], ys[order], ".-", color=style, lw=1, ms=4, label=name)
+    samples = cal.dataset.samples
+    for i in split.test_blocks:
+        b = split.blocks[i]
+        ax.axvspan(samples[b[0]] - 0.5, samples[b[-1]] + 0.5, color="tab:green", alpha=0.12)
+    ax.set_xlabel("sample (shaded: held-out test blocks)")
+    ax.set_ylabel("tip error (mm)")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out.append(folder / "tip_error.png")
+    fig.savefig(out[-1], dpi=110)
+    plt.close(fig)
+    # 3. error along the arc
+    if cal.dataset.fbg is not None:
+        fig, ax = plt.subplots(figsize=(7, 4))
+        for name, scores, style in [("calibrated", report.after, "tab:blue"),  # type: ignore[attr-defined]
+                                    ("frictionless baseline", report.baseline, "tab:orange")]:  # type: ignore[attr-defined]
+            if scores:
+                sc = scores["test"]
+                ax.plot(sc.arc_mm, sc.arc_error_mm, "o-", color=style, label=name)
+        ax.set_xlabel("arc length along the backbone (mm)")
+        ax.set_ylabel("mean |model - measured| (mm), test samples")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        out.append(folder / "arc_error.png")
+        fig.savefig(out[-1], dpi=110)
+        plt.close(fig)
+    return out

@@ -275,6 +275,33 @@ def _predict(previous: Equilibrium, commanded: Array, n2: int) -> tuple[Array, A
     return np.clip(q + dx[:n2], -lim, lim), np.maximum(t + dx[n2:], 0.0)
 
 
+def sensitivities(eq: Equilibrium) -> tuple[Array, Array]:
+    """d(joint angles)/d(friction) and d(joint angles)/d(stretch) at a ``fast`` estimate,
+    (2n,) each, by the implicit function theorem on the Newton system: J dx = -dF/dtheta."""
+    chain, q, t = eq.chain, eq.joint_angles, eq.tension_scale
+    m, n2 = chain.n_tendons, 2 * chain.n_joints
+    sigma, _, t_max = chain._scales
+    st = chain.state(q, eq.gamma, jacobian=True)
+    comp, lim, c = chain._compliance, chain.bend_limit, chain.stretch
+    torque = comp * (t @ st.torque)
+    free = np.abs(torque) < lim
+    gap = st.displacement - eq.commanded + c * t
+    taut = (gap <= sigma * t) & (gap >= sigma * (t - t_max)) & (t > 0)
+    J = np.zeros((n2 + m, n2 + m))
+    fc = (free * comp)[:, None]
+    J[:n2, :n2] = np.eye(n2) - fc * st.torque_jacobian(t)
+    J[:n2, n2:] = -fc * st.torque.T
+    J[n2:, :n2] = taut[:, None] * st.grad
+    J[n2 + np.arange(m), n2 + np.arange(m)] = np.where(taut, c, sigma)
+    assert st.wrap is not None
+    dtorque_dmu = (-eq.gamma[:, None] * st.wrap).repeat(2, axis=1) * st.torque  # (m, 2n)
+    rhs = np.zeros((n2 + m, 2))
+    rhs[:n2, 0] = free * comp * (t @ dtorque_dmu)
+    rhs[n2:, 1] = -(taut * t)
+    dx = np.linalg.lstsq(J, rhs, rcond=None)[0]
+    return dx[:n2, 0], dx[:n2, 1]
+
+
 def _result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
             gamma: Array, converged: bool, solver: str, it: int, residual: float) -> Equilibrium:
     _, _, t_max = chain._scales

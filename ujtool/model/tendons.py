@@ -109,6 +109,7 @@ class TendonState:
     grad: Array
     crossing_tension: Array
     torque: Array
+    wrap: Array | None = None       # (m, n) wrap angle gathered before crossing k (rad)
     hess_t: Array | None = None     # (m, n, 2, 2) -T_k * Hessian of the crossing length
     dlog_phi: Array | None = None   # (m, 2n) coef * d(phi_j)/dq_j
     dlog_psi: Array | None = None   # (m, 2n) coef * d(psi_j)/dq_j
@@ -193,10 +194,10 @@ def tendon_state(ts: TendonSet, q: Array, mu: float, gamma: Array,
     S2 = np.sqrt(X2x * X2x + X2y * X2y + X2z * X2z)
     psi = np.arctan2(S2, C2) * ts.psi_mask
     coef = -np.asarray(gamma, dtype=float)[:, None] * mu
-    log_t = coef * (np.cumsum(phi, axis=1) - phi + np.cumsum(psi, axis=1))
-    tension = np.exp(log_t) * cross
+    wrap = np.cumsum(phi, axis=1) - phi + np.cumsum(psi, axis=1)
+    tension = np.exp(coef * wrap) * cross
     torque = tension.repeat(2, axis=1) * grad
-    state = TendonState(displacement, grad, tension, torque)
+    state = TendonState(displacement, grad, tension, torque, wrap * cross)
 
     def derive() -> None:
         _derivatives(state, locals_)

@@ -1,0 +1,433 @@
+"""Calibration of friction, tendon stretch and sensor registration on logged shapes.
+
+Residuals compare the model backbone with the measured FBG points by arc length along the
+whole fibre (or the tracked tip, for tip-only data), in the robot base frame. The fit is
+scipy's ``least_squares`` with an analytic Jacobian: the model's implicit sensitivities
+d(q)/d(friction, stretch), the backbone's forward-kinematics Jacobian, and closed forms for
+the registration. Shapes are warm-started from the previous evaluation of each sample.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+from .api import motion_direction
+from .data import Dataset
+from .description import Robot
+from .errors import InputError
+from .model import Chain, Equilibrium, solve_fast
+from .model.kinematics import arc_lengths, euler_xyz, link_frames, rot_x, rot_y, rot_z
+from .model.solve import sensitivities
+
+Array = NDArray[np.float64]
+NAMES = ("model.friction", "model.stretch", "sensor.position.x", "sensor.position.y",
+         "sensor.position.z", "sensor.rotation.x", "sensor.rotation.y", "sensor.rotation.z",
+         "sensor.arc_offset")
+LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
+END_MARGIN_MM = 2.0  # FBG points this close to the backbone's ends are not compared
+
+
+class CalibrationWarning(UserWarning):
+    """The data cannot support part of the fit (for example friction vs stretch)."""
+
+
+@dataclass
+class Split:
+    """Contiguous blocks of samples; ``test_blocks`` are held out for the verdict."""
+
+    blocks: list[NDArray[np.int64]]
+    test_blocks: list[int]
+
+    @property
+    def train(self) -> NDArray[np.int64]:
+        return np.concatenate([b for i, b in enumerate(self.blocks) if i not in self.test_blocks])
+
+    @property
+    def test(self) -> NDArray[np.int64]:
+        return np.concatenate([self.blocks[i] for i in self.test_blocks])
+
+    def describe(self, samples: NDArray[np.int64]) -> str:
+        parts = [f"{samples[self.blocks[i][0]]}-{samples[self.blocks[i][-1]]}"
+                 for i in self.test_blocks]
+        return (f"{len(self.blocks)} contiguous blocks; test blocks "
+                f"{', '.join(str(i + 1) for i in self.test_blocks)} (samples {', '.join(parts)})")
+
+
+def block_split(count: int, test_fraction: float, seed: int = 0, blocks: int = 0) -> Split:
+    """Split sample indices 0..count-1 into contiguous blocks, some held out (reproducible)."""
+    if not 0.0 < test_fraction < 1.0:
+        raise InputError(f"--test-fraction must be between 0 and 1, got {test_fraction:g}")
+    nb = blocks or int(np.clip(count // 8, 4, 10))
+    if count < 2 * nb:
+        nb = max(2, count // 2)
+    edges = np.linspace(0, count, nb + 1).round().astype(int)
+    chunks = [np.arange(edges[i], edges[i + 1]) for i in range(nb)]
+    k = int(np.clip(round(test_fraction * nb), 1, nb - 1))
+    rng = np.random.default_rng(seed)
+    return Split(chunks, sorted(rng.choice(nb, size=k, replace=False).tolist()))
+
+
+@dataclass
+class Scores:
+    """Errors on a set of samples: tip (mm) per sample, RMS along the fibre, error by arc."""
+
+    samples: NDArray[np.int64]
+    tip_mm: Array
+    shape_rms_mm: float
+    arc_mm: Array = field(default_factory=lambda: np.zeros(0))
+    arc_error_mm: Array = field(default_factory=lambda: np.zeros(0))
+
+    def summary(self, length: float) -> dict[str, object]:
+        return {"tip_error_mm": {"mean": float(self.tip_mm.mean()), "std": float(self.tip_mm.std()),
+                                 "max": float(self.tip_mm.max())},
+                "tip_error_pct": {"mean": float(100 * self.tip_mm.mean() / length),
+                                  "std": float(100 * self.tip_mm.std() / length)},
+                "shape_rms_mm": self.shape_rms_mm, "samples": int(len(self.samples))}
+
+
+class Calibrator:
+    """Fits model.friction, model.stretch and the sensor registration on a dataset.
+
+    Settings are keyword-only and stored as given; ``fit`` returns self and sets
+    ``params_`` (9 values, NAMES order), ``std_`` (1-sigma from the Jacobian), ``free_``
+    (which were fitted), ``result_`` (scipy's answer).
+    """
+
+    def __init__(self, robot: Robot, dataset: Dataset, *, fit_friction: bool = True,
+                 loss: str = "soft_l1", f_scale: float = 1.0,
+                 progress: Callable[[int, float], None] | None = None) -> None:
+        if loss not in LOSSES:
+            raise InputError(f"--loss must be one of {', '.join(LOSSES)}, got {loss!r}")
+        self.robot, self.dataset = robot, dataset
+        self.fit_friction, self.loss, self.f_scale, self.progress = (
+            fit_friction, loss, f_scale, progress)
+        self.chain: Chain = robot.to_model()
+        self.length = float(self.chain.link_lengths.sum())
+        self.tip_only = dataset.fbg is None
+        act = dataset.actuation
+        self.commanded = act.displacement
+        self.gamma = motion_direction(act.displacement)
+        self._cache: dict[int, Equilibrium] = {}
+        s = robot.sensor
+        self.initial = np.array([robot.model.friction, robot.model.stretch, *s.position,
+                                 *s.rotation, s.arc_offset], dtype=float)
+
+    # -- the model of one sample ----------------------------------------------------------
+    def _chain(self, theta: Array) -> Chain:
+        return self.chain.replace(friction=float(max(theta[0], 0.0)),
+                                  stretch=float(max(theta[1], 0.0)))
+
+    def _estimate(self, chain: Chain, k: int, previous: Equilibrium | None) -> Equilibrium:
+        warm = self._cache.get(k, previous)
+        kw = {} if warm is None else {"q0": warm.joint_angles, "t0": warm.tension_scale}
+        eq = solve_fast(chain, self.commanded[k], self.gamma[k], **kw)
+        if not eq.converged and kw:
+            eq = solve_fast(chain, self.commanded[k], self.gamma[k])
+        self._cache[k] = eq
+        return eq
+
+    def _points(self, k: int, arc_offset: float) -> tuple[Array, Array]:
+        """Measured points of sample k kept for residuals, and their fibre arc lengths."""
+        assert self.dataset.fbg is not None
+        s, pts = self.dataset.fbg[int(self.dataset.samples[k])]
+        arc = s + arc_offset
+        keep = (arc >= END_MARGIN_MM) & (arc <= self.length - END_MARGIN_MM)
+        return s[keep], pts[keep]
+
+    def _masks(self, idx: Array, arc_offset: float) -> dict[int, tuple[Array, Array]]:
+        return {int(k): self._points(int(k), arc_offset) for k in idx} if not self.tip_only else {}
+
+    def residuals(self, theta: Array, idx: Array, masks: dict[int, tuple[Array, Array]],
+                  jacobian: bool = False) -> tuple[Array, Array | None]:
+        """Stacked residuals (mm) of samples idx, base frame; and their Jacobian."""
+        chain = self._chain(theta)
+        rot = euler_xyz(np.radians(theta[5:8]))
+        pos, arc_off = theta[2:5], theta[8]
+        lengths = chain.link_lengths
+        knots = arc_lengths(lengths)
+        res, jac = [], []
+        previous = None
+        d_rot = _euler_derivatives(np.radians(theta[5:8])) if jacobian else None
+        for k in idx:
+            eq = self._estimate(chain, int(k), previous)
+            previous = eq
+            frames, origins = link_frames(eq.joint_angles, lengths)
+            if self.tip_only:
+                assert self.dataset.tip is not None
+                meas = self.dataset.tip[int(self.dataset.samples[k])][None, :]
+                seg, w = np.array([len(lengths) - 1]), np.array([1.0])
+            else:
+                s, meas = masks[int(k)]
+                arc = np.clip(s + arc_off, 0.0, knots[-1])
+                seg = np.clip(np.searchsorted(knots, arc, side="right") - 1, 0, len(lengths) - 1)
+                w = (arc - knots[seg]) / lengths[seg]
+            model = origins[seg] * (1 - w)[:, None] + origins[seg + 1] * w[:, None]
+            r = meas @ rot.T + pos - model
+            res.append(r.reshape(-1))
+            if not jacobian:
+                continue
+            J = np.zeros((len(r), 3, 9))
+            if self.fit_friction or True:
+                dv = _vertex_jacobian(eq.joint_angles, frames, origins)  # (n+1, 3, 2n)
+                dpt = dv[seg] * (1 - w)[:, None, None] + dv[seg + 1] * w[:, None, None]
+                dq_mu, dq_c = sensitivities(eq)
+                J[:, :, 0] = -dpt @ dq_mu
+                J[:, :, 1] = -dpt @ dq_c
+            J[:, :, 2:5] = np.eye(3)[None]
+            assert d_rot is not None
+            for j in range(3):
+                J[:, :, 5 + j] = (meas @ d_rot[j].T) * (math.pi / 180.0)
+            if not self.tip_only:
+                tangent = (origins[seg + 1] - origins[seg]) / lengths[seg][:, None]
+                inside = (s + arc_off > 0) & (s + arc_off < knots[-1])
+                J[:, :, 8] = -tangent * inside[:, None]
+            jac.append(J.reshape(-1, 9))
+        out = np.concatenate(res)
+        return out, (np.vstack(jac) if jacobian else None)
+
+    # -- fit and score --------------------------------------------------------------------
+    def free_mask(self) -> NDArray[np.bool_]:
+        free = np.ones(9, dtype=bool)
+        free[0] = self.fit_friction
+        if self.tip_only:
+            free[8] = False  # the arc offset does not change where the tip is
+        return free
+
+    def fit(self, idx: Array, start: Array | None = None) -> Calibrator:
+        theta0 = (self.initial if start is None else start).copy()
+        if not self.fit_friction:
+            theta0[0] = 0.0
+        free = self.free_mask()
+        masks = self._masks(idx, theta0[8])
+        n_res = sum(3 * len(p[0]) for p in masks.values()) if not self.tip_only else 3 * len(idx)
+        if len(idx) < 4 or n_res < 3 * free.sum():
+            raise InputError(f"{self.dataset.path}: {len(idx)} training samples are too few to "
+                             f"fit {free.sum()} parameters; record more shapes")
+        if start is None:
+            theta0 = self._register(theta0, idx, masks)
+        calls = [0]
+
+        def fun(x: Array) -> Array:
+            theta = theta0.copy()
+            theta[free] = x
+            r = self.residuals(theta, idx, masks)[0]
+            calls[0] += 1
+            if self.progress is not None:
+                self.progress(calls[0], 0.5 * float(r @ r))
+            return r
+
+        def jac(x: Array) -> Array:
+            theta = theta0.copy()
+            theta[free] = x
+            return self.residuals(theta, idx, masks, jacobian=True)[1][:, free]  # type: ignore
+
+        lower = np.array([0.0, 0.0, -100, -100, -100, -180, -180, -180, -50])[free]
+        upper = np.array([2.0, 1e5, 100, 100, 100, 180, 180, 180, 50])[free]
+        x0 = np.clip(theta0[free], lower + 1e-12, upper - 1e-12)
+        result = least_squares(fun, x0, jac=jac, bounds=(lower, upper), loss=self.loss,
+                               f_scale=self.f_scale, x_scale="jac", xtol=1e-10, ftol=1e-10,
+                               gtol=1e-10, max_nfev=200)
+        theta = theta0.copy()
+        theta[free] = result.x
+        self.params_, self.free_, self.result_ = theta, free, result
+        self.std_, self.corr_ = self._uncertainty(result, free)
+        return self
+
+    def _register(self, theta: Array, idx: Array, masks: dict) -> Array:
+        """Initial sensor pose: rigid (Kabsch) alignment of measured to modelled points."""
+        res_pts, model_pts = [], []
+        zero = theta.copy()
+        zero[2:8] = 0.0
+        for k in idx:
+            r = self.residuals(zero, np.array([k]), masks)[0].reshape(-1, 3)
+            meas = (self.dataset.tip[int(self.dataset.samples[k])][None, :] if self.tip_only
+                    else masks[int(k)][1])
+            res_pts.append(meas)
+            model_pts.append(meas - r)
+        a, b = np.vstack(res_pts), np.vstack(model_pts)
+        if len(a) < 3 or np.linalg.matrix_rank(a - a.mean(axis=0)) < 2:
+            return theta
+        ca, cb = a.mean(axis=0), b.mean(axis=0)
+        u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+        d = np.sign(np.linalg.det(vt.T @ u.T))
+        rot = vt.T @ np.diag([1, 1, d]) @ u.T
+        out = theta.copy()
+        out[5:8] = Rotation.from_matrix(rot).as_euler("xyz", degrees=True)
+        out[2:5] = cb - rot @ ca
+        self._cache.clear()
+        return out
+
+    def _uncertainty(self, result: object, free: NDArray[np.bool_]) -> tuple[Array, Array]:
+        J = result.jac  # type: ignore[attr-defined]
+        dof = max(len(result.fun) - J.shape[1], 1)  # type: ignore[attr-defined]
+        s2 = float(result.fun @ result.fun) / dof  # type: ignore[attr-defined]
+        std = np.full(9, np.nan)
+        corr = np.full((9, 9), np.nan)
+        try:
+            cov = np.linalg.inv(J.T @ J) * s2
+        except np.linalg.LinAlgError:
+            return std, corr
+        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        std[free] = sd
+        c = cov / np.outer(sd, sd).clip(1e-300)
+        corr[np.ix_(free, free)] = c
+        return std, corr
+
+    def score(self, theta: Array, idx: Array) -> Scores:
+        """Tip error per sample (SPEC 4: the FBG point at the backbone's length) and the RMS
+        error along the fibre, with the given parameters."""
+        chain = self._chain(theta)
+        rot = euler_xyz(np.radians(theta[5:8]))
+        pos, arc_off = theta[2:5], theta[8]
+        tips, sq, count = [], 0.0, 0
+        bins = np.linspace(0, self.length, 11)
+        bin_sum, bin_n = np.zeros(10), np.zeros(10)
+        previous = None
+        masks = self._masks(idx, arc_off)
+        for k in idx:
+            eq = self._estimate(chain, int(k), previous)
+            previous = eq
+            tip = eq.tip
+            if self.tip_only:
+                assert self.dataset.tip is not None
+                meas_tip = rot @ self.dataset.tip[int(self.dataset.samples[k])] + pos
+            else:
+                assert self.dataset.fbg is not None
+                s, pts = self.dataset.fbg[int(self.dataset.samples[k])]
+                at = self.length - arc_off
+                meas_tip = rot @ np.array([np.interp(at, s, pts[:, c]) for c in range(3)]) + pos
+                r = self.residuals(theta, np.array([k]), masks)[0].reshape(-1, 3)
+                err = np.linalg.norm(r, axis=1)
+                sq += float(err @ err)
+                count += len(err)
+                arc = masks[int(k)][0] + arc_off
+                which = np.clip(np.digitize(arc, bins) - 1, 0, 9)
+                np.add.at(bin_sum, which, err)
+                np.add.at(bin_n, which, 1)
+            tips.append(np.linalg.norm(meas_tip - tip))
+        centres = 0.5 * (bins[1:] + bins[:-1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            along = bin_sum / bin_n
+        return Scores(self.dataset.samples[idx], np.array(tips),
+                      math.sqrt(sq / count) if count else float("nan"), centres, along)
+
+
+def _euler_derivatives(angles: Array) -> list[Array]:
+    """d/d(angle) of R = Rz(c) Ry(b) Rx(a), for angles (a, b, c) in rad."""
+    a, b, c = angles
+    ex = np.array([[0, 0, 0], [0, 0, -1], [0, 1, 0.0]])
+    ey = np.array([[0, 0, 1], [0, 0, 0], [-1, 0, 0.0]])
+    ez = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 0.0]])
+    Rx, Ry, Rz = rot_x(a), rot_y(b), rot_z(c)
+    return [Rz @ Ry @ Rx @ ex, Rz @ Ry @ ey @ Rx, Rz @ ez @ Ry @ Rx]
+
+
+def _vertex_jacobian(q: Array, frames: Array, origins: Array) -> Array:
+    """d(backbone vertex)/dq, (n+1, 3, 2n): vertex j moves with joints before it."""
+    n = len(frames)
+    out = np.zeros((n + 1, 3, 2 * n))
+    for k in range(n):
+        prev = np.eye(3) if k == 0 else frames[k - 1]
+        axis_a = prev[:, 0]
+        axis_b = prev @ np.array([0.0, math.cos(q[2 * k]), math.sin(q[2 * k])])
+        lever = origins[k + 1:] - origins[k]
+        out[k + 1:, :, 2 * k] = np.cross(axis_a, lever)
+        out[k + 1:, :, 2 * k + 1] = np.cross(axis_b, lever)
+    return out
+
+
+@dataclass
+class CalibrationReport:
+    """Everything ``ujtool calibrate`` prints and writes."""
+
+    robot: Robot
+    split: Split
+    params: Array
+    std: Array
+    free: NDArray[np.bool_]
+    corr: Array
+    before: dict[str, Scores]
+    after: dict[str, Scores]
+    baseline: dict[str, Scores]
+    baseline_params: Array
+    notes: list[str]
+    calibrator: Calibrator
+
+    def updates(self) -> dict[str, object]:
+        p = self.params
+        return {"model.friction": round(float(p[0]), 6), "model.stretch": round(float(p[1]), 4),
+                "sensor.position": [round(float(v), 4) for v in p[2:5]],
+                "sensor.rotation": [round(float(v), 4) for v in p[5:8]],
+                "sensor.arc_offset": round(float(p[8]), 4)}
+
+    def to_json(self) -> dict[str, object]:
+        length = self.calibrator.length
+        params = self.updates()
+        unc = {n: (None if not f else float(s)) for n, s, f in zip(NAMES, self.std, self.free,
+                                                                   strict=True)}
+        return {
+            "parameters": params,
+            "uncertainty": unc,
+            "train": self.after["train"].summary(length),
+            "test": self.after["test"].summary(length),
+            "before": {k: v.summary(length) for k, v in self.before.items()},
+            "frictionless_baseline": {
+                "parameters": {"model.friction": 0.0,
+                               "model.stretch": round(float(self.baseline_params[1]), 4)},
+                **{k: v.summary(length) for k, v in self.baseline.items()}},
+            "split": {"blocks": len(self.split.blocks),
+                      "test_blocks": [i + 1 for i in self.split.test_blocks],
+                      "test_samples": [int(s) for s in self.after["test"].samples]},
+            "warnings": self.notes,
+        }
+
+
+def has_reversals(gamma: Array, commanded: Array, idx: Array) -> bool:
+    """Whether some tendon is released (gamma -1) while pulled (> 0) in these samples."""
+    g, d = gamma[idx], commanded[idx]
+    return bool(np.any((g < 0) & np.isfinite(d) & (d > 0.05)))
+
+
+def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
+              loss: str = "soft_l1", baseline: bool = True,
+              progress: Callable[[str, int, float], None] | None = None) -> CalibrationReport:
+    """Fit on training blocks, report on held-out blocks, beside the frictionless baseline."""
+    split = block_split(len(dataset.samples), test_fraction, seed)
+
+    def stage(name: str) -> Callable[[int, float], None] | None:
+        return None if progress is None else (lambda k, c: progress(name, k, c))
+
+    cal = Calibrator(robot, dataset, loss=loss, progress=stage("full model"))
+    cal.fit(split.train)
+    notes: list[str] = []
+    if not has_reversals(cal.gamma, cal.commanded, split.train):
+        notes.append("the training data has no reversals (no tendon released while pulled): "
+                     "friction and tendon stretch cannot be told apart; record pulls and "
+                     "releases")
+    elif abs(cal.corr_[0, 1]) > 0.95:
+        notes.append(f"friction and stretch are strongly correlated in this data "
+                     f"(r = {cal.corr_[0, 1]:.2f}); treat them as poorly separated")
+    for note in notes:
+        warnings.warn(note, CalibrationWarning, stacklevel=2)
+    before = {k: cal.score(cal.initial, getattr(split, k)) for k in ("train", "test")}
+    after = {k: cal.score(cal.params_, getattr(split, k)) for k in ("train", "test")}
+    base_params = np.full(9, np.nan)
+    base_scores: dict[str, Scores] = {}
+    if baseline:
+        flat = Calibrator(robot, dataset, fit_friction=False, loss=loss,
+                          progress=stage("frictionless baseline"))
+        start = cal.params_.copy()
+        start[0] = 0.0
+        flat.fit(split.train, start=start)
+        base_params = flat.params_
+        base_scores = {k: flat.score(flat.params_, getattr(split, k)) for k in ("train", "test")}
+    return CalibrationReport(robot, split, cal.params_, cal.std_, cal.free_, cal.corr_, before,
+                             after, base_scores, base_params, notes, cal)

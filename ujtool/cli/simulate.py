@@ -1,0 +1,67 @@
+"""``ujtool simulate``: realistic datasets from the truth simulator."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+from ..api import load
+from ..data import read_actuation
+from ..errors import InputError
+from ..simulate import EFFECTS, PRESETS, Truth, simulate, trajectory_preset, truth_with, write_dataset
+from ._app import command, err, out
+
+
+def parse_effects(items: list[str]) -> dict[str, str]:
+    result = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise InputError(f"--effect: expected NAME=VALUE (e.g. gravity=3.0), got {item!r}; "
+                             f"effects: {', '.join(EFFECTS)}")
+        result[name.strip()] = value.strip()
+    return result
+
+
+@command("simulate")
+def simulate_cmd(
+    robot: Path = typer.Argument(..., help="Robot description (YAML)."),
+    out_dir: Path = typer.Option(..., "--out", help="Dataset folder to write."),
+    effect: list[str] = typer.Option([], "--effect", metavar="NAME=VALUE",
+                                     help="Switch an effect on or set it (see README)."),
+    trajectory: str = typer.Option("mixed", help=f"Preset ({', '.join(PRESETS)}) or an "
+                                   "actuation CSV (sample, time, one column per tendon)."),
+    peak: float = typer.Option(4.0, help="Largest pull of the presets, mm."),
+    steps: int = typer.Option(8, help="Samples per ramp of the presets."),
+    gravity: str = typer.Option("0,-1,0", help="Gravity direction in the base frame."),
+    seed: int = typer.Option(0, help="Random seed (noise, stiffness scatter)."),
+) -> None:
+    """Simulate a realistic dataset (actuation.csv, fbg.csv, meta.yaml, truth.yaml)."""
+    desc = load(robot)
+    try:
+        g = tuple(float(v) for v in gravity.split(","))
+    except ValueError:
+        g = ()
+    if len(g) != 3 or not np.linalg.norm(g) > 0:
+        raise InputError(f"--gravity: expected three numbers gx,gy,gz (not all 0), got {gravity!r}")
+    truth = truth_with(parse_effects(effect), Truth(seed=seed, gravity_direction=g))  # type: ignore
+    if Path(trajectory).suffix == ".csv" or Path(trajectory).is_file():
+        table = read_actuation(Path(trajectory), desc.tendon_names).displacement
+    else:
+        if steps < 2:
+            raise InputError(f"--steps must be at least 2, got {steps}")
+        table = trajectory_preset(trajectory, desc.tendon_names, peak, steps)
+    with Progress("simulating", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=err, transient=True) as bar:
+        task = bar.add_task("", total=len(table))
+        sim = simulate(desc, table, truth, progress=lambda: bar.advance(task))
+    write_dataset(sim, out_dir, robot)
+    tip = np.abs(sim.joint_angles).max()
+    out.print(f"wrote {out_dir}: {len(table)} samples ({trajectory}), "
+              f"{len(sim.fbg)} FBG points; largest joint angle {np.degrees(tip):.1f} deg, "
+              f"largest tendon tension {sim.tensions_n.max():.2f} N")
+    on = {k: v for k, v in truth.__dict__.items() if k != "seed"}
+    out.print("truth: " + ", ".join(f"{k}={v}" for k, v in on.items()))

@@ -1,0 +1,363 @@
+"""A higher-fidelity truth simulator that writes SPEC datasets (for tests, demos, checks).
+
+It is deliberately *not* the estimator: physical units (joint stiffness in N mm/rad,
+tension in N, tendon compliance in mm/N), per-joint stiffness scatter, tendons as one-sided
+compliant springs whose elongation follows the mean Capstan tension along their length,
+torques from the tension-difference force at every way point crossed in the world frame
+(the paper's wording) rather than the estimator's per-joint identity, a different solver
+(scipy ``root``), and effects the estimator lacks: gravity on the links, a tip payload,
+a dead band and backlash at the actuators, a stiffness gradient, link lengths off nominal,
+FBG misregistration and noise that grows along the fibre.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import yaml
+from numpy.typing import NDArray
+from scipy.optimize import least_squares, root
+
+from .description import Robot, tendon_way_points
+from .errors import InputError
+from .model.kinematics import euler_xyz, link_frames, world_way_points
+
+Array = NDArray[np.float64]
+G = 9.81e-3  # N per gram
+
+
+@dataclass(frozen=True)
+class Truth:
+    """Physical parameters of the simulated robot and sensor (units in the field names).
+
+    The defaults are the *base* effects of a realistic bench setup: friction, tendon
+    stretch, a misregistered sensor, FBG noise and joint-stiffness scatter. The others are
+    off until switched on with ``--effect NAME=VALUE``.
+    """
+
+    joint_stiffness_nmm_per_rad: float = 400.0
+    stiffness_scatter: float = 0.05          # relative std of per-joint stiffness
+    friction: float = 0.12                   # Capstan mu
+    stretch_mm_per_n: float = 0.02           # whole-tendon compliance
+    sensor_position_mm: tuple[float, float, float] = (1.5, -1.0, 0.5)
+    sensor_rotation_deg: tuple[float, float, float] = (1.0, -1.5, 12.0)  # z: fibre roll
+    arc_offset_mm: float = 2.0
+    noise_mm: float = 0.05                   # FBG noise std at the fibre's zero
+    noise_growth: float = 0.0015             # added std per mm of fibre
+    fbg_spacing_mm: float = 2.0
+    gravity_link_mass_g: float = 0.0         # mass of each link (0 = no gravity)
+    gravity_direction: tuple[float, float, float] = (0.0, -1.0, 0.0)  # base frame
+    payload_n: float = 0.0                   # tip force along gravity_direction
+    dead_band_mm: float = 0.0                # slack each tendon takes up before it engages
+    backlash_mm: float = 0.0                 # actuator play on reversal (total)
+    stiffness_gradient: float = 0.0          # k_tip / k_base - 1 (linear along the chain)
+    link_length_error: float = 0.0           # true length = nominal * (1 + error)
+    seed: int = 0
+
+    def stiffness(self, n: int) -> Array:
+        """Per-joint stiffness (n,), N mm/rad, with gradient and seeded scatter."""
+        x = np.linspace(0.0, 1.0, n) if n > 1 else np.zeros(1)
+        k = self.joint_stiffness_nmm_per_rad * (1.0 + self.stiffness_gradient * x)
+        rng = np.random.default_rng(self.seed + 1)
+        return k * np.exp(self.stiffness_scatter * rng.standard_normal(n))
+
+
+#: --effect NAME -> (Truth field(s), unit, meaning); SPEC section 5 names plus simulator knobs.
+EFFECTS: dict[str, tuple[str, str]] = {
+    "friction": ("friction", "Capstan coefficient mu"),
+    "stretch": ("stretch_mm_per_n", "tendon compliance, mm/N"),
+    "sensor_pose": ("sensor_position_mm,sensor_rotation_deg,arc_offset_mm",
+                    "x,y,z mm, rx,ry,rz deg (rz = fibre roll), arc offset mm; 0 = registered"),
+    "gravity": ("gravity_link_mass_g", "link mass, g (direction: --gravity)"),
+    "payload": ("payload_n", "tip force along the gravity direction, N"),
+    "dead_band": ("dead_band_mm", "slack per tendon before it engages, mm"),
+    "backlash": ("backlash_mm", "actuator play on reversal, mm"),
+    "stiffness_gradient": ("stiffness_gradient", "k_tip / k_base - 1"),
+    "link_length": ("link_length_error", "relative link length error"),
+    "noise": ("noise_mm", "FBG noise std at the fibre's zero, mm"),
+    "noise_growth": ("noise_growth", "FBG noise std added per mm of fibre"),
+    "stiffness": ("joint_stiffness_nmm_per_rad", "joint stiffness, N mm/rad"),
+    "stiffness_scatter": ("stiffness_scatter", "relative std of joint stiffness"),
+}
+
+
+def truth_with(effects: dict[str, str], base: Truth | None = None) -> Truth:
+    """Apply ``--effect NAME=VALUE`` settings; errors name the effect and valid values."""
+    truth = base or Truth()
+    changes: dict[str, Any] = {}
+    for name, text in effects.items():
+        if name not in EFFECTS:
+            raise InputError(f"--effect {name}: unknown effect; valid: {', '.join(EFFECTS)}")
+        fields = EFFECTS[name][0].split(",")
+        try:
+            values = [float(v) for v in str(text).split(",")]
+        except ValueError:
+            raise InputError(f"--effect {name}: expected a number ({EFFECTS[name][1]}), "
+                             f"got {text!r}") from None
+        if name == "sensor_pose":
+            if values == [0.0]:
+                values = [0.0] * 7
+            if len(values) != 7:
+                raise InputError(f"--effect sensor_pose: expected 0 or 7 numbers "
+                                 f"({EFFECTS[name][1]}), got {len(values)}")
+            changes.update(sensor_position_mm=tuple(values[:3]),
+                           sensor_rotation_deg=tuple(values[3:6]), arc_offset_mm=values[6])
+            continue
+        if len(values) != 1 or not math.isfinite(values[0]):
+            raise InputError(f"--effect {name}: expected one number ({EFFECTS[name][1]})")
+        if values[0] < 0 and name not in ("stiffness_gradient", "link_length"):
+            raise InputError(f"--effect {name}: must be >= 0, got {values[0]:g}")
+        changes[fields[0]] = values[0]
+    return replace(truth, **changes)
+
+
+# -- trajectories -----------------------------------------------------------------------------
+
+def _ramp(peak: float, steps: int) -> Array:
+    up = np.linspace(0.0, peak, steps)
+    return np.concatenate([up, up[-2::-1]])
+
+
+def trajectory_preset(name: str, tendons: list[str], peak: float, steps: int = 8) -> Array:
+    """Built-in displacement sequences (N, m) in mm, each with pulls and releases.
+
+    ``single``: each tendon pulled to ``peak`` and released in turn; ``combined``: pairs
+    of neighbouring tendons and then all together, with reversals; ``mixed``: both, plus
+    a partial reversal (pull, release half way, pull again) that separates friction from
+    stretch; ``pull``: monotonic pulls only (no reversal: friction and stretch look alike).
+    """
+    m = len(tendons)
+    blocks: list[Array] = []
+
+    def block(weights: Iterable[float], profile: Array) -> None:
+        blocks.append(np.outer(profile, np.asarray(list(weights), dtype=float)))
+
+    if name in ("single", "mixed"):
+        for i in range(m):
+            block(np.eye(m)[i], _ramp(peak, steps))
+    if name in ("combined", "mixed"):
+        for i in range(m):
+            if m > 1:
+                block(np.eye(m)[i] + np.eye(m)[(i + 1) % m], _ramp(0.6 * peak, steps))
+        block(np.full(m, 0.5), _ramp(0.6 * peak, steps))
+    if name == "mixed":
+        zig = np.concatenate([np.linspace(0, peak, steps), np.linspace(peak, 0.4 * peak, steps)[1:],
+                              np.linspace(0.4 * peak, 0.8 * peak, steps)[1:],
+                              np.linspace(0.8 * peak, 0, steps)[1:]])
+        block(np.eye(m)[-1] * 0.8 + np.eye(m)[0] * 0.2 if m > 1 else [1.0], zig)
+    if name == "pull":
+        for i in range(m):
+            block(np.eye(m)[i], np.linspace(0, peak, steps))
+    if not blocks:
+        raise InputError(f"--trajectory {name}: unknown preset; presets: single, combined, "
+                         "mixed, pull (or a CSV file with time and tendon columns)")
+    return np.vstack(blocks)
+
+
+PRESETS = ("single", "combined", "mixed", "pull")
+
+
+# -- the truth equilibrium ---------------------------------------------------------------------
+
+@dataclass
+class TruthRobot:
+    """The simulated robot: true geometry, stiffness and tendons in physical units."""
+
+    robot: Robot
+    truth: Truth
+    link_lengths: Array = field(init=False)
+    way_points: Array = field(init=False)
+    stiffness: Array = field(init=False)
+    rest_lengths: Array = field(init=False)
+
+    def __post_init__(self) -> None:
+        nominal = self.robot.link_lengths
+        true = nominal * (1.0 + self.truth.link_length_error)
+        robot = self.robot.with_updates({"links": {"lengths": [float(v) for v in true]}})
+        self.link_lengths = true
+        self.way_points = tendon_way_points(robot)
+        self.stiffness = self.truth.stiffness(len(true))
+        self.limit = math.radians(self.robot.joint.bend_limit)
+        self.rest_lengths = self._paths(np.zeros(2 * len(true)),
+                                        np.ones(len(self.way_points)))[1]
+        self.compliance = max(self.truth.stretch_mm_per_n, 2e-4)  # a steel wire at least
+        g = np.asarray(self.truth.gravity_direction, dtype=float)
+        self.gravity = g / max(np.linalg.norm(g), 1e-12)
+
+    def _paths(self, q: Array, gamma: Array) -> tuple[Array, Array, Array, Array, Array]:
+        """World-frame way points (m, 2n+1, 3), path lengths (m,), mean relative tension
+        (m,), relative segment tensions (m, 2n) and unit segment directions (m, 2n, 3)."""
+        world = world_way_points(q, self.link_lengths, self.way_points)
+        seg = np.diff(world, axis=1)                              # NaN past a tendon's end
+        valid = ~np.isnan(seg).any(axis=2)
+        seg = np.where(valid[..., None], seg, 0.0)
+        seg_len = np.linalg.norm(seg, axis=2)
+        unit = seg / np.where(valid, seg_len, 1.0)[..., None]
+        cos = np.einsum("mij,mij->mi", unit[:, 1:], unit[:, :-1])
+        wrap = np.where(valid[:, 1:], np.arccos(np.clip(cos, -1.0, 1.0)), 0.0)
+        log_rel = -gamma[:, None] * self.truth.friction * np.cumsum(wrap, axis=1)
+        rel = np.concatenate([np.ones((len(seg), 1)), np.exp(log_rel)], axis=1) * valid
+        lengths = seg_len.sum(axis=1)
+        return world, lengths, (rel * seg_len).sum(axis=1) / lengths, rel, unit
+
+    def residual(self, q: Array, free_length: Array, gamma: Array) -> tuple[Array, Array]:
+        """Torque balance (2n,), N mm, and base tensions (m,), N, at joint state q."""
+        n = len(self.link_lengths)
+        frames, origins = link_frames(q, self.link_lengths)
+        world, lengths, means, rel, unit = self._paths(q, gamma)
+        # One-sided spring, softened over 1 micrometre so the root finder sees a slope.
+        width = 1e-3
+        tension = width * np.logaddexp(0.0, (lengths - free_length) / width) / (
+            self.compliance * means)
+        pull = (tension[:, None] * rel)[..., None] * unit   # force of segment p on its end
+        # Net force at way point p (1..2n): the segment before pulls it back, the one after
+        # pulls it on (nothing after the anchor). Way point p sits on link (p - 1) // 2.
+        force = -pull
+        force[:, :-1] += pull[:, 1:]
+        points = np.nan_to_num(world[:, 1:])
+        per_link_moment = np.cross(points, force).sum(axis=0).reshape(n, 2, 3).sum(axis=1)
+        per_link_force = force.sum(axis=0).reshape(n, 2, 3).sum(axis=1)
+        if self.truth.gravity_link_mass_g > 0 or self.truth.payload_n > 0:
+            weight = self.truth.gravity_link_mass_g * G * self.gravity
+            centres = origins[:-1] + 0.5 * frames[:, :, 2] * self.link_lengths[:, None]
+            per_link_moment = per_link_moment + np.cross(centres, weight)
+            per_link_force = per_link_force + weight
+            payload = self.truth.payload_n * self.gravity
+            per_link_moment[-1] += np.cross(origins[-1], payload)
+            per_link_force[-1] += payload
+        # Moment about joint k of everything on links k..n: suffix sums.
+        suffix_m = np.cumsum(per_link_moment[::-1], axis=0)[::-1]
+        suffix_f = np.cumsum(per_link_force[::-1], axis=0)[::-1]
+        moment = suffix_m - np.cross(origins[:-1], suffix_f)
+        prev = np.concatenate([np.eye(3)[None], frames[:-1]])
+        ca, sa = np.cos(q[0::2]), np.sin(q[0::2])
+        axis_b = np.einsum("kij,kj->ki", prev, np.stack([0 * ca, ca, sa], axis=1))
+        torque = np.empty(2 * n)
+        torque[0::2] = np.einsum("ki,ki->k", moment, prev[:, :, 0])
+        torque[1::2] = np.einsum("ki,ki->k", moment, axis_b)
+        k = np.repeat(self.stiffness, 2)
+        over = np.abs(q) - self.limit
+        stop = np.where(over > 0, 200.0 * k * over * np.sign(q), 0.0)  # stiff end stops
+        return k * q + stop - torque, tension
+
+    def equilibrium(self, displacement: Array, gamma: Array, q0: Array | None) -> tuple[Array, Array]:
+        """Joint angles and base tensions for effective actuator displacements (mm)."""
+        free = self.rest_lengths - displacement
+        n2 = 2 * len(self.link_lengths)
+        start = np.zeros(n2) if q0 is None else q0
+        scale = np.repeat(self.stiffness, 2)
+        def balance(q: Array) -> Array:
+            return self.residual(q, free, gamma)[0] / scale
+
+        sol = root(balance, start, method="hybr", options={"xtol": 1e-12})
+        x = sol.x
+        if not sol.success or np.abs(balance(x)).max() > 1e-9:
+            # Stiff tendons defeat Powell's hybrid method now and then; a trust region
+            # (slower, robust) finishes the job.
+            lsq = least_squares(balance, x if np.all(np.isfinite(x)) else start, method="trf",
+                                xtol=1e-14, ftol=1e-14, gtol=1e-14)
+            x = lsq.x
+            if np.abs(balance(x)).max() > 1e-6:
+                raise RuntimeError("truth simulator: equilibrium not found")
+        return x, self.residual(x, free, gamma)[1]
+
+
+def actuator_output(commanded: Array, dead_band: float, backlash: float) -> Array:
+    """What reaches the tendons: a play operator of width ``backlash`` then ``dead_band``."""
+    out = np.empty_like(commanded)
+    half = backlash / 2.0
+    state = commanded[0].copy() if len(commanded) else np.zeros(commanded.shape[1])
+    state = np.where(np.isfinite(state), state, 0.0)
+    for k, row in enumerate(commanded):
+        row = np.where(np.isfinite(row), row, -1e3)
+        state = np.clip(state, row - half, row + half)
+        out[k] = state
+    return out - dead_band
+
+
+@dataclass
+class Simulation:
+    """A simulated dataset in memory (what ``write_dataset`` puts on disk)."""
+
+    actuation: pd.DataFrame
+    fbg: pd.DataFrame
+    joint_angles: Array
+    tensions_n: Array
+    truth: Truth
+
+
+def simulate(robot: Robot, commanded: Array, truth: Truth, *, time_step: float = 0.5,
+             progress: Callable[[], None] | None = None) -> Simulation:
+    """Simulate the robot along commanded displacements (N, m), mm; returns the dataset."""
+    commanded = np.asarray(commanded, dtype=float)
+    sim = TruthRobot(robot, truth)
+    effective = actuator_output(commanded, truth.dead_band_mm, truth.backlash_mm)
+    gammas = _direction(commanded)
+    rng = np.random.default_rng(truth.seed)
+    rot = euler_xyz(np.radians(truth.sensor_rotation_deg))
+    pos = np.asarray(truth.sensor_position_mm, dtype=float)
+    arc_max = float(sim.link_lengths.sum())
+    fibre_s = np.arange(0.0, arc_max - truth.arc_offset_mm + 1e-9, truth.fbg_spacing_mm)
+    arc = fibre_s + truth.arc_offset_mm
+    keep = arc >= 0
+    fibre_s, arc = fibre_s[keep], arc[keep]
+    knots = np.concatenate([[0.0], np.cumsum(sim.link_lengths)])
+    q = None
+    angles, tensions, fbg_rows = [], [], []
+    for k in range(len(commanded)):
+        q, tension = sim.equilibrium(effective[k], gammas[k], q)
+        angles.append(q)
+        tensions.append(tension)
+        pts = link_frames(q, sim.link_lengths)[1]
+        base_pts = np.stack([np.interp(arc, knots, pts[:, c]) for c in range(3)], axis=1)
+        sensor_pts = (base_pts - pos) @ rot  # inverse of p_base = R p_sensor + t
+        sigma = truth.noise_mm + truth.noise_growth * fibre_s
+        sensor_pts = sensor_pts + rng.standard_normal(sensor_pts.shape) * sigma[:, None]
+        fbg_rows.append(np.column_stack([np.full(len(arc), k), fibre_s, sensor_pts]))
+        if progress is not None:
+            progress()
+    names = robot.tendon_names
+    actuation = pd.DataFrame(commanded, columns=names)
+    actuation.insert(0, "time", np.arange(len(commanded)) * time_step)
+    actuation.insert(0, "sample", np.arange(len(commanded)))
+    fbg = pd.DataFrame(np.vstack(fbg_rows), columns=["sample", "s", "x", "y", "z"])
+    fbg["sample"] = fbg["sample"].astype(int)
+    return Simulation(actuation, fbg, np.array(angles), np.array(tensions), truth)
+
+
+def _direction(table: Array) -> Array:
+    from .api import motion_direction
+    return motion_direction(np.where(np.isfinite(table), table, 0.0))
+
+
+def write_dataset(sim: Simulation, out: str | Path, robot_path: str | Path | None) -> Path:
+    """Write actuation.csv, fbg.csv, meta.yaml (SPEC 4) and truth.yaml (the true values)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    sim.actuation.to_csv(out / "actuation.csv", index=False, float_format="%.6f")
+    sim.fbg.to_csv(out / "fbg.csv", index=False, float_format="%.5f")
+    t = sim.truth
+    meta: dict[str, Any] = {}
+    if robot_path is not None:
+        meta["robot"] = str(robot_path)
+    if t.gravity_link_mass_g > 0 or t.payload_n > 0:
+        meta["gravity"] = [float(v) for v in t.gravity_direction]
+    meta["notes"] = (f"simulated by ujtool simulate (seed {t.seed}); true parameters in "
+                     "truth.yaml")
+    (out / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+    truth = {k: (list(v) if isinstance(v, tuple) else v) for k, v in t.__dict__.items()}
+    truth["estimator_equivalent"] = {
+        "model.friction": t.friction,
+        "model.stretch_mm2": t.stretch_mm_per_n * t.joint_stiffness_nmm_per_rad,
+        "sensor.position": list(t.sensor_position_mm),
+        "sensor.rotation": list(t.sensor_rotation_deg),
+        "sensor.arc_offset": t.arc_offset_mm,
+    }
+    (out / "truth.yaml").write_text(yaml.safe_dump(truth, sort_keys=False))
+    return out
