@@ -152,8 +152,12 @@ def trajectory_preset(name: str, tendons: list[str], peak: float, steps: int = 8
                               np.linspace(0.8 * peak, 0, steps)[1:]])
         block(np.eye(m)[-1] * 0.8 + np.eye(m)[0] * 0.2 if m > 1 else [1.0], zig)
     if name == "pull":
+        # Monotonic: each tendon in turn rises to half the peak and stays there.
+        held = np.zeros(m)
         for i in range(m):
-            block(np.eye(m)[i], np.linspace(0, peak, steps))
+            rise = np.outer(np.linspace(0, 0.5 * peak, steps), np.eye(m)[i])
+            blocks.append(rise + held)
+            held = held + 0.5 * peak * np.eye(m)[i]
     if not blocks:
         raise InputError(f"--trajectory {name}: unknown preset; presets: single, combined, "
                          "mixed, pull (or a CSV file with time and tendon columns)")
@@ -211,8 +215,9 @@ class TruthRobot:
         n = len(self.link_lengths)
         frames, origins = link_frames(q, self.link_lengths)
         world, lengths, means, rel, unit = self._paths(q, gamma)
-        # One-sided spring, softened over 1 micrometre so the root finder sees a slope.
-        width = 1e-3
+        # One-sided spring, softened over 1 mN of tension so the root finder sees a slope
+        # without a slack tendon carrying any tension worth the name.
+        width = 1e-3 * self.compliance
         tension = width * np.logaddexp(0.0, (lengths - free_length) / width) / (
             self.compliance * means)
         pull = (tension[:, None] * rel)[..., None] * unit   # force of segment p on its end
