@@ -20,7 +20,7 @@ from ujtool.simulate import (
     write_dataset,
 )
 
-IDEAL = Truth(stiffness_scatter=0.0, stretch_mm_per_n=2e-4, noise_mm=0.0, noise_growth=0.0,
+IDEAL = Truth(stiffness_scatter=0.0, stretch_mm_per_n=2e-3, noise_mm=0.0, noise_growth=0.0,
               sensor_position_mm=(0, 0, 0), sensor_rotation_deg=(0, 0, 0), arc_offset_mm=0.0)
 
 
@@ -33,11 +33,16 @@ def test_truth_agrees_with_the_estimator_where_the_physics_coincide(prototype, m
     """Two independent implementations (world-frame way-point forces + scipy root vs local
     per-joint terms + Newton) of the same physics give the same shapes."""
     table = trajectory_preset("single", prototype.tendon_names, 4.0, steps=4)
-    sim = simulate(prototype, table, IDEAL.__class__(**{**IDEAL.__dict__, "friction": mu}))
-    est = ujtool.Estimator(prototype.with_updates({"model.friction": mu}))
+    truth = truth_with({"friction": str(mu)}, IDEAL)
+    sim = simulate(prototype, table, truth)
+    # The estimator's stretch (mm^2) is joint stiffness x tendon compliance.
+    stretch = truth.joint_stiffness_nmm_per_rad * truth.stretch_mm_per_n
+    est = ujtool.Estimator(prototype.with_updates({"model.friction": mu, "model.stretch": stretch}))
     shapes = list(est.estimate_sequence(table))
     gap = np.linalg.norm(_tips(sim, prototype) - np.array([s.tip_mm for s in shapes]), axis=1)
-    assert gap.max() < 0.1  # the truth's near-rigid tendon still stretches a few microns
+    # What remains: the truth stretches with the mean tension along the tendon, the
+    # estimator with the base tension (SPEC 3.4).
+    assert gap.max() < 0.05
 
 
 def test_gravity_and_payload_bend_the_robot_along_gravity(prototype):
@@ -67,7 +72,8 @@ def test_noise_grows_along_the_fibre_and_the_pose_is_applied(prototype, tmp_path
     fbg = sim.fbg
     spread = fbg.groupby("s")[["x", "y"]].std().mean(axis=1)
     assert spread.iloc[-3:].mean() > 4 * spread.iloc[:3].mean()
-    posed = simulate(prototype, table[:1], truth_with({"sensor_pose": "5,0,0,0,0,90,0"}, IDEAL))
+    loose = np.full((1, 3), -5.0)
+    posed = simulate(prototype, loose, truth_with({"sensor_pose": "5,0,0,0,0,90,0"}, IDEAL))
     # Base-frame point (0, 0, z) seen from a sensor at x = 5 rotated 90 deg about z.
     pts = posed.fbg[["x", "y", "z"]].to_numpy()
     np.testing.assert_allclose(pts[:, 0], 0.0, atol=1e-5)

@@ -190,7 +190,7 @@ class TruthRobot:
         self.limit = math.radians(self.robot.joint.bend_limit)
         self.rest_lengths = self._paths(np.zeros(2 * len(true)),
                                         np.ones(len(self.way_points)))[1]
-        self.compliance = max(self.truth.stretch_mm_per_n, 2e-4)  # a steel wire at least
+        self.compliance = max(self.truth.stretch_mm_per_n, 1e-3)  # stiffer than steel wire
         g = np.asarray(self.truth.gravity_direction, dtype=float)
         self.gravity = g / max(np.linalg.norm(g), 1e-12)
 
