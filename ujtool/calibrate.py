@@ -208,9 +208,12 @@ class Calibrator:
         free = self.free_mask()
         masks = self._masks(idx, theta0[8])
         n_res = sum(3 * len(p[0]) for p in masks.values()) if not self.tip_only else 3 * len(idx)
-        if len(idx) < 4 or n_res < 3 * free.sum():
+        # Each shape is one observation of the actuation-to-shape map: friction and stretch
+        # need several, so ask for at least as many training shapes as parameters.
+        if len(idx) < free.sum() or n_res < 3 * free.sum():
             raise InputError(f"{self.dataset.path}: {len(idx)} training samples are too few to "
-                             f"fit {free.sum()} parameters; record more shapes")
+                             f"fit {free.sum()} parameters (need at least {free.sum()}); "
+                             "record more shapes")
         if start is None:
             theta0 = self._register(theta0, idx, masks)
         calls = [0]
