@@ -2,68 +2,104 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
 import yaml
+from design_support import PROTOTYPE, bore_routed, with_tendon
 from typer.testing import CliRunner
 
 from ujtool.cli import app
-
-BUILDABLE = Path(__file__).resolve().parents[1] / "docs" / "examples" / "ujtdcr-170-buildable.yaml"
+from ujtool.design.checks import check_design
+from ujtool.design.joint import JointGeometry
+from ujtool.design.links import link_specs
+from ujtool.errors import DescriptionError
 
 
 def _variant(tmp_path: Path, edit) -> Path:
-    data = yaml.safe_load(BUILDABLE.read_text())
+    data = yaml.safe_load(PROTOTYPE.read_text())
     edit(data)
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(data))
     return path
 
 
-def _tendon(data, i, **kw):
-    data["tendons"][i].update(kw)
+def _man(**kw):
+    return lambda d: d.setdefault("manufacturing", {}).update(kw)
 
 
-CASES = {
+# checks that a description file can reach (its tendons lie in the tube wall)
+CLI_CASES = {
     "inner >= outer": (lambda d: d["tube"].update(inner_diameter=15.0), "tube.inner_diameter"),
-    "channel through outer wall": (lambda d: _tendon(d, 0, radius=7.2), "tendons[0]"),
-    "channel through inner wall": (lambda d: _tendon(d, 1, radius=4.8), "tendons[1]"),
-    "channels intersect": (lambda d: _tendon(d, 2, azimuth=20.0, twist=5.0), "tendons[2]"),
-    "channel cuts a pivot": (lambda d: _tendon(d, 1, azimuth=85.0, twist=0.0), "tendons[1]"),
-    "web below minimum": (lambda d: d.setdefault("manufacturing", {}).update(socket_web=0.2),
-                          "manufacturing.socket_web"),
+    "half_gap below the relief's need": (lambda d: d["joint"].update(half_gap=1.5),
+                                         "joint.half_gap: 1.5 mm is too small"),
+    "half_gap leaves no link body": (lambda d: d["joint"].update(half_gap=8.3),
+                                     "joint.half_gap: 8.3 mm leaves links"),
+    "tendon without a passage": (lambda d: None, "tendons[0]: tendon p0 crosses joint 1"),
+    "web below minimum": (_man(min_web=1.2), "manufacturing.socket_web"),
     "bend limit not realizable": (lambda d: d["joint"].update(bend_limit=60.0),
                                   "joint.bend_limit"),
-    "slot below kerf": (lambda d: d.setdefault("manufacturing", {}).update(
-        neck_width=0.01, kerf=0.5, pivot_clearance=0.001), "manufacturing.neck_width"),
+    "slot below kerf": (_man(neck_width=0.01, kerf=0.5, pivot_clearance=0.001),
+                        "manufacturing.neck_width"),
+    "link bore wider than the tube's": (_man(link_inner_diameter=10.0),
+                                        "manufacturing.link_inner_diameter"),
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("case", list(CLI_CASES))
 def test_bad_design_is_one_line_exit_2_nothing_written(tmp_path, case):
-    edit, key = CASES[case]
+    edit, expected = CLI_CASES[case]
     out = tmp_path / "parts"
     result = CliRunner().invoke(app, ["design", "parts", str(_variant(tmp_path, edit)),
                                       "--out", str(out)])
     assert result.exit_code == 2, result.output
     lines = [ln for ln in result.output.splitlines() if ln.strip()]
-    assert len(lines) == 1 and key in lines[0] and "Traceback" not in result.output
+    assert len(lines) == 1 and expected in lines[0] and "Traceback" not in result.output
     assert not out.exists()
 
 
+def _check(robot) -> None:
+    g = JointGeometry.from_robot(robot)
+    check_design(robot, g, link_specs(robot, g), "bad.yaml")
+
+
+# checks on the channels of a routing that passes the joints (see design_support)
+API_CASES = {
+    "crossing against the bore": (dict(i=0, radius=4.2), "tendons[0]: tendon p0 crosses joint "
+                                  "1 at radius 4.20 mm"),
+    "channel through the links' inner wall": (dict(i=1, radius=3.5),
+                                              "tendons[1]: the channel of tendon h1 in base "
+                                              "leaves 0.100 mm to the tube's inner wall"),
+    "channels intersect": (dict(i=2, azimuth=15.0, twist=12.0),
+                           "tendons[2]: the channel of tendon h2 comes within "
+                           "0.244 mm of the channel of p0"),
+}
+
+
+@pytest.mark.parametrize("case", list(API_CASES))
+def test_bad_channel_is_named(case):
+    update, expected = API_CASES[case]
+    robot = with_tendon(bore_routed(), update.pop("i"), **update)
+    with pytest.raises(DescriptionError, match=re.escape(expected)):
+        _check(robot)
+
+
 def test_good_design_writes_every_file(tmp_path):
-    out = tmp_path / "parts"
-    result = CliRunner().invoke(app, ["design", "parts", str(BUILDABLE), "--out", str(out),
-                                      "--tendon", "p0=2"])
-    assert result.exit_code == 0, result.output
-    names = {p.name for p in out.iterdir()}
-    assert {"joint.stl", "joint.3mf", "joint.dxf", "joint.svg", "base.stl", "assembly.stl",
-            "assembly.png", "design.json", "link_01.stl"} <= names
     import json
     import zipfile
 
+    from ujtool.design.report import write_parts
+
+    out = tmp_path / "parts"
+    robot = bore_routed()
+    write_parts(robot, out, "bore-routed prototype")
+    names = {p.name for p in out.iterdir()}
+    assert {"joint.stl", "joint.3mf", "joint.dxf", "joint.svg", "base.stl", "assembly.stl",
+            "assembly.png", "design.json", "link_01.stl"} <= names
     info = json.loads((out / "design.json").read_text())
     assert info["min_web_mm"] >= 0.25 and info["min_wall_mm"] >= 0.4
+    assert info["joint"]["half_gap_mm"] == info["joint"]["link_face_mm"] == 5.25
+    assert info["tendon_passage_clearance_mm"] >= 0.05
     with zipfile.ZipFile(out / "joint.3mf") as z:
         assert "3D/3dmodel.model" in z.namelist()

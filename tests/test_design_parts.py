@@ -3,32 +3,30 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import ezdxf
 import manifold3d as mf
 import numpy as np
 import pytest
+from design_support import PROTOTYPE, bore_routed
 
 import ujtool
 from ujtool.description import tendon_way_points
 from ujtool.design.joint import SEAM, module_volume_estimate
 from ujtool.design.links import link_volume_estimate
 from ujtool.design.parts import build_design, pose_assembly
+from ujtool.errors import DescriptionError
 from ujtool.model.kinematics import rot_x, rot_y
-
-ROOT = Path(__file__).resolve().parents[1]
-BUILDABLE = ROOT / "docs" / "examples" / "ujtdcr-170-buildable.yaml"
 
 
 @pytest.fixture(scope="module")
 def robot() -> ujtool.Robot:
-    return ujtool.load(BUILDABLE)
+    return bore_routed()
 
 
 @pytest.fixture(scope="module")
 def design(robot):
-    return build_design(robot, str(BUILDABLE))
+    return build_design(robot, "bore-routed prototype")
 
 
 def _pose(solid: mf.Manifold, rot: np.ndarray) -> mf.Manifold:
@@ -136,7 +134,7 @@ def _hole_centre(solid: mf.Manifold, z: float, guess: np.ndarray) -> np.ndarray:
     return np.array([*best.mean(axis=0), z])
 
 
-@pytest.mark.parametrize("which", ["p0", "h1"])  # parallel and helical
+@pytest.mark.parametrize("which", ["p0", "h1", "h2"])  # parallel and helical
 def test_channels_pass_through_their_way_points(design, which):
     robot = design.robot
     i = robot.tendon_names.index(which)
@@ -162,3 +160,92 @@ def test_assembly_posed_by_the_estimate_stays_apart(robot, design):
     assert assembly.volume() == pytest.approx(
         design.base.volume_mm3 + n * design.joint.volume_mm3
         + sum(design.links[i].volume_mm3 for i in design.link_of), rel=1e-6)
+
+
+def test_link_faces_sit_at_half_gap(design):
+    """The SPEC way points (z = half_gap) lie on the printed faces: model = hardware."""
+    hg = design.robot.joint.half_gap
+    g = design.geometry
+    assert g.face == hg and tendon_way_points(design.robot)[:, 1, 2] == pytest.approx(hg)
+    full = math.pi * (g.r_outer ** 2 - g.r_link_inner ** 2)
+    for k in (0, len(design.link_of) - 2):  # a first and an inner link: the proximal face
+        solid = design.links[design.link_of[k]].solid
+        assert solid.slice(hg + 0.01).area() > 0.9 * full  # the whole annulus: the body
+        assert solid.slice(hg - 0.01).area() < 0.2 * full  # only the two pivot necks
+        length = design.robot.link_lengths[k]
+        assert solid.slice(length - hg - 0.01).area() > 0.9 * full  # distal face
+        assert solid.slice(length - hg + 0.01).area() < 0.2 * full
+    base = design.base.solid
+    assert base.slice(-hg - 0.01).area() > 0.9 * full > 5 * base.slice(-hg + 0.01).area()
+
+
+def _segment_solid(a: np.ndarray, b: np.ndarray, radius: float) -> mf.Manifold:
+    from ujtool.design.links import _frame
+
+    cyl = mf.Manifold.cylinder(float(np.linalg.norm(b - a)), radius, circular_segments=24)
+    return cyl.transform(_frame(b - a, a))
+
+
+def test_every_tendon_crosses_every_joint_clear_of_the_module(design):
+    """At the straight pose each crossing segment (link k-1's distal way point to link k's
+    proximal one), thickened to the channel, misses the module and the neighbouring links'
+    material: it runs in the module's open centre."""
+    from ujtool.design.checks import crossing_segments
+
+    robot, g = design.robot, design.geometry
+    r = robot.manufacturing.tendon_channel_diameter / 2
+    seg = crossing_segments(robot)
+    assert np.isfinite(seg).all()
+    # the segment ends on the faces: proximal at -half_gap, distal at +half_gap
+    assert seg[:, :, 0, 2] == pytest.approx(-g.face) and seg[:, :, 1, 2] == pytest.approx(g.face)
+    for i in range(len(robot.tendons)):
+        for k in range(robot.n_joints):
+            a, b = seg[i, k]
+            tube_of_tendon = _segment_solid(a, b, r)
+            assert (design.joint.solid ^ tube_of_tendon).volume() == 0.0, (i, k)
+    assert design.findings.passage_clearance >= robot.manufacturing.pivot_clearance - 1e-9
+
+
+def test_a_tendon_in_the_wall_would_run_through_module_material(design):
+    """Why the check exists: the bundled routing (radius 6 mm, mid-wall) crosses material."""
+    g = design.geometry
+    for azimuth, least in ((0.0, 0.1), (45.0, 1.0)):  # on a pivot: its socket web blocks it
+        c = 6.0 * np.array([math.cos(math.radians(azimuth)), math.sin(math.radians(azimuth))])
+        a, b = np.array([*c, -g.face]), np.array([*c, g.face])
+        assert (design.joint.solid ^ _segment_solid(a, b, 0.4)).volume() > least, azimuth
+
+
+def test_too_small_half_gap_is_refused_with_the_minimum(robot):
+    from ujtool.design.checks import check_design
+    from ujtool.design.joint import JointGeometry
+    from ujtool.design.links import link_specs
+
+    small = robot.model_copy(update={"joint": robot.joint.model_copy(update={"half_gap": 5.0})})
+    g = JointGeometry.from_robot(small)
+    with pytest.raises(DescriptionError, match=r"joint.half_gap: 5 mm is too small for a 25 deg "
+                       r"bend in a 15 mm tube with this joint module; need at least 5.21 mm"):
+        check_design(small, g, link_specs(small, g), "x.yaml")
+    assert g.min_face == pytest.approx(5.2088, abs=1e-4)
+
+
+def test_a_larger_half_gap_keeps_the_stop_exact(robot):
+    wide = robot.model_copy(update={"joint": robot.joint.model_copy(update={"half_gap": 6.0})})
+    d = build_design(wide, "wide")
+    assert d.geometry.socket_web_realized > wide.manufacturing.socket_web
+    assert math.degrees(d.findings.bend_limit) == pytest.approx(25.0, abs=0.05)
+
+
+@pytest.mark.parametrize("path", sorted((PROTOTYPE.parent).glob("*.yaml")),
+                         ids=lambda p: p.stem)
+@pytest.mark.xfail(strict=True, raises=DescriptionError,
+                   reason="open (issue 3): the bundled designs route tendons inside the tube "
+                          "wall, where no joint module can pass them; multisegment-30 and "
+                          "locomotion-helix also ask for bend limits their links cannot hold")
+def test_every_bundled_design_builds(path):
+    robot = ujtool.load(path)
+    from ujtool.design.checks import check_design
+    from ujtool.design.joint import JointGeometry
+    from ujtool.design.links import link_specs
+
+    g = JointGeometry.from_robot(robot)
+    check_design(robot, g, link_specs(robot, g), str(path))

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..description import Robot
+from ..description import Robot, tendon_way_points
 from ..errors import DescriptionError
 from .joint import JointGeometry
-from .links import LinkSpec
+from .links import Channel, LinkSpec
 
 
 @dataclass
@@ -26,6 +26,7 @@ class Findings:
     min_wall: float
     bend_limit: float
     narrowest_slot: float
+    passage_clearance: float = math.nan  # tendon crossing to the module's bore, straight pose
 
 
 def _max_realizable(robot: Robot, geom: JointGeometry, body_min: float) -> float:
@@ -34,8 +35,18 @@ def _max_realizable(robot: Robot, geom: JointGeometry, body_min: float) -> float
     for _ in range(40):
         mid = (lo + hi) / 2
         g = JointGeometry(**{**geom.__dict__, "bend_limit": math.radians(mid)})
+        g = JointGeometry(**{**g.__dict__, "face": g.min_face})
         ok = shortest - 2 * g.face >= body_min and _slot_fits(g)
         lo, hi = (mid, hi) if ok else (lo, mid)
+    return lo
+
+
+def _max_face(geom: JointGeometry) -> float:
+    lo, hi = geom.min_face, geom.min_face + 50.0
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if _slot_fits(JointGeometry(**{**geom.__dict__, "face": mid})) \
+            else (lo, mid)
     return lo
 
 
@@ -57,12 +68,23 @@ def check_design(robot: Robot, geom: JointGeometry, specs: list[LinkSpec],
     n = robot.n_joints
     body_min = 2 * man.min_wall
     shortest = float(robot.link_lengths[:-1].min()) if n > 1 else math.inf
-    if shortest - 2 * geom.face < body_min or not _slot_fits(geom):
+    least = JointGeometry(**{**geom.__dict__, "face": geom.min_face})
+    if shortest - 2 * least.face < body_min or not _slot_fits(least):
         best = _max_realizable(robot, geom, body_min)
         fail("joint.bend_limit", f"{robot.joint.bend_limit:g} deg cannot be realized by this "
-             f"tube: the relief needs link faces {geom.face:.2f} mm from each joint centre "
+             f"tube: the relief needs link faces {least.face:.2f} mm from each joint centre "
              f"(links of {shortest:g} mm) and neck slots within a quarter turn; at most "
              f"{best:.1f} deg with these manufacturing settings")
+    half_gap = robot.joint.half_gap
+    if half_gap < geom.min_face - 5e-3:
+        fail("joint.half_gap", f"{half_gap:g} mm is too small for a {robot.joint.bend_limit:g} "
+             f"deg bend in a {robot.tube.outer_diameter:g} mm tube with this joint module; need "
+             f"at least {math.ceil(geom.min_face * 100) / 100:.2f} mm")
+    if shortest - 2 * geom.face < body_min or not _slot_fits(geom):
+        most = min((shortest - body_min) / 2, _max_face(geom))
+        fail("joint.half_gap", f"{half_gap:g} mm leaves links of {shortest:g} mm less than "
+             f"2 x manufacturing.min_wall ({body_min:g} mm) of body, or overruns the neck "
+             f"slots; at most {math.floor(most * 100) / 100:.2f} mm")
     if geom.narrowest_slot() < man.kerf:
         fail("manufacturing.neck_width", f"the neck slot ({geom.narrowest_slot():.3f} mm) is "
              f"narrower than the kerf ({man.kerf:g} mm); widen the neck")
@@ -71,13 +93,60 @@ def check_design(robot: Robot, geom: JointGeometry, specs: list[LinkSpec],
         key = ("manufacturing.socket_web" if man.socket_web < man.min_web
                else "manufacturing.min_web")
         fail(key, f"the joint module's narrowest web is {web:.3f} mm, below min_web "
-             f"{man.min_web:g} mm; raise manufacturing.socket_web or lower joint.bend_limit")
+             f"{man.min_web:g} mm; raise manufacturing.socket_web (and joint.half_gap with it) "
+             "or lower joint.bend_limit")
     r = man.tendon_channel_diameter / 2
+    if geom.r_link_inner > geom.r_inner + 1e-9:
+        fail("manufacturing.link_inner_diameter", f"{2 * geom.r_link_inner:g} mm is wider than "
+             f"the tube's bore ({2 * geom.r_inner:g} mm); the links would not seat the lobes")
+    passage = check_passages(robot, geom, r, source)
     wall = math.inf
     for spec in specs:
         wall = min(wall, _check_link(robot, geom, spec, r, man.min_wall, source))
     return Findings(min_web=web, min_wall=wall, bend_limit=geom.realized_bend_limit(),
-                    narrowest_slot=geom.narrowest_slot())
+                    narrowest_slot=geom.narrowest_slot(), passage_clearance=passage)
+
+
+def crossing_segments(robot: Robot) -> np.ndarray:
+    """Each tendon's straight segment across each joint at the straight pose, (m, n, 2, 3) mm
+    in joint k's frame: from link k-1's distal way point (the base point for joint 1) to link
+    k's proximal one. NaN past a tendon's end link."""
+    wp = tendon_way_points(robot)
+    lengths = robot.link_lengths
+    start = wp[:, 0:-1:2].copy()
+    start[:, 1:, 2] -= lengths[:-1]
+    return np.stack([start, wp[:, 1::2]], axis=2)
+
+
+def check_passages(robot: Robot, geom: JointGeometry, r: float, source: str) -> float:
+    """Every tendon must cross every joint module through its open centre: a radially cut
+    ring has no other passage (a slot from edge to edge would cut the ring apart). Returns
+    the smallest clearance (mm) from a crossing's channel-sized envelope to the bore."""
+    need = robot.manufacturing.pivot_clearance
+    seg = crossing_segments(robot)
+    t = np.linspace(0.0, 1.0, 21)[:, None]
+    best = math.inf
+    for i, name in enumerate(robot.tendon_names):
+        for k in range(seg.shape[1]):
+            a, b = seg[i, k]
+            if np.isnan(a).any():
+                break
+            pts = a + t * (b - a)
+            rho = np.hypot(pts[:, 0], pts[:, 1])
+            spare = geom.r_inner - float(rho.max()) - r
+            if spare < need - 1e-9:
+                az = math.degrees(math.atan2(pts[0, 1], pts[0, 0])) % 360
+                where = ("inside the joint module's wall" if rho.max() >= geom.r_inner
+                         else "against the joint module's bore")
+                raise DescriptionError(
+                    source, _tkey(robot, i),
+                    f"tendon {name} crosses joint {k + 1} at radius {rho.max():.2f} mm, "
+                    f"azimuth {az:.0f} deg, {where} ({geom.r_inner:g}..{geom.r_outer:g} mm), "
+                    f"which has no passage for it (a laser slot from edge to edge would cut "
+                    f"the ring apart); a tendon must cross within "
+                    f"{geom.r_inner - r - need:.2f} mm of the axis")
+            best = min(best, spare)
+    return best
 
 
 def _tkey(robot: Robot, i: int) -> str:
@@ -94,14 +163,15 @@ def _check_link(robot: Robot, geom: JointGeometry, spec: LinkSpec, r: float,
     for c in spec.channels:
         p = c.at_z(zs)
         rho = np.hypot(p[:, 0], p[:, 1])
-        inner, outer = float(rho.min() - r - geom.r_inner), float(geom.r_outer - rho.max() - r)
+        inner = float(rho.min() - r - geom.r_link_inner)
+        outer = float(geom.r_outer - rho.max() - r)
         if min(inner, outer) < min_wall - 1e-9:
             side = "inner" if inner < outer else "outer"
             raise DescriptionError(source, _tkey(robot, c.tendon),
                                    f"the channel of tendon {names[c.tendon]} in {spec.name} "
                                    f"leaves {min(inner, outer):.3f} mm to the tube's {side} "
                                    f"wall, below manufacturing.min_wall {min_wall:g} mm; keep "
-                                   f"the channel within {geom.r_inner + r + min_wall:g}..."
+                                   f"the channel within {geom.r_link_inner + r + min_wall:g}..."
                                    f"{geom.r_outer - r - min_wall:g} mm of the axis")
         wall = min(wall, inner, outer)
         pts[c.tendon] = p
@@ -125,7 +195,7 @@ def _check_link(robot: Robot, geom: JointGeometry, spec: LinkSpec, r: float,
             cs, sn = math.cos(azimuth), math.sin(azimuth)
             x, y = p[:, 0] * cs + p[:, 1] * sn, -p[:, 0] * sn + p[:, 1] * cs
             reach = np.abs(y) - r
-            if not ((x > 0) & (reach < geom.neck_half_width)).any():
+            if not ((x > 0) & (reach < geom.neck_half_width)).any() or _in_bore(c, geom, r):
                 continue
             spare = geom.neck_half_width - float(np.abs(y).max()) - r
             if spare < min_wall - 1e-9:
@@ -143,6 +213,13 @@ def _check_link(robot: Robot, geom: JointGeometry, spec: LinkSpec, r: float,
             else:
                 c.z1 = max(c.z1, top + 0.5)
     return wall
+
+
+def _in_bore(c: Channel, geom: JointGeometry, r: float) -> bool:
+    """The channel runs inside the module's bore, clear of the prongs (which stand in the
+    tube wall only)."""
+    p = c.at_z(np.linspace(c.z0, c.z1, 41))
+    return bool(np.hypot(p[:, 0], p[:, 1]).max() + r <= geom.r_inner)
 
 
 def _segment_distance(a: np.ndarray, b: np.ndarray) -> float:

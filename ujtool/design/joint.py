@@ -31,8 +31,10 @@ SEAM = math.pi / 4         # azimuth of the pattern's seam: between two pivots, 
 class JointGeometry:
     """Parameters of the joint module, all derived from the description (mm, rad).
 
-    ``face`` is the distance from the joint centre to the flat end face of each link: what
-    the module's relieved edges need so that their gap closes exactly at ``bend_limit``.
+    ``face`` is the distance from the joint centre to the flat end face of each link: the
+    description's ``joint.half_gap``, so the SPEC way points (z = half_gap) lie on the faces.
+    The relieved edges are cut so that their gap to those faces closes exactly at
+    ``bend_limit``; that needs ``face >= min_face`` (checked by ``check_design``).
     """
 
     r_outer: float
@@ -44,6 +46,8 @@ class JointGeometry:
     neck_half_width: float
     stop_margin: float
     kerf: float
+    face: float
+    r_link_inner: float  # bore of the printed links (mm), <= r_inner
 
     @classmethod
     def from_robot(cls, robot: Robot) -> JointGeometry:
@@ -52,17 +56,27 @@ class JointGeometry:
                    bend_limit=math.radians(robot.joint.bend_limit), lobe_radius=m.pivot_radius,
                    clearance=m.pivot_clearance, socket_web=m.socket_web,
                    neck_half_width=m.neck_width / 2, stop_margin=math.radians(m.stop_margin),
-                   kerf=m.kerf)
+                   kerf=m.kerf, face=robot.joint.half_gap,
+                   r_link_inner=(m.link_inner_diameter or robot.tube.inner_diameter) / 2)
 
     @property
     def socket_radius(self) -> float:
         return self.lobe_radius + self.clearance
 
     @property
-    def face(self) -> float:
-        """Joint centre to each link's end face (mm)."""
+    def min_face(self) -> float:
+        """Smallest joint-centre-to-face distance (mm) that realizes the bend limit: the
+        relieved edge at the other axis's pivot (|sin| or |cos| = 1) must still leave
+        ``socket_web`` of material beyond the socket, (face - R_o sin lam)/cos lam >= socket
+        radius + socket_web."""
         lam = self.bend_limit
         return (self.socket_radius + self.socket_web) * math.cos(lam) + self.r_outer * math.sin(lam)
+
+    @property
+    def socket_web_realized(self) -> float:
+        """Material (mm) between a socket and the module's edge at that socket's azimuth."""
+        lam = self.bend_limit
+        return (self.face - self.r_outer * math.sin(lam)) / math.cos(lam) - self.socket_radius
 
     @property
     def z_far(self) -> float:

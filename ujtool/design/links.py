@@ -119,7 +119,7 @@ def _frame(direction: np.ndarray, origin: np.ndarray) -> np.ndarray:
 def link_solid(spec: LinkSpec, geom: JointGeometry, channel_radius: float) -> mf.Manifold:
     """The printed part of ``spec``: body + prongs - channels."""
     z0, z1 = spec.body
-    parts = [tube(geom.r_inner, geom.r_outer, z0, z1)]
+    parts = [tube(geom.r_link_inner, geom.r_outer, z0, z1)]
     for azimuth, pivot_z in spec.prongs:
         face = z0 if pivot_z < z0 else z1
         parts.append(prong_solid(geom, azimuth, pivot_z, face))
@@ -137,7 +137,7 @@ def link_volume_estimate(spec: LinkSpec, geom: JointGeometry, channel_radius: fl
     channels (pi r^2 x body length / cos tilt)."""
     ro, ri, w, rl = geom.r_outer, geom.r_inner, geom.neck_half_width, geom.lobe_radius
     z0, z1 = spec.body
-    vol = math.pi * (ro ** 2 - ri ** 2) * (z1 - z0)
+    vol = math.pi * (ro ** 2 - geom.r_link_inner ** 2) * (z1 - z0)
     y = np.linspace(-rl, rl, 4001)
     depth = np.sqrt(ro ** 2 - y ** 2) - np.sqrt(ri ** 2 - y ** 2)
     half_chord = np.sqrt(np.clip(rl ** 2 - y ** 2, 0, None))

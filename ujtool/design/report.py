@@ -27,8 +27,12 @@ def summary(design: Design) -> dict:
         "min_web_mm": round(f.min_web, 4),
         "min_wall_mm": round(f.min_wall, 4),
         "narrowest_slot_mm": round(f.narrowest_slot, 4),
+        "tendon_passage_clearance_mm": round(f.passage_clearance, 4),
+        "link_inner_diameter_mm": round(2 * geom.r_link_inner, 4),
         "joint": {"axis_offset_mm": 0.0, "link_face_mm": round(geom.face, 4),
                   "half_gap_mm": design.robot.joint.half_gap,
+                  "min_half_gap_mm": round(geom.min_face, 4),
+                  "socket_web_mm": round(geom.socket_web_realized, 4),
                   "pivot_radius_mm": geom.lobe_radius, "socket_radius_mm": geom.socket_radius,
                   "module_height_mm": round(2 * geom.z_far - 0.5, 4)},
     }
