@@ -25,6 +25,9 @@ BORE_TENDONS = [dict(radius=4.0, azimuth=0.0, twist=0.0),
 def bore_routed(robot: ujtool.Robot | None = None, **manufacturing) -> ujtool.Robot:
     """The prototype (or ``robot``) with tendons through the joint modules' open centre."""
     robot = robot or ujtool.load(PROTOTYPE)
+    if robot.joint.half_gap < 5.25:  # the bundled file's 1.5 mm cannot hold a 25 deg relief
+        robot = robot.model_copy(update={"joint": robot.joint.model_copy(
+            update={"half_gap": 5.25})})
     tendons = [t.model_copy(update=u) for t, u in zip(robot.tendons, BORE_TENDONS, strict=True)]
     man = robot.manufacturing.model_copy(update={"link_inner_diameter": 6.0, **manufacturing})
     return robot.model_copy(update={"tendons": tendons, "manufacturing": man})

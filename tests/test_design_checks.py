@@ -19,6 +19,7 @@ from ujtool.errors import DescriptionError
 
 def _variant(tmp_path: Path, edit) -> Path:
     data = yaml.safe_load(PROTOTYPE.read_text())
+    data["joint"]["half_gap"] = 5.25  # what its 25 deg joints need (the file says 1.5)
     edit(data)
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(data))
