@@ -383,9 +383,11 @@ def _check(robot: Robot, source: str) -> None:
         if t.end_link is not None and t.end_link > n:
             fail(f"{key}.end_link", f"must be 1..{n} (the robot has {n} links), got {t.end_link}")
         if isinstance(t, HelicalTendon):
-            if not ri <= t.radius <= ro:
-                fail(f"{key}.radius", f"must lie within the tube wall ({ri:g} <= radius <= {ro:g} "
-                     f"mm), got {t.radius:g}")
+            # Inside the tube: in its wall, or through the open centre channel (the joint
+            # module has no passage in its wall; `design parts` checks the way through).
+            if not t.radius <= ro:
+                fail(f"{key}.radius", f"must lie within the tube (0 < radius <= {ro:g} mm, "
+                     f"the outer radius), got {t.radius:g}")
         else:
             e = t.end_link or len(t.links)
             if len(t.links) not in (n, e) or len(t.links) < e:
@@ -396,9 +398,9 @@ def _check(robot: Robot, source: str) -> None:
                 for j, p in enumerate(pair)]
             for sub, p in pts:
                 r = math.hypot(p[0], p[1])
-                if not ri <= r <= ro:
-                    fail(f"{key}.{sub}", f"way point must lie within the tube wall ({ri:g} <= "
-                         f"radius <= {ro:g} mm), got radius {r:.3g}")
+                if not r <= ro:
+                    fail(f"{key}.{sub}", f"way point must lie within the tube (radius <= "
+                         f"{ro:g} mm, the outer radius), got radius {r:.3g}")
     for name in robot.model.effects:
         if name not in SPEC_EFFECTS:
             fail(f"model.effects.{name}", f"unknown effect; valid: {', '.join(SPEC_EFFECTS)}")
