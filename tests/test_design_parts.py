@@ -235,17 +235,28 @@ def test_a_larger_half_gap_keeps_the_stop_exact(robot):
     assert math.degrees(d.findings.bend_limit) == pytest.approx(25.0, abs=0.05)
 
 
-@pytest.mark.parametrize("path", sorted((PROTOTYPE.parent).glob("*.yaml")),
-                         ids=lambda p: p.stem)
-@pytest.mark.xfail(strict=True, raises=DescriptionError,
-                   reason="open (issue 3): the bundled designs route tendons inside the tube "
-                          "wall, where no joint module can pass them; multisegment-30 and "
-                          "locomotion-helix also ask for bend limits their links cannot hold")
-def test_every_bundled_design_builds(path):
-    robot = ujtool.load(path)
+def _check(path):
     from ujtool.design.checks import check_design
     from ujtool.design.joint import JointGeometry
     from ujtool.design.links import link_specs
 
+    robot = ujtool.load(path)
     g = JointGeometry.from_robot(robot)
     check_design(robot, g, link_specs(robot, g), str(path))
+
+
+def test_the_bundled_fabrication_design_builds():
+    _check(PROTOTYPE.parent / "ujtdcr-170-fab.yaml")
+
+
+@pytest.mark.parametrize("name,words", [
+    ("ujtdcr-170", "joint.half_gap: 1.5 mm is too small"),
+    ("locomotion-helix", "joint.bend_limit: 20 deg cannot be realized"),
+    ("multisegment-30", "joint.bend_limit: 15 deg cannot be realized"),
+])
+def test_model_only_designs_are_refused_with_what_to_change(name, words):
+    """The SPEC-example geometry (half_gap 1.5 mm, tendons mid-wall) is a model, not a
+    buildable robot: `design parts` says which key stops it instead of writing parts."""
+    with pytest.raises(DescriptionError, match=words) as info:
+        _check(PROTOTYPE.parent / f"{name}.yaml")
+    assert "\n" not in str(info.value)
