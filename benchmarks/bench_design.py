@@ -1,9 +1,7 @@
 """Time `design parts` on the 10-link prototype: build (checks + solids), each writer.
 
 Run: .venv/bin/python benchmarks/bench_design.py [DESCRIPTION.yaml]
-(default: designs/ujtdcr-170.yaml with joint.half_gap 5.25 and its tendons moved into the
-joint modules' open centre, tests/design_support.py: the bundled file routes them inside
-the tube wall, where no module can pass them; see docs/readme/design-parts.md).
+(default: the bundled buildable prototype, designs/ujtdcr-170-fab.yaml).
 """
 
 from __future__ import annotations
@@ -21,14 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
-    if len(sys.argv) > 1:
-        path = sys.argv[1]
-        robot = ujtool.load(path)
-    else:
-        sys.path.insert(0, str(ROOT / "tests"))
-        from design_support import bore_routed
-
-        path, robot = "bore-routed ujtdcr-170", bore_routed()
+    path = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "designs/ujtdcr-170-fab.yaml")
+    robot = ujtool.load(path)
     t0 = time.perf_counter()
     design = build_design(robot, str(path))
     t1 = time.perf_counter()
