@@ -31,8 +31,9 @@ Solver = Literal["fast", "paper"]
 class Chain:
     """A universal-joint chain with its tendons, as plain arrays (radians, mm).
 
-    ``joint_stiffness`` (n,) is relative (1 = uniform, the paper's assumption); effects of
-    the discrepancy library may set it.
+    ``joint_stiffness`` (n,) is relative (1 = uniform, the paper's assumption);
+    ``link_weight`` and ``tip_force`` are external loads in the base frame divided by the
+    joint stiffness (the paper neglects them; the discrepancy library adds them).
     """
 
     link_lengths: Array
@@ -43,6 +44,12 @@ class Chain:
     stretch: float = 0.0
     tendon_names: tuple[str, ...] = ()
     joint_stiffness: Array | None = None
+    link_weight: Array | None = None   # (3,) weight of each link / joint stiffness, rad/mm
+    tip_force: Array | None = None     # (3,) tip load / joint stiffness, rad/mm
+
+    @property
+    def loaded(self) -> bool:
+        return self.link_weight is not None or self.tip_force is not None
 
     @cached_property
     def tendons(self) -> TendonSet:
@@ -188,35 +195,13 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
         q, t = initial_guess(chain, commanded, gamma)
     else:
         q, t = np.array(q0, dtype=float), np.maximum(np.array(t0, dtype=float), 0.0)
-    sigma, rho, t_max = chain._scales
-    lim, comp, c = chain.bend_limit, chain._compliance, chain.stretch
+    _, rho, _ = chain._scales
+    lim = chain.bend_limit
     weights = np.concatenate([np.ones(n2), 1.0 / rho])
-
-    eye = np.eye(n2)
-    diag_t = n2 + np.arange(m)
     jac = None
 
     def evaluate(q: Array, t: Array) -> tuple[Array, Callable[[], Array], TendonState]:
-        st = chain.state(q, gamma, jacobian=False)
-        torque = comp * (t @ st.torque)
-        free = np.abs(torque) < lim
-        f = np.empty(n2 + m)
-        f[:n2] = q - np.clip(torque, -lim, lim)
-        gap = st.displacement - commanded + c * t
-        lower, upper = sigma * t, sigma * (t - t_max)
-        taut = (gap <= lower) & (gap >= upper)
-        f[n2:] = np.where(taut, gap, np.where(gap > lower, lower, upper))
-
-        def jacobian() -> Array:  # deferred: not needed once converged
-            J = np.zeros((n2 + m, n2 + m))
-            fc = (free * comp)[:, None]
-            J[:n2, :n2] = eye - fc * st.torque_jacobian(t)
-            J[:n2, n2:] = -fc * st.torque.T
-            J[n2:, :n2] = taut[:, None] * st.grad
-            J[diag_t, diag_t] = np.where(taut, c, sigma)
-            return J
-
-        return f, jacobian, st
+        return newton_system(chain, q, t, commanded, gamma)
 
     f, J, st = evaluate(q, t)
     err = np.abs(weights * f)
@@ -255,6 +240,45 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
     return eq
 
 
+def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Array
+                  ) -> tuple[Array, Callable[[], Array], TendonState]:
+    """Residual F(q, t) of the fast formulation and a deferred Jacobian dF/d(q, t)."""
+    from .effects import external_torque
+
+    m, n2 = chain.n_tendons, 2 * chain.n_joints
+    sigma, _, t_max = chain._scales
+    comp, lim, c = chain._compliance, chain.bend_limit, chain.stretch
+    st = chain.state(q, gamma, jacobian=False)
+    load = t @ st.torque
+    if chain.loaded:
+        ext, ext_jac = external_torque(chain, q)
+        load = load + ext
+    torque = comp * load
+    free = np.abs(torque) < lim
+    f = np.empty(n2 + m)
+    f[:n2] = q - np.clip(torque, -lim, lim)
+    gap = st.displacement - commanded + c * t
+    lower, upper = sigma * t, sigma * (t - t_max)
+    taut = (gap <= lower) & (gap >= upper)
+    f[n2:] = np.where(taut, gap, np.where(gap > lower, lower, upper))
+
+    def jacobian() -> Array:  # deferred: not needed once converged
+        J = np.zeros((n2 + m, n2 + m))
+        fc = (free * comp)[:, None]
+        dload = st.torque_jacobian(t)
+        if chain.loaded:
+            dload = dload + ext_jac()
+        J[:n2, :n2] = np.eye(n2) - fc * dload
+        J[:n2, n2:] = -fc * st.torque.T
+        J[n2:, :n2] = taut[:, None] * st.grad
+        J[n2 + np.arange(m), n2 + np.arange(m)] = np.where(taut, c, sigma)
+        return J
+
+    jacobian.free = free  # type: ignore[attr-defined]
+    jacobian.taut = taut  # type: ignore[attr-defined]
+    return f, jacobian, st
+
+
 def _predict(previous: Equilibrium, commanded: Array, n2: int) -> tuple[Array, Array]:
     """Euler predictor: J dx = d(commanded) on the taut rows (F_taut = d(q) - d_cmd + ...)."""
     q, t = previous.joint_angles.copy(), previous.tension_scale.copy()
@@ -280,19 +304,10 @@ def sensitivities(eq: Equilibrium) -> tuple[Array, Array]:
     (2n,) each, by the implicit function theorem on the Newton system: J dx = -dF/dtheta."""
     chain, q, t = eq.chain, eq.joint_angles, eq.tension_scale
     m, n2 = chain.n_tendons, 2 * chain.n_joints
-    sigma, _, t_max = chain._scales
-    st = chain.state(q, eq.gamma, jacobian=True)
-    comp, lim, c = chain._compliance, chain.bend_limit, chain.stretch
-    torque = comp * (t @ st.torque)
-    free = np.abs(torque) < lim
-    gap = st.displacement - eq.commanded + c * t
-    taut = (gap <= sigma * t) & (gap >= sigma * (t - t_max)) & (t > 0)
-    J = np.zeros((n2 + m, n2 + m))
-    fc = (free * comp)[:, None]
-    J[:n2, :n2] = np.eye(n2) - fc * st.torque_jacobian(t)
-    J[:n2, n2:] = -fc * st.torque.T
-    J[n2:, :n2] = taut[:, None] * st.grad
-    J[n2 + np.arange(m), n2 + np.arange(m)] = np.where(taut, c, sigma)
+    _, jacobian, st = newton_system(chain, q, t, eq.commanded, eq.gamma)
+    J = jacobian()
+    free, comp = jacobian.free, chain._compliance  # type: ignore[attr-defined]
+    taut = jacobian.taut & (t > 0)  # type: ignore[attr-defined]
     assert st.wrap is not None
     dtorque_dmu = (-eq.gamma[:, None] * st.wrap).repeat(2, axis=1) * st.torque  # (m, 2n)
     rhs = np.zeros((n2 + m, 2))
