@@ -17,7 +17,9 @@ tendons:                    # three helices, 120 deg apart, same twist
   - {name: t1, routing: helical, radius: 6.0, azimuth: 120.0, twist: 18.0}
   - {name: t2, routing: helical, radius: 6.0, azimuth: 240.0, twist: 18.0}
 model:
-  friction: 0.1
+  friction: 0.0             # uncalibrated: `ujtool calibrate` fits it. Friction tapers the
+                            # helix (tension falls at every way point of a twisted tendon):
+                            # see the friction table of `ujtool design routing --report`
   stretch: 0.0
   effects: {}
 sensor:

@@ -217,3 +217,60 @@ def plot_calibration(folder: str | Path, report: object) -> list[Path]:
         fig.savefig(out[-1], dpi=110)
         plt.close(fig)
     return out
+
+
+def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarray, *,
+                   axis: np.ndarray, centre: np.ndarray, tube_radius: float,
+                   robot_radius: float, arc_mm: np.ndarray, radial_mm: np.ndarray,
+                   title: str = "") -> Path:
+    """The estimated backbone (N, 3) and the helix fitted to it (M, 3), in the helix's frame:
+    seen along its axis with the bore and the robot's cross-sections (left), from the side
+    (middle); each vertex's distance from the axis plus the robot's radius against the
+    bore, along the arc length (right). mm."""
+    e1 = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+
+    def frame(p: np.ndarray) -> np.ndarray:
+        rel = p - centre
+        return np.stack([rel @ e1, rel @ e2, rel @ axis], axis=1)
+
+    bb, hx = frame(backbone_mm), frame(helix_mm)
+    fig, (end, side, wall) = plt.subplots(1, 3, figsize=(14, 5.2),
+                                          gridspec_kw={"width_ratios": [1.1, 1.4, 1.4]})
+    a = np.linspace(0, 2 * np.pi, 121)
+    for u, v in bb[:, :2]:
+        end.fill(u + robot_radius * np.cos(a), v + robot_radius * np.sin(a), color="0.6",
+                 alpha=0.04)
+    end.plot(tube_radius * np.cos(a), tube_radius * np.sin(a), color="crimson", lw=1.4,
+             label="tube bore")
+    end.plot(*hx[:, :2].T, "-", color="tab:blue", lw=1.0, label="fitted helix")
+    end.plot(*bb[:, :2].T, "o", color="0.15", ms=3.5, label="backbone vertices")
+    end.set_aspect("equal")
+    end.set_title("along the helix axis (grey: robot sections)", fontsize=9)
+    end.set_xlabel("mm")
+    end.legend(loc="upper right", fontsize=7)
+    side.plot(bb[:, 2], bb[:, 0], "o-", color="0.15", lw=1.6, ms=3.5, label="estimated backbone")
+    side.plot(hx[:, 2], hx[:, 0], "-", color="tab:blue", lw=1.0, label="fitted helix")
+    side.set_xlabel("along the helix axis (mm)")
+    side.set_ylabel("across (mm)")
+    side.set_title("from the side (axes not to scale)", fontsize=9)
+    side.grid(alpha=0.3)
+    side.legend(loc="upper right", fontsize=7)
+    wall.plot(arc_mm, radial_mm + robot_radius, "o-", color="0.15", ms=3,
+              label="robot's outer surface")
+    wall.axhline(tube_radius, color="crimson", lw=1.4, label="tube bore")
+    wall.set_xlabel("arc length (mm)")
+    wall.set_ylabel("distance from the helix axis (mm)")
+    low = float((radial_mm + robot_radius).min())
+    wall.set_ylim(min(low - 0.5, tube_radius - 1.0), tube_radius + 0.5)
+    wall.set_title("envelope against the bore", fontsize=9)
+    wall.grid(alpha=0.3)
+    wall.legend(loc="lower right", fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

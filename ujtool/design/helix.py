@@ -105,18 +105,22 @@ def fit_helix(points: ArrayLike) -> HelixFit:
     tangents /= np.linalg.norm(tangents, axis=1, keepdims=True)
     bends = np.diff(tangents, axis=0)
     overall = pts[-1] - pts[0]
-    if np.linalg.norm(bends) < 1e-9:  # straight: any helix of radius 0 along the line
-        axis = overall / np.linalg.norm(overall)
-    else:
-        axis = np.linalg.svd(bends)[2][-1]
-    if axis @ overall < 0:
-        axis = -axis
+    starts = [overall / max(np.linalg.norm(overall), 1e-300)]
+    if np.linalg.norm(bends) > 1e-9:  # else straight: any helix of radius 0 along the line
+        starts.append(np.linalg.svd(bends)[2][-1])
+        darboux = np.cross(tangents[:-1], tangents[1:]).sum(axis=0)
+        if np.linalg.norm(darboux) > 1e-12:
+            starts.append(darboux / np.linalg.norm(darboux))
 
     def residual(angles: Array) -> Array:
         return _given_axis(pts, _axis_from_angles(angles))[0]
 
-    start = np.array([math.acos(np.clip(axis[2], -1, 1)), math.atan2(axis[1], axis[0])])
-    best = least_squares(residual, start, method="lm", xtol=1e-14, ftol=1e-14)
+    best = None
+    for axis in starts:  # a tapered or irregular shape can trap one start in a poor minimum
+        start = np.array([math.acos(np.clip(axis[2], -1, 1)), math.atan2(axis[1], axis[0])])
+        trial = least_squares(residual, start, method="lm", xtol=1e-14, ftol=1e-14)
+        if best is None or trial.cost < best.cost:
+            best = trial
     axis = _axis_from_angles(best.x)
     if axis @ overall < 0:
         axis = -axis

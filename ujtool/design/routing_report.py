@@ -1,0 +1,135 @@
+"""Writers of `design routing`: the new description (YAML) and the report (Markdown + PNG)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ..description import dump_description, parse_description
+from .routing import RoutingDesign, friction_sensitivity
+
+
+def description_text(design: RoutingDesign, source: str) -> str:
+    """The new description, headed by comments that say how it was made and which
+    actuation forms the helix (the description has no key for an actuation)."""
+    req = design.request
+    pulls = " ".join(f"--tendon {k}={v:.4f}" for k, v in design.displacements.items())
+    head = [
+        f"# Tendon routing by `ujtool design routing {source} --helix-pitch {req.pitch_deg:g} "
+        f"--tube-inner-diameter {req.tube_inner_diameter:g} --tendons {req.tendons}`.",
+        f"# Estimated shape under the actuation below: a {design.pitch_deg:.2f} deg helix "
+        f"(pitch angle: tangent vs the plane normal",
+        f"# to the axis), radius {design.fit.radius_mm:.3f} mm, envelope "
+        f"{design.envelope_diameter_mm:.3f} mm in a {req.tube_inner_diameter:g} mm bore.",
+        f"# Form it:   ujtool estimate THIS.yaml {pulls}",
+        f"# Roll it:   ujtool actuate THIS.yaml --gait helical-roll --amplitude "
+        f"{design.gait_amplitude_mm:.4f}",
+    ]
+    text = "\n".join(head) + "\n" + dump_description(design.robot)
+    parse_description(yaml.safe_load(text), source="<design routing>")  # round-trips
+    return text
+
+
+def write_description(design: RoutingDesign, path: Path, source: str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(description_text(design, source))
+    return path
+
+
+def write_report(design: RoutingDesign, folder: Path, *, source: str, out_yaml: str,
+                 sensitivity: list[dict[str, Any]] | None = None) -> list[Path]:
+    """``report.md`` and ``helix.png`` in ``folder``; returns the paths written."""
+    from ..plots import plot_helix_fit
+
+    folder.mkdir(parents=True, exist_ok=True)
+    req, fit = design.request, design.fit
+    tube_r, robot_r = req.tube_inner_diameter / 2, design.robot.tube.outer_diameter / 2
+    n = len(fit.radial_mm)
+    png = plot_helix_fit(
+        folder / "helix.png", design.shape.backbone_mm, fit.points(np.linspace(0, n - 1, 400)),
+        axis=fit.axis, centre=fit.centre, tube_radius=tube_r, robot_radius=robot_r,
+        arc_mm=design.shape.arc_lengths_mm, radial_mm=fit.radial_mm,
+        title=f"{design.robot.name}: requested {req.pitch_deg:g} deg, achieved "
+              f"{design.pitch_deg:.2f} deg")
+    sens = sensitivity if sensitivity is not None else friction_sensitivity(design)
+    data = design.to_json()
+    gap = design.wall_gap_mm
+    rows = [
+        ("pitch angle (deg)", f"{req.pitch_deg:g}", f"{design.pitch_deg:.3f}"),
+        ("helix radius, centreline (mm)", f"{(req.tube_inner_diameter - 2 * robot_r) / 2:.3f}",
+         f"{fit.radius_mm:.3f} (fit), vertices {fit.radial_mm.min():.3f}..."
+         f"{fit.radial_mm.max():.3f}"),
+        ("envelope diameter (mm)", f"<= {req.tube_inner_diameter:g} (bore)",
+         f"{design.envelope_diameter_mm:.3f}"),
+        ("gap to the wall (mm)", f"<= {req.wall_tolerance:g} along the length",
+         f"{gap.min():.3f}...{gap.max():.3f} (mean {gap.mean():.3f})"),
+        ("turns over the length", f">= {req.min_turns:g}", f"{design.turns:.2f}"),
+    ]
+    lines = [
+        f"# Tendon routing for a {req.pitch_deg:g} deg helix: {design.robot.name}",
+        "",
+        f"Made by `ujtool design routing {source}` (written: `{out_yaml}`). Pitch angle: the "
+        "angle between the helix tangent and the plane normal to the helix axis (0 deg a flat "
+        "circle, 90 deg straight). The achieved values come from a least-squares helix fitted "
+        "to the estimated backbone (fast estimator, friction "
+        f"{design.robot.model.friction:g}).",
+        "",
+        "| quantity | requested | achieved |",
+        "|---|---|---|",
+        *[f"| {a} | {b} | {c} |" for a, b, c in rows],
+        "",
+        f"Helix: {data['handedness']}-handed, fit rms {fit.rms_mm:.3f} mm, "
+        f"{data['joints_at_stop']} joint(s) on a stop.",
+        "",
+        "## Routing",
+        "",
+        "| tendon | radius (mm) | azimuth at the base (deg) | twist (deg/link) |",
+        "|---|---|---|---|",
+        *[f"| {t.name} | {t.radius:g} | {t.azimuth:g} | {t.twist:g} |"
+          for t in design.robot.tendons],
+        "",
+        "## Actuation that forms the helix",
+        "",
+        "| tendon | displacement (mm, > 0 pulls) | state |",
+        "|---|---|---|",
+        *[f"| {k} | {v:.4f} | {'slack' if k in design.shape.slack else 'taut'} |"
+          for k, v in design.displacements.items()],
+        "",
+        "```",
+        f"ujtool estimate {out_yaml} " + " ".join(
+            f"--tendon {k}={v:.4f}" for k, v in design.displacements.items()),
+        f"ujtool actuate {out_yaml} --gait helical-roll --amplitude "
+        f"{design.gait_amplitude_mm:.4f}",
+        "```",
+        "",
+        "The others sit at the helical-roll gait's phase-0 values (amplitude x cos(2 pi i / "
+        "k)), so the gait of that amplitude turns this helix about the tube.",
+        "",
+        "## Sensitivity of the pitch to friction",
+        "",
+        "The same routing and actuation, estimated at other Capstan coefficients:",
+        "",
+        "| friction mu | pitch (deg) | helix radius (mm) | envelope (mm) | fit rms (mm) "
+        "| reachable |",
+        "|---|---|---|---|---|---|",
+        *[f"| {s['friction']:g} | {s['pitch_deg']:.2f} | {s['helix_radius_mm']:.3f} | "
+          f"{s['envelope_diameter_mm']:.3f} | {s['fit_rms_mm']:.3f} | "
+          f"{'yes' if s['feasible'] else 'no'} |" for s in sens],
+        "",
+        "A pulled tendon loses tension at every way point it wraps around (Capstan), so the "
+        "joints near the tip bend less than those near the base and the helix tapers; a fit "
+        "rms well above 0.1 mm means the shape is no longer one helix.",
+        "",
+        "## Shape",
+        "",
+        f"![estimated backbone and fitted helix]({png.name})",
+        "",
+    ]
+    if design.notes:
+        lines[2:2] = ["", *[f"**Warning:** {note}." for note in design.notes]]
+    md = folder / "report.md"
+    md.write_text("\n".join(lines))
+    return [md, png]
