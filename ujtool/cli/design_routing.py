@@ -35,7 +35,10 @@ def routing(
     json_out: bool = typer.Option(False, "--json", help="Print the result as one JSON object."),
 ) -> None:
     """Route the tendons so that the estimated shape is a helix of the given pitch angle
-    pressing on the bore of the tube; write the description and the actuation forming it."""
+    pressing on the bore of the tube; write the description and the actuation forming it.
+
+    Pitch angle: between the helix tangent and the plane normal to the helix axis (0 deg a
+    flat circle, 90 deg straight)."""
     from ..design.routing import Request, design_routing, friction_sensitivity
     from ..design.routing_report import write_description, write_report
 

@@ -129,7 +129,7 @@ def fit_helix(points: ArrayLike) -> HelixFit:
     turn = float(np.mean(np.diff(angle))) if len(angle) > 1 else 0.0
     # rise per radian about the axis: slope; tangent's axial vs tangential: slope / radius.
     pitch = math.degrees(math.atan2(abs(slope), radius)) if radius > 1e-12 else 90.0
-    handed = 1 if slope * turn >= 0 else -1
+    handed = 1 if slope >= 0 else -1  # the axis points along the points' progress
     rms = float(np.sqrt(np.mean((res.reshape(2, -1) ** 2).sum(axis=0))))
     return HelixFit(axis, centre, radius, pitch, math.degrees(turn), handed, radial, rms,
                     (e1, e2), float(angle[0]), float(slope))

@@ -37,7 +37,7 @@ from .helix import HelixFit, fit_helix, uniform_chain_for
 Array = NDArray[np.float64]
 
 PITCH_TOL_DEG = 0.5        # achieved pitch must be this close to the request
-ENVELOPE_CLEARANCE = 0.005  # mm: the design's (smooth) outermost vertex sits this far inside
+ENVELOPE_CLEARANCE = 0.05  # mm: the design's (smooth) outermost vertex sits this far inside
 MAX_TENDONS = 12
 
 
