@@ -89,7 +89,7 @@ def _given_axis(points: Array, axis: Array) -> tuple[Array, ...]:
     return residual, e1, e2, np.array([cu, cv]), radial, radius, angle, slope, offset
 
 
-def fit_helix(points: ArrayLike) -> HelixFit:
+def fit_helix(points: ArrayLike, axis_guess: ArrayLike | None = None) -> HelixFit:
     """Least-squares helix through points (N, 3), N >= 5, ordered along the curve.
 
     The unknowns are the axis direction (two angles); for each direction the centre and
@@ -106,7 +106,9 @@ def fit_helix(points: ArrayLike) -> HelixFit:
     bends = np.diff(tangents, axis=0)
     overall = pts[-1] - pts[0]
     starts = [overall / max(np.linalg.norm(overall), 1e-300)]
-    if np.linalg.norm(bends) > 1e-9:  # else straight: any helix of radius 0 along the line
+    if axis_guess is not None:
+        starts = [np.asarray(axis_guess, dtype=float)]
+    elif np.linalg.norm(bends) > 1e-9:  # else straight: any helix of radius 0 along the line
         starts.append(np.linalg.svd(bends)[2][-1])
         darboux = np.cross(tangents[:-1], tangents[1:]).sum(axis=0)
         if np.linalg.norm(darboux) > 1e-12:

@@ -227,7 +227,7 @@ class _Evaluator:
 
     def __init__(self, robot: Robot, names: list[str]) -> None:
         self.robot, self.names, self.count = robot, names, 0
-        self._base = robot.to_model()
+        self._axis: Array | None = None  # last fitted axis: warm start of the next fit
 
     def chain(self, routing: Routing) -> Chain:
         robot = with_routing(self.robot, routing, self.names)
@@ -238,7 +238,11 @@ class _Evaluator:
         self.count += 1
         chain = chain or self.chain(routing)
         eq = solve(chain, gait_displacements(lead_mm, len(self.names)))
-        return eq, fit_helix(eq.backbone)
+        fit = fit_helix(eq.backbone, self._axis)
+        if fit.rms_mm > 0.5:  # a poor warm start, or no longer one helix: try every start
+            fit = min(fit, fit_helix(eq.backbone), key=lambda f: f.rms_mm)
+        self._axis = fit.axis
+        return eq, fit
 
 
 def with_routing(robot: Robot, routing: Routing, names: list[str]) -> Robot:
@@ -378,6 +382,7 @@ def _search(ev: _Evaluator, request: Request, target_r: float, *,
     if not inside:
         return None
     _, _, routing, lead, eq, fit = min(inside, key=lambda c: c[0])
+    fit = min(fit, fit_helix(eq.backbone), key=lambda f: f.rms_mm)  # the report's fit: cold
     new = with_routing(robot, routing, ev.names)
     shape = Shape(eq, tuple(ev.names))
     disp = dict(zip(ev.names, map(float, gait_displacements(lead, len(ev.names))), strict=True))
