@@ -11,6 +11,8 @@ import yaml
 from ..description import dump_description, parse_description
 from .routing import RoutingDesign, friction_sensitivity
 
+NOT_A_HELIX_MM = 2.0  # fit rms (mm) beyond which a pitch says nothing about the shape
+
 
 def description_text(design: RoutingDesign, source: str) -> str:
     """The new description, headed by comments that say how it was made and which
@@ -115,13 +117,12 @@ def write_report(design: RoutingDesign, folder: Path, *, source: str, out_yaml: 
         "| friction mu | pitch (deg) | helix radius (mm) | envelope (mm) | fit rms (mm) "
         "| reachable |",
         "|---|---|---|---|---|---|",
-        *[f"| {s['friction']:g} | {s['pitch_deg']:.2f} | {s['helix_radius_mm']:.3f} | "
-          f"{s['envelope_diameter_mm']:.3f} | {s['fit_rms_mm']:.3f} | "
-          f"{'yes' if s['feasible'] else 'no'} |" for s in sens],
+        *[_sensitivity_row(s) for s in sens],
         "",
         "A pulled tendon loses tension at every way point it wraps around (Capstan), so the "
         "joints near the tip bend less than those near the base and the helix tapers; a fit "
-        "rms well above 0.1 mm means the shape is no longer one helix.",
+        "rms well above 0.1 mm means the shape is no longer one helix (beyond "
+        f"{NOT_A_HELIX_MM:g} mm no pitch is given).",
         "",
         "## Shape",
         "",
@@ -133,3 +134,12 @@ def write_report(design: RoutingDesign, folder: Path, *, source: str, out_yaml: 
     md = folder / "report.md"
     md.write_text("\n".join(lines))
     return [md, png]
+
+
+def _sensitivity_row(s: dict[str, Any]) -> str:
+    reach = "yes" if s["feasible"] else "no"
+    if s["fit_rms_mm"] > NOT_A_HELIX_MM:
+        return (f"| {s['friction']:g} | no single helix | - | - | {s['fit_rms_mm']:.3f} "
+                f"| {reach} |")
+    return (f"| {s['friction']:g} | {s['pitch_deg']:.2f} | {s['helix_radius_mm']:.3f} | "
+            f"{s['envelope_diameter_mm']:.3f} | {s['fit_rms_mm']:.3f} | {reach} |")
