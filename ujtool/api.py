@@ -111,8 +111,13 @@ class Estimator:
             raise InputError(f"--solver must be 'fast' or 'paper', got {solver!r}")
         self.chain = robot.to_model() if isinstance(robot, Robot) else robot
         self.names = tuple(names) if names is not None else self.chain.tendon_names
+        fx = robot.model.effects if isinstance(robot, Robot) else {}
+        self.dead_band = np.array([float(fx.get("dead_band", {}).get(n, 0.0))
+                                   for n in self.names])
+        self.backlash = float(fx.get("backlash", {}).get("width", 0.0))
         self.solver: Solver = solver
         self._last: Equilibrium | None = None
+        self._sequence = False
 
     def displacement_vector(self, displacements: Mapping[str, float] | ArrayLike) -> Array:
         """Commanded displacements (m,) from a name -> mm mapping; unnamed tendons are free."""
@@ -141,6 +146,10 @@ class Estimator:
         """Shape for commanded displacements (mm, >= 0 pulls)."""
         d = self.displacement_vector(displacements)
         g = self.gamma_vector(releasing) if gamma is None else np.asarray(gamma, dtype=float)
+        if self.backlash > 0 and not self._sequence:
+            # A single command: the play is taken up in the direction of motion.
+            d = d - 0.5 * self.backlash * g
+        d = d - self.dead_band
         kwargs: dict[str, Any] = {}
         if warm and self._last is not None and self.solver == "fast":
             kwargs = {"previous": self._last}
@@ -156,15 +165,22 @@ class Estimator:
                           progress: Any = None) -> Iterator[Shape]:
         """Shapes along a sequence (N, m) of displacements: friction direction from the
         sequence (see ``motion_direction``), each warm-started from the previous one."""
+        from .model.effects import play_operator
+
         table = np.asarray(displacements, dtype=float)
         gammas = motion_direction(table)
         ids = np.arange(len(table)) if samples is None else np.asarray(samples)
+        through = play_operator(table, self.backlash)
         self._last = None
-        for k in range(len(table)):
-            shape = self.estimate(table[k], gamma=gammas[k], sample=int(ids[k]))
-            if progress is not None:
-                progress()
-            yield shape
+        self._sequence = True
+        try:
+            for k in range(len(table)):
+                shape = self.estimate(through[k], gamma=gammas[k], sample=int(ids[k]))
+                if progress is not None:
+                    progress()
+                yield shape
+        finally:
+            self._sequence = False
 
 
 def motion_direction(table: ArrayLike) -> Array:

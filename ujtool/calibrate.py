@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +24,7 @@ from .data import Dataset
 from .description import Robot
 from .errors import InputError
 from .model import Chain, Equilibrium, solve_fast
+from .model.effects import EffectSpec, play_operator
 from .model.kinematics import arc_lengths, euler_xyz, link_frames, rot_x, rot_y, rot_z
 from .model.solve import sensitivities
 
@@ -32,7 +33,12 @@ NAMES = ("model.friction", "model.stretch", "sensor.position.x", "sensor.positio
          "sensor.position.z", "sensor.rotation.x", "sensor.rotation.y", "sensor.rotation.z",
          "sensor.arc_offset")
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
-END_MARGIN_MM = 2.0  # FBG points this close to the backbone's ends are not compared
+#: Base parameter groups (indices into the first 9 parameters).
+BASE_GROUPS = {"friction": (0,), "stretch": (1,), "sensor_pose": (2, 3, 4, 5, 6, 7, 8)}
+BASE_LOWER = np.array([0.0, 0.0, -100, -100, -100, -180, -180, -180, -50])
+BASE_UPPER = np.array([2.0, 1e5, 100, 100, 100, 180, 180, 180, 50])
+END_MARGIN_MM = 2.0   # FBG points this close to the backbone's base are not compared
+BEYOND_TIP_MM = 15.0  # fibre compared this far past the described tip
 
 
 class CalibrationWarning(UserWarning):
@@ -103,34 +109,83 @@ class Calibrator:
 
     def __init__(self, robot: Robot, dataset: Dataset, *, fit_friction: bool = True,
                  loss: str = "soft_l1", f_scale: float = 1.0,
-                 progress: Callable[[int, float], None] | None = None) -> None:
+                 progress: Callable[[int, float], None] | None = None,
+                 effects: Sequence[EffectSpec] = (), fixed: Iterable[str] = (),
+                 effect_start: dict[str, Array] | None = None) -> None:
         if loss not in LOSSES:
             raise InputError(f"--loss must be one of {', '.join(LOSSES)}, got {loss!r}")
         self.robot, self.dataset = robot, dataset
         self.fit_friction, self.loss, self.f_scale, self.progress = (
             fit_friction, loss, f_scale, progress)
+        self.fixed = set(fixed) | (set() if fit_friction else {"friction"})
+        self.effects = list(effects)
         self.chain: Chain = robot.to_model()
         self.length = float(self.chain.link_lengths.sum())
         self.tip_only = dataset.fbg is None
         act = dataset.actuation
         self.commanded = act.displacement
+        self.table = self.commanded
         self.gamma = motion_direction(act.displacement)
+        g = dataset.meta.get("gravity")
+        self.gravity = None if g is None else np.asarray(g, float) / np.linalg.norm(g)
         self._cache: dict[int, Equilibrium] = {}
+        self._scaled: dict[float, Chain] = {}
         s = robot.sensor
-        self.initial = np.array([robot.model.friction, robot.model.stretch, *s.position,
-                                 *s.rotation, s.arc_offset], dtype=float)
+        start = effect_start or {}
+        self.initial = np.concatenate([
+            [robot.model.friction, robot.model.stretch, *s.position, *s.rotation, s.arc_offset],
+            *[np.asarray(start.get(e.name, np.zeros(e.size)), dtype=float)
+              for e in self.effects]]).astype(float)
+        self.names = NAMES + tuple(f"effects.{e.name}.{p}" for e in self.effects
+                                   for p in e.params)
+
+    def effect_values(self, theta: Array) -> dict[str, Array]:
+        out, i = {}, 9
+        for e in self.effects:
+            out[e.name] = theta[i:i + e.size]
+            i += e.size
+        return out
 
     # -- the model of one sample ----------------------------------------------------------
     def _chain(self, theta: Array) -> Chain:
-        return self.chain.replace(friction=float(max(theta[0], 0.0)),
-                                  stretch=float(max(theta[1], 0.0)))
+        """The model chain at parameters theta, effects applied; sets the effective commands."""
+        eff = self.effect_values(theta)
+        chain = self.chain
+        if "link_length" in eff:
+            e = round(float(eff["link_length"][0]), 12)
+            if e not in self._scaled:
+                lengths = [float(v) for v in self.chain.link_lengths * (1.0 + e)]
+                self._scaled[e] = self.robot.with_updates(
+                    {"links": {"lengths": lengths}}).to_model()
+            chain = self._scaled[e]
+        changes: dict[str, object] = {"friction": float(max(theta[0], 0.0)),
+                                      "stretch": float(max(theta[1], 0.0))}
+        if "stiffness_gradient" in eff:
+            x = np.linspace(0.0, 1.0, chain.n_joints) if chain.n_joints > 1 else np.zeros(1)
+            changes["joint_stiffness"] = np.maximum(1.0 + eff["stiffness_gradient"][0] * x, 0.05)
+        for name, key in (("gravity", "link_weight"), ("payload", "tip_force")):
+            if name in eff:
+                v = eff[name]
+                changes[key] = v[0] * self._down() if len(v) == 1 else np.asarray(v, float)
+        table = self.commanded
+        if "backlash" in eff:
+            table = play_operator(table, float(eff["backlash"][0]))
+        if "dead_band" in eff:
+            table = table - eff["dead_band"][None, :]
+        self.table = table
+        return chain.replace(**changes)
+
+    def _down(self) -> Array:
+        if self.gravity is None:
+            raise InputError(f"{self.dataset.path}: meta.yaml has no gravity direction")
+        return self.gravity
 
     def _estimate(self, chain: Chain, k: int, previous: Equilibrium | None) -> Equilibrium:
         warm = self._cache.get(k, previous)
         kw = {} if warm is None else {"q0": warm.joint_angles, "t0": warm.tension_scale}
-        eq = solve_fast(chain, self.commanded[k], self.gamma[k], **kw)
+        eq = solve_fast(chain, self.table[k], self.gamma[k], **kw)
         if not eq.converged and kw:
-            eq = solve_fast(chain, self.commanded[k], self.gamma[k])
+            eq = solve_fast(chain, self.table[k], self.gamma[k])
         self._cache[k] = eq
         return eq
 
@@ -139,7 +194,9 @@ class Calibrator:
         assert self.dataset.fbg is not None
         s, pts = self.dataset.fbg[int(self.dataset.samples[k])]
         arc = s + arc_offset
-        keep = (arc >= END_MARGIN_MM) & (arc <= self.length - END_MARGIN_MM)
+        # Fibre beyond the model's tip is compared with the last link's straight
+        # continuation: it is the evidence of a robot longer than described.
+        keep = (arc >= END_MARGIN_MM) & (arc <= self.length + BEYOND_TIP_MM)
         return s[keep], pts[keep]
 
     def _masks(self, idx: Array, arc_offset: float) -> dict[int, tuple[Array, Array]]:
@@ -166,7 +223,7 @@ class Calibrator:
                 seg, w = np.array([len(lengths) - 1]), np.array([1.0])
             else:
                 s, meas = masks[int(k)]
-                arc = np.clip(s + arc_off, 0.0, knots[-1])
+                arc = np.maximum(s + arc_off, 0.0)  # past the tip: w > 1 on the last link
                 seg = np.clip(np.searchsorted(knots, arc, side="right") - 1, 0, len(lengths) - 1)
                 w = (arc - knots[seg]) / lengths[seg]
             model = origins[seg] * (1 - w)[:, None] + origins[seg + 1] * w[:, None]
@@ -175,7 +232,7 @@ class Calibrator:
             if not jacobian:
                 continue
             J = np.zeros((len(r), 3, 9))
-            if self.fit_friction or True:
+            if True:
                 dv = _vertex_jacobian(eq.joint_angles, frames, origins)  # (n+1, 3, 2n)
                 dpt = dv[seg] * (1 - w)[:, None, None] + dv[seg + 1] * w[:, None, None]
                 dq_mu, dq_c = sensitivities(eq)
@@ -187,23 +244,51 @@ class Calibrator:
                 J[:, :, 5 + j] = (meas @ d_rot[j].T) * (math.pi / 180.0)
             if not self.tip_only:
                 tangent = (origins[seg + 1] - origins[seg]) / lengths[seg][:, None]
-                inside = (s + arc_off > 0) & (s + arc_off < knots[-1])
-                J[:, :, 8] = -tangent * inside[:, None]
+                J[:, :, 8] = -tangent * (s + arc_off > 0)[:, None]
             jac.append(J.reshape(-1, 9))
         out = np.concatenate(res)
         return out, (np.vstack(jac) if jacobian else None)
 
     # -- fit and score --------------------------------------------------------------------
     def free_mask(self) -> NDArray[np.bool_]:
-        free = np.ones(9, dtype=bool)
-        free[0] = self.fit_friction
+        free = np.ones(len(self.initial), dtype=bool)
+        for group in self.fixed:
+            free[list(BASE_GROUPS[group])] = False
         if self.tip_only:
             free[8] = False  # the arc offset does not change where the tip is
         return free
 
-    def fit(self, idx: Array, start: Array | None = None) -> Calibrator:
+    def bounds(self) -> tuple[Array, Array]:
+        lower = np.concatenate([BASE_LOWER, *[np.array(e.lower) for e in self.effects]])
+        upper = np.concatenate([BASE_UPPER, *[np.array(e.upper) for e in self.effects]])
+        return lower, upper
+
+    def effect_columns(self, theta: Array, idx: Array, masks: dict, r0: Array,
+                       specs: Sequence[EffectSpec], start: int) -> Array:
+        """Forward-difference residual columns of effect parameters from index ``start``."""
+        cols, i = [], start
+        for e in specs:
+            for j in range(e.size):
+                h = max(abs(e.typical[j]) * 1e-3, 1e-10)
+                step = theta.copy()
+                step[i] = min(theta[i] + h, e.upper[j])
+                if step[i] == theta[i]:
+                    step[i] = theta[i] - h
+                cols.append((self.residuals(step, idx, masks)[0] - r0) / (step[i] - theta[i]))
+                i += 1
+        self._chain(theta)  # restore the effective commands of theta
+        return np.stack(cols, axis=1) if cols else np.zeros((len(r0), 0))
+
+    def jacobian(self, theta: Array, idx: Array, masks: dict) -> Array:
+        """Full Jacobian (R, P): analytic for the base parameters, forward differences
+        (warm-started sweeps) for the effect parameters."""
+        r0, base = self.residuals(theta, idx, masks, jacobian=True)
+        assert base is not None
+        return np.hstack([base, self.effect_columns(theta, idx, masks, r0, self.effects, 9)])
+
+    def fit(self, idx: Array, start: Array | None = None, max_nfev: int = 200) -> Calibrator:
         theta0 = (self.initial if start is None else start).copy()
-        if not self.fit_friction:
+        if "friction" in self.fixed:
             theta0[0] = 0.0
         free = self.free_mask()
         masks = self._masks(idx, theta0[8])
@@ -230,14 +315,13 @@ class Calibrator:
         def jac(x: Array) -> Array:
             theta = theta0.copy()
             theta[free] = x
-            return self.residuals(theta, idx, masks, jacobian=True)[1][:, free]  # type: ignore
+            return self.jacobian(theta, idx, masks)[:, free]
 
-        lower = np.array([0.0, 0.0, -100, -100, -100, -180, -180, -180, -50])[free]
-        upper = np.array([2.0, 1e5, 100, 100, 100, 180, 180, 180, 50])[free]
+        lower, upper = (b[free] for b in self.bounds())
         x0 = np.clip(theta0[free], lower + 1e-12, upper - 1e-12)
         result = least_squares(fun, x0, jac=jac, bounds=(lower, upper), loss=self.loss,
                                f_scale=self.f_scale, x_scale="jac", xtol=1e-10, ftol=1e-10,
-                               gtol=1e-10, max_nfev=200)
+                               gtol=1e-10, max_nfev=max_nfev)
         theta = theta0.copy()
         theta[free] = result.x
         self.params_, self.free_, self.result_ = theta, free, result
@@ -272,8 +356,9 @@ class Calibrator:
         J = result.jac  # type: ignore[attr-defined]
         dof = max(len(result.fun) - J.shape[1], 1)  # type: ignore[attr-defined]
         s2 = float(result.fun @ result.fun) / dof  # type: ignore[attr-defined]
-        std = np.full(9, np.nan)
-        corr = np.full((9, 9), np.nan)
+        P = len(free)
+        std = np.full(P, np.nan)
+        corr = np.full((P, P), np.nan)
         try:
             cov = np.linalg.inv(J.T @ J) * s2
         except np.linalg.LinAlgError:
@@ -305,7 +390,7 @@ class Calibrator:
             else:
                 assert self.dataset.fbg is not None
                 s, pts = self.dataset.fbg[int(self.dataset.samples[k])]
-                at = self.length - arc_off
+                at = float(chain.link_lengths.sum()) - arc_off  # the model's own length
                 meas_tip = rot @ np.array([np.interp(at, s, pts[:, c]) for c in range(3)]) + pos
                 r = self.residuals(theta, np.array([k]), masks)[0].reshape(-1, 3)
                 err = np.linalg.norm(r, axis=1)

@@ -24,6 +24,13 @@ SPEC_EFFECTS = (
     "dead_band", "backlash", "stiffness_gradient", "link_length",
 )
 TENDON_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+#: Parameters of each model.effects entry (README "The discrepancy library"); dead_band
+#: takes one value per tendon name; the base ones live in model/sensor keys.
+EFFECT_KEYS: dict[str, tuple[str, ...]] = {
+    "gravity": ("wx", "wy", "wz"), "payload": ("px", "py", "pz"), "dead_band": (),
+    "backlash": ("width",), "stiffness_gradient": ("g",), "link_length": ("e",),
+    "friction": ("mu",), "stretch": ("c",), "sensor_pose": (),
+}
 
 
 def _number(value: Any) -> Any:
@@ -211,17 +218,38 @@ class Robot(_Strict):
         return float(self.link_lengths.sum())
 
     def to_model(self) -> Any:
-        """The plain-array model (``ujtool.model.Chain``) this description defines."""
+        """The plain-array model (``ujtool.model.Chain``) this description defines, with the
+        geometric and load effects of ``model.effects`` applied (actuator-side effects,
+        dead_band and backlash, act on the commands: see ``ujtool.api.Estimator``)."""
         from .model.solve import Chain
 
+        robot, fx = self, self.model.effects
+        if "link_length" in fx:
+            scale = 1.0 + float(fx["link_length"].get("e", 0.0))
+            robot = self.with_updates({"links": {"lengths": [
+                float(v) * scale for v in self.link_lengths]}, "model.effects": {}})
+        n = robot.n_joints
+        stiffness = None
+        if "stiffness_gradient" in fx:
+            x = np.linspace(0.0, 1.0, n) if n > 1 else np.zeros(1)
+            stiffness = np.maximum(1.0 + float(fx["stiffness_gradient"].get("g", 0.0)) * x, 0.05)
+
+        def vector(name: str, prefix: str) -> np.ndarray | None:
+            if name not in fx:
+                return None
+            return np.array([float(fx[name].get(f"{prefix}{a}", 0.0)) for a in "xyz"])
+
         return Chain(
-            link_lengths=self.link_lengths,
-            way_points=tendon_way_points(self),
-            end_links=np.array([_end_link(t, self.n_joints) for t in self.tendons]),
+            link_lengths=robot.link_lengths,
+            way_points=tendon_way_points(robot),
+            end_links=np.array([_end_link(t, n) for t in robot.tendons]),
             bend_limit=math.radians(self.joint.bend_limit),
             friction=self.model.friction,
             stretch=self.model.stretch,
             tendon_names=tuple(self.tendon_names),
+            joint_stiffness=stiffness,
+            link_weight=vector("gravity", "w"),
+            tip_force=vector("payload", "p"),
         )
 
     def with_updates(self, updates: dict[str, Any]) -> Robot:
@@ -401,9 +429,16 @@ def _check(robot: Robot, source: str) -> None:
                 if not r <= ro:
                     fail(f"{key}.{sub}", f"way point must lie within the tube (radius <= "
                          f"{ro:g} mm, the outer radius), got radius {r:.3g}")
-    for name in robot.model.effects:
+    for name, params in robot.model.effects.items():
         if name not in SPEC_EFFECTS:
             fail(f"model.effects.{name}", f"unknown effect; valid: {', '.join(SPEC_EFFECTS)}")
+        valid = EFFECT_KEYS.get(name, ()) or tuple(robot.tendon_names)
+        for key, value in (params or {}).items():
+            if key not in valid:
+                fail(f"model.effects.{name}.{key}", f"unknown parameter; valid: "
+                     f"{', '.join(valid)}")
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                fail(f"model.effects.{name}.{key}", f"expected a number, got {value!r}")
     if robot.actuators is not None:
         ids: set[int] = set()
         for j, s in enumerate(robot.actuators.servos):

@@ -274,3 +274,57 @@ def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarr
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_diagnose(folder: str | Path, report: object) -> list[Path]:
+    """The diagnose report's pictures: screening scores per round, and for every accepted
+    effect the residual signature it removed (error along the arc, tip error per held-out
+    sample, before and after)."""
+    import numpy as np
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    out = []
+    steps = report.steps  # type: ignore[attr-defined]
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    width = 0.8 / max(len(steps), 1)
+    names = sorted({k for s in steps for k in s.screened})
+    for j, step in enumerate(steps):
+        vals = [max(step.screened.get(k, 0.0), 1e-3) for k in names]
+        label = f"round {j + 1}" + (f": {step.accepted.name} added" if step.accepted else
+                                    ": nothing passes")
+        ax.bar(np.arange(len(names)) + j * width, vals, width, label=label)
+    ax.set_xticks(np.arange(len(names)) + 0.4 - width / 2)
+    ax.set_xticklabels(names, rotation=20)
+    ax.set_yscale("log")
+    ax.set_ylabel("screening score")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out.append(folder / "screening.png")
+    fig.savefig(out[-1], dpi=110)
+    plt.close(fig)
+    for j, step in enumerate(steps):
+        if step.accepted is None or step.after is None:
+            continue
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+        b, a = step.before, step.after
+        axes[0].plot(b.arc_mm, b.arc_error_mm, "o-", color="tab:red", label="before")
+        axes[0].plot(a.arc_mm, a.arc_error_mm, "o-", color="tab:blue",
+                     label=f"with {step.accepted.name}")
+        axes[0].set_xlabel("arc length (mm)")
+        axes[0].set_ylabel("mean |model - measured| (mm), held-out")
+        axes[0].grid(alpha=0.3)
+        axes[0].legend(fontsize=8)
+        axes[1].plot(b.samples, b.tip_mm, ".-", color="tab:red", label="before")
+        axes[1].plot(a.samples, a.tip_mm, ".-", color="tab:blue",
+                     label=f"with {step.accepted.name}")
+        axes[1].set_xlabel("held-out sample")
+        axes[1].set_ylabel("tip error (mm)")
+        axes[1].grid(alpha=0.3)
+        axes[1].legend(fontsize=8)
+        fig.suptitle(f"round {j + 1}: the residual signature of {step.accepted.name}")
+        fig.tight_layout()
+        out.append(folder / f"step{j + 1}_{step.accepted.name}.png")
+        fig.savefig(out[-1], dpi=110)
+        plt.close(fig)
+    return out

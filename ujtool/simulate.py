@@ -251,7 +251,8 @@ class TruthRobot:
         stop = np.where(over > 0, 200.0 * k * over * np.sign(q), 0.0)  # stiff end stops
         return k * q + stop - torque, tension
 
-    def equilibrium(self, displacement: Array, gamma: Array, q0: Array | None) -> tuple[Array, Array]:
+    def equilibrium(self, displacement: Array, gamma: Array,
+                    q0: Array | None) -> tuple[Array, Array]:
         """Joint angles and base tensions for effective actuator displacements (mm)."""
         free = self.rest_lengths - displacement
         n2 = 2 * len(self.link_lengths)

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
-from . import actuate  # noqa: F401
-from . import estimate  # noqa: F401  (registers the command)
-from . import design  # noqa: F401
-from . import design_routing  # noqa: F401
-from . import simulate, calibrate  # noqa: F401
+from . import (  # noqa: F401
+    actuate,  # noqa: F401
+    calibrate,
+    design,  # noqa: F401
+    design_routing,  # noqa: F401
+    diagnose,
+    estimate,  # noqa: F401  (registers the command)
+    simulate,
+)
 from ._app import app
 
 

@@ -7,6 +7,7 @@ import json
 import sys
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 import typer
@@ -66,3 +67,19 @@ def print_json(obj: Any) -> None:
 def _root() -> None:
     """Design, estimate, calibrate and run universal-jointed tendon-driven continuum robots
     from one YAML robot description (see ../shared/SPEC.md and the README)."""
+
+
+def write_outcome(robot: Path, updates: dict[str, Any], out_yaml: Path, split: str,
+                  report: Path | None, write_report: Callable[[Path], None]) -> None:
+    """The shared end of calibrate and diagnose: the updated description (values replaced
+    in place, comments kept), the split, and the optional report folder."""
+    from ..description import update_description_text
+
+    text = update_description_text(robot.read_text(), updates, source=str(out_yaml))
+    out_yaml.parent.mkdir(parents=True, exist_ok=True)
+    out_yaml.write_text(text)
+    err.print(f"split: {split}")
+    err.print(f"wrote {out_yaml}")
+    if report is not None:
+        write_report(report)
+        err.print(f"wrote {report / 'report.md'}")

@@ -10,8 +10,7 @@ from rich.table import Table
 from ..api import load
 from ..calibrate import LOSSES, NAMES, CalibrationReport, calibrate
 from ..data import read_dataset
-from ..description import update_description_text
-from ._app import command, err, out, print_json
+from ._app import command, err, out, print_json, write_outcome
 
 
 @command("calibrate")
@@ -35,14 +34,8 @@ def calibrate_cmd(
 
         result = calibrate(desc, data, test_fraction=test_fraction, seed=seed, loss=loss,
                            baseline=baseline, progress=progress)
-    text = update_description_text(robot.read_text(), result.updates(), source=str(out_yaml))
-    out_yaml.parent.mkdir(parents=True, exist_ok=True)
-    out_yaml.write_text(text)
-    err.print(f"split: {result.split.describe(data.samples)}")
-    err.print(f"wrote {out_yaml}")
-    if report is not None:
-        write_report(report, result, robot, dataset)
-        err.print(f"wrote {report / 'report.md'}")
+    write_outcome(robot, result.updates(), out_yaml, result.split.describe(data.samples),
+                  report, lambda folder: write_report(folder, result, robot, dataset))
     if json_out:
         print_json(result.to_json())
     else:
@@ -70,7 +63,8 @@ def print_tables(result: CalibrationReport) -> None:
         tr, te = sc["train"], sc["test"]
         table.add_row(name, f"{tr.tip_mm.mean():.2f} ± {tr.tip_mm.std():.2f}",
                       f"{te.tip_mm.mean():.2f} ± {te.tip_mm.std():.2f}",
-                      f"{100 * te.tip_mm.mean() / length:.2f} ± {100 * te.tip_mm.std() / length:.2f}",
+                      f"{100 * te.tip_mm.mean() / length:.2f} ± "
+                      f"{100 * te.tip_mm.std() / length:.2f}",
                       f"{te.shape_rms_mm:.2f}")
     out.print(table)
 
@@ -81,14 +75,16 @@ def write_report(folder: Path, result: CalibrationReport, robot: Path, dataset: 
     pictures = plot_calibration(folder, result)
     js = result.to_json()
     length = result.calibrator.length
+    split = result.split.describe(result.calibrator.dataset.samples)
     lines = [f"# Calibration of {result.robot.name}", "",
-             f"Robot `{robot}`, dataset `{dataset}`; {result.split.describe(result.calibrator.dataset.samples)}.",
-             "", "## Parameters", "", "| parameter | before | after | ± 1 sigma |", "|---|---|---|---|"]
+             f"Robot `{robot}`, dataset `{dataset}`; {split}.", "", "## Parameters", "",
+             "| parameter | before | after | ± 1 sigma |", "|---|---|---|---|"]
     for name, a, b, s, free in zip(NAMES, result.calibrator.initial, result.params, result.std,
                                    result.free, strict=True):
         lines.append(f"| {name} | {a:.4g} | {b:.4g} | {f'{s:.2g}' if free else 'fixed'} |")
     lines += ["", "## Errors on the same held-out samples", "",
-              "| model | train tip (mm) | test tip (mm) | test tip (% of length) | test RMS shape (mm) |",
+              "| model | train tip (mm) | test tip (mm) | test tip (% of length) "
+              "| test RMS shape (mm) |",
               "|---|---|---|---|---|"]
     rows = [("before", result.before), ("calibrated", result.after)]
     if result.baseline:

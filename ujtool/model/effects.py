@@ -24,50 +24,60 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .kinematics import link_frames
-
 Array = NDArray[np.float64]
+
+
+def _load_torques(chain: object, qs: Array) -> Array:
+    """Generalized torques of the external loads for a batch of states (B, 2n) -> (B, 2n)."""
+    lengths = np.asarray(chain.link_lengths, dtype=float)  # type: ignore[attr-defined]
+    B, n = qs.shape[0], len(lengths)
+    a, b = qs[:, 0::2], qs[:, 1::2]
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    rel = np.empty((B, n, 3, 3))  # Rx(a) Ry(b)
+    rel[..., 0, 0], rel[..., 0, 1], rel[..., 0, 2] = cb, 0.0, sb
+    rel[..., 1, 0], rel[..., 1, 1], rel[..., 1, 2] = sa * sb, ca, -sa * cb
+    rel[..., 2, 0], rel[..., 2, 1], rel[..., 2, 2] = -ca * sb, sa, ca * cb
+    frames = np.empty((B, n, 3, 3))
+    origins = np.zeros((B, n + 1, 3))
+    current = np.broadcast_to(np.eye(3), (B, 3, 3))
+    for k in range(n):
+        current = current @ rel[:, k]
+        frames[:, k] = current
+        origins[:, k + 1] = origins[:, k] + current[:, :, 2] * lengths[k]
+    per_link = np.zeros((B, n, 3))
+    per_force = np.zeros((B, n, 3))
+    weight = chain.link_weight  # type: ignore[attr-defined]
+    if weight is not None:
+        centres = origins[:, :-1] + 0.5 * frames[:, :, :, 2] * lengths[None, :, None]
+        per_link += np.cross(centres, weight)
+        per_force += weight
+    tip = chain.tip_force  # type: ignore[attr-defined]
+    if tip is not None:
+        per_link[:, -1] += np.cross(origins[:, -1], tip)
+        per_force[:, -1] += tip
+    moment = (np.cumsum(per_link[:, ::-1], axis=1)[:, ::-1]
+              - np.cross(origins[:, :-1], np.cumsum(per_force[:, ::-1], axis=1)[:, ::-1]))
+    prev = np.concatenate([np.broadcast_to(np.eye(3), (B, 1, 3, 3)), frames[:, :-1]], axis=1)
+    axis_b = np.einsum("bkij,bkj->bki", prev, np.stack([0 * ca, ca, sa], axis=-1))
+    out = np.empty((B, 2 * n))
+    out[:, 0::2] = np.einsum("bki,bki->bk", moment, prev[:, :, :, 0])
+    out[:, 1::2] = np.einsum("bki,bki->bk", moment, axis_b)
+    return out
 
 
 def external_torque(chain: object, q: Array) -> tuple[Array, Callable[[], Array]]:
     """Generalized torques (2n,) of the link weights and tip force (rad, per stiffness), and
-    a deferred Jacobian d/dq by central differences (the loads need forward kinematics)."""
-
-    def torque(q: Array) -> Array:
-        lengths = chain.link_lengths  # type: ignore[attr-defined]
-        frames, origins = link_frames(q, lengths)
-        n = len(lengths)
-        per_link = np.zeros((n, 3))
-        per_force = np.zeros((n, 3))
-        weight = chain.link_weight  # type: ignore[attr-defined]
-        if weight is not None:
-            centres = origins[:-1] + 0.5 * frames[:, :, 2] * lengths[:, None]
-            per_link += np.cross(centres, weight)
-            per_force += weight
-        tip = chain.tip_force  # type: ignore[attr-defined]
-        if tip is not None:
-            per_link[-1] += np.cross(origins[-1], tip)
-            per_force[-1] += tip
-        moment = (np.cumsum(per_link[::-1], axis=0)[::-1]
-                  - np.cross(origins[:-1], np.cumsum(per_force[::-1], axis=0)[::-1]))
-        prev = np.concatenate([np.eye(3)[None], frames[:-1]])
-        ca, sa = np.cos(q[0::2]), np.sin(q[0::2])
-        axis_b = np.einsum("kij,kj->ki", prev, np.stack([0 * ca, ca, sa], axis=1))
-        out = np.empty(2 * n)
-        out[0::2] = np.einsum("ki,ki->k", moment, prev[:, :, 0])
-        out[1::2] = np.einsum("ki,ki->k", moment, axis_b)
-        return out
+    a deferred Jacobian d/dq by central differences, all perturbations in one batch (the
+    loads need forward kinematics; the tendon terms do not)."""
+    q = np.asarray(q, dtype=float)
 
     def jacobian() -> Array:
         h = 1e-7
-        cols = []
-        for c in range(len(q)):
-            dq = np.zeros_like(q)
-            dq[c] = h
-            cols.append((torque(q + dq) - torque(q - dq)) / (2 * h))
-        return np.stack(cols, axis=1)
+        eye = np.eye(len(q)) * h
+        both = _load_torques(chain, np.concatenate([q + eye, q - eye]))
+        return ((both[: len(q)] - both[len(q):]) / (2 * h)).T
 
-    return torque(np.asarray(q, dtype=float)), jacobian
+    return _load_torques(chain, q[None, :])[0], jacobian
 
 
 def play_operator(commanded: Array, width: float) -> Array:

@@ -348,7 +348,7 @@ def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = No
     m, n2 = chain.n_tendons, 2 * chain.n_joints
     commanded = _as_vector(commanded, m, 0.0)
     gamma = _as_vector(gamma, m, 1.0)
-    lim, comp, c = chain.bend_limit, chain._compliance, chain.stretch
+    comp, c = chain._compliance, chain.stretch
     guess_q, guess_t = initial_guess(chain, commanded, gamma)
     if q0 is not None:
         guess_q = np.asarray(q0, dtype=float)

@@ -1,0 +1,358 @@
+"""The discrepancy workflow: find where model and measurements disagree, name the missing
+physical effect, add it to the model, recalibrate, and show the held-out error shrink.
+
+1. Calibrate the base model (friction, stretch, sensor pose) on the training blocks.
+2. Summarize where the residuals are: along the arc, pulling vs releasing, along gravity,
+   per tendon, against tension.
+3. Screen every candidate effect of the library cheaply: a score test on its residual
+   sensitivity, projected off what the calibrated parameters already explain.
+4. Refit the promising ones, and accept one only when all four tests agree: the held-out
+   tip error drops clearly beyond the noise, BIC agrees, its parameters are plausible,
+   and its signature matches the held-out residuals.
+5. Repeat until nothing passes. Candidates that explain the data as well as the accepted
+   one are reported as indistinguishable instead of being picked at random.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .calibrate import BASE_GROUPS, Calibrator, Scores, Split, block_split
+from .data import Dataset
+from .description import Robot
+from .model.effects import EffectSpec, library
+
+Array = NDArray[np.float64]
+
+# Acceptance thresholds (documented in the README).
+MIN_TEST_GAIN = 0.10       # held-out mean tip error must drop by at least 10 %
+MIN_PAIRED_T = 3.0         # ... and the per-sample improvement must be 3 standard errors
+MAX_DELTA_BIC = -10.0      # BIC must fall by at least 10
+MIN_SIGNATURE = 0.30       # correlation of the effect's change with the held-out residual
+MIN_SNR = 3.0              # fitted parameters at least 3 sigma from zero
+SCREEN_KEEP = 3            # candidates refitted per round (at most) ...
+SCREEN_FLOOR = 0.01        # ... and only those scoring at least 1 % of the best
+MIN_GRADIENT = 0.25        # a stiffness gradient below 25 % base to tip is joint scatter
+MIN_LATERAL = 0.3          # a fitted load vector must bend the robot: lateral share
+ALIKE = 0.10               # refits within 10 % of the best held-out error look alike
+
+
+@dataclass
+class Candidate:
+    """One refitted candidate and the evidence for or against it."""
+
+    name: str
+    score: float
+    params: dict[str, float] = field(default_factory=dict)
+    test_before: float = math.nan
+    test_after: float = math.nan
+    paired_t: float = math.nan
+    delta_bic: float = math.nan
+    signature: float = math.nan
+    snr: float = math.nan
+    plausible: bool = False
+    accepted: bool = False
+    reason: str = ""
+
+    def evidence(self) -> dict[str, object]:
+        return {"score": round(self.score, 3), "params": self.params,
+                "test_tip_error_mm": {"before": self.test_before, "after": self.test_after},
+                "paired_t": self.paired_t, "delta_bic": self.delta_bic,
+                "signature_correlation": self.signature, "param_snr": self.snr,
+                "plausible": self.plausible, "accepted": self.accepted, "reason": self.reason}
+
+
+@dataclass
+class Step:
+    """One round of the workflow: what was screened, refitted, and the verdict."""
+
+    screened: dict[str, float]
+    candidates: list[Candidate]
+    accepted: Candidate | None
+    alike: list[str]
+    residuals: dict[str, object]
+    before: Scores
+    after: Scores | None
+
+
+@dataclass
+class DiagnoseReport:
+    robot: Robot
+    split: Split
+    named: list[str]
+    steps: list[Step]
+    base: Calibrator
+    final: Calibrator
+    effects: list[EffectSpec]
+
+    @property
+    def test_before(self) -> float:
+        return float(self.steps[0].before.tip_mm.mean())
+
+    @property
+    def test_after(self) -> float:
+        last = [s.after for s in self.steps if s.after is not None]
+        return float((last[-1] if last else self.steps[0].before).tip_mm.mean())
+
+    def model_effects(self) -> dict[str, dict[str, float]]:
+        """The ``model.effects`` entries of the augmented description."""
+        values = self.final.effect_values(self.final.params_)
+        out: dict[str, dict[str, float]] = {}
+        for e in self.effects:
+            v = values[e.name]
+            if e.name in ("gravity", "payload"):  # stored as a base-frame vector
+                prefix = "w" if e.name == "gravity" else "p"
+                vec = v[0] * self.final._down() if len(v) == 1 else v
+                out[e.name] = {f"{prefix}{a}": float(f"{x:.6g}") for a, x in zip("xyz", vec,
+                                                                                 strict=True)}
+            else:
+                out[e.name] = {p: float(f"{x:.6g}") for p, x in zip(e.params, v, strict=True)}
+        return out
+
+    def updates(self) -> dict[str, object]:
+        p = self.final.params_
+        updates: dict[str, object] = {
+            "model.friction": round(float(p[0]), 6), "model.stretch": round(float(p[1]), 4),
+            "sensor.position": [round(float(v), 4) for v in p[2:5]],
+            "sensor.rotation": [round(float(v), 4) for v in p[5:8]],
+            "sensor.arc_offset": round(float(p[8]), 4)}
+        effects = {k: v for k, v in self.model_effects().items()
+                   if k not in BASE_GROUPS}
+        updates["model.effects"] = effects
+        return updates
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "named": self.named,
+            "test_tip_error_mm": {"before": self.test_before, "after": self.test_after},
+            "steps": [{"effect": s.accepted.name if s.accepted else None,
+                       "evidence": {
+                           "screening_score": s.screened,
+                           "candidates": {c.name: c.evidence() for c in s.candidates},
+                           "indistinguishable_from": s.alike,
+                           "residuals": s.residuals}}
+                      for s in self.steps],
+            "parameters": self.updates(),
+            "split": {"blocks": len(self.split.blocks),
+                      "test_blocks": [i + 1 for i in self.split.test_blocks]},
+        }
+
+
+def _residual_summary(cal: Calibrator, theta: Array, idx: Array) -> dict[str, object]:
+    """Where the residuals are: along the arc, pulling vs releasing, along gravity,
+    per most-pulled tendon, against tension."""
+    masks = cal._masks(idx, theta[8])
+    chain = cal._chain(theta)
+    rows: list[dict[str, float]] = []
+    for k in idx:
+        r = cal.residuals(theta, np.array([k]), masks)[0].reshape(-1, 3)
+        eq = cal._cache[int(k)]
+        arc = masks[int(k)][0] + theta[8] if not cal.tip_only else np.array([cal.length])
+        releasing = bool(np.any((cal.gamma[k] < 0) & np.isfinite(cal.commanded[k])
+                                & (cal.commanded[k] > 0.05)))
+        pulled = np.where(np.isfinite(cal.commanded[k]), cal.commanded[k], -np.inf)
+        rows.append({"err": float(np.linalg.norm(r, axis=1).mean()),
+                     "tip": float(np.linalg.norm(r[-1])),
+                     "releasing": releasing, "tendon": int(np.argmax(pulled)),
+                     "tension": float(eq.tension_scale.max()),
+                     "down": float((r[arc > 0.5 * cal.length] @ cal.gravity).mean())
+                     if cal.gravity is not None else math.nan})
+    del chain
+    err = np.array([r["err"] for r in rows])
+    rel = np.array([r["releasing"] for r in rows])
+    ten = np.array([r["tension"] for r in rows])
+    names = cal.robot.tendon_names
+    out: dict[str, object] = {
+        "mean_error_mm": float(err.mean()),
+        "pulling_mm": float(err[~rel].mean()) if (~rel).any() else None,
+        "releasing_mm": float(err[rel].mean()) if rel.any() else None,
+        "per_tendon_mm": {names[i]: float(err[[r["tendon"] == i for r in rows]].mean())
+                          for i in range(len(names)) if any(r["tendon"] == i for r in rows)},
+        "error_vs_tension_corr": float(np.corrcoef(ten, err)[0, 1])
+        if ten.std() > 0 and err.std() > 0 else 0.0,
+    }
+    if cal.gravity is not None:
+        out["along_gravity_mm"] = float(np.nanmean([r["down"] for r in rows]))
+    sc = cal.score(theta, idx)
+    out["along_arc_mm"] = {f"{a:.0f}": (None if not np.isfinite(e) else round(float(e), 4))
+                           for a, e in zip(sc.arc_mm, sc.arc_error_mm, strict=True)}
+    return out
+
+
+def _screen(cal: Calibrator, theta: Array, train: Array, candidates: dict[str, EffectSpec],
+            fixed: set[str]) -> dict[str, float]:
+    """Score test per candidate: its residual sensitivity projected off the fitted
+    parameters' columns, normalized by the residual variance (chi-square-like)."""
+    masks = cal._masks(train, theta[8])
+    free = cal.free_mask()
+    J = cal.jacobian(theta, train, masks)
+    r = cal.residuals(theta, train, masks)[0]
+    Jf = J[:, free]
+    dof = max(len(r) - free.sum(), 1)
+    sigma2 = float(r @ r) / dof
+    scores: dict[str, float] = {}
+    for name, spec in candidates.items():
+        if name in BASE_GROUPS:  # a base group left out: its analytic columns
+            cols = J[:, list(BASE_GROUPS[name])]
+            one_sided = [i == 0 or i == 1 for i in BASE_GROUPS[name]]
+        else:
+            trial = Calibrator(cal.robot, cal.dataset, effects=cal.effects + [spec],
+                               fixed=fixed)
+            trial._cache = cal._cache
+            t = np.concatenate([theta, np.zeros(spec.size)])
+            cols = trial.effect_columns(t, train, masks, r, [spec], len(theta))
+            one_sided = [lo == 0.0 for lo in spec.lower]
+        coef = np.linalg.lstsq(Jf, cols, rcond=None)[0]
+        perp = cols - Jf @ coef
+        g = perp.T @ r
+        # A parameter that can only grow from zero helps only if the cost falls that way.
+        g = np.where(np.array(one_sided) & (g > 0), 0.0, g)
+        info = perp.T @ perp
+        try:
+            stat = float(g @ np.linalg.solve(info + 1e-12 * np.eye(len(g)) * np.trace(info), g))
+        except np.linalg.LinAlgError:
+            stat = 0.0
+        scores[name] = stat / sigma2
+    cal._chain(theta)
+    return scores
+
+
+def _plausible(name: str, vals: Array, lo: Array, hi: Array) -> bool:
+    """Inside the bounds (not pinned on one), and large enough to be that physical effect
+    rather than something else the fit borrowed it for."""
+    span = hi - lo
+    inside = bool(np.all(vals < hi - 0.01 * span) and np.all(vals > lo + 0.01 * span * (lo < 0)))
+    if name == "stiffness_gradient":
+        return inside and abs(float(vals[0])) >= MIN_GRADIENT
+    if name in ("gravity", "payload") and len(vals) == 3:
+        norm = float(np.linalg.norm(vals))
+        return inside and norm > 0 and float(np.hypot(vals[0], vals[1])) >= MIN_LATERAL * norm
+    if name in ("dead_band", "backlash", "gravity", "payload"):
+        return inside and bool(np.any(vals > 0))
+    return inside
+
+
+def _bic(rss: float, count: int, params: int) -> float:
+    return count * math.log(max(rss, 1e-300) / count) + params * math.log(count)
+
+
+def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
+             loss: str = "soft_l1", without: tuple[str, ...] = (), max_effects: int = 3,
+             progress: Callable[[str], None] | None = None) -> DiagnoseReport:
+    """Run the workflow; ``without``: base groups (friction, stretch, sensor_pose) to leave
+    out of the base calibration (they then become candidates)."""
+    say = progress or (lambda msg: None)
+    split = block_split(len(dataset.samples), test_fraction, seed)
+    train, test = split.train, split.test
+    lib: dict[str, EffectSpec] = dict(library(robot.tendon_names,
+                                              dataset.meta.get("gravity") is not None))
+    for group in without:
+        lib[group] = EffectSpec(group, (), (), (), (), "", "base parameter left out")
+    fixed = set(without)
+    say("calibrating the base model")
+    cal = Calibrator(robot, dataset, loss=loss, fixed=fixed).fit(train)
+    base = cal
+    theta = cal.params_
+    steps: list[Step] = []
+    named: list[str] = []
+    effects: list[EffectSpec] = []
+    while len(named) < max_effects:
+        remaining = {k: v for k, v in lib.items() if k not in named}
+        if not remaining:
+            break
+        before = cal.score(theta, test)
+        residuals = _residual_summary(cal, theta, test)
+        say(f"screening {len(remaining)} candidates")
+        scores = _screen(cal, theta, train, remaining, fixed)
+        top = max(scores.values(), default=0.0)
+        ranked = [k for k in sorted(scores, key=lambda k: -scores[k])[:SCREEN_KEEP]
+                  if scores[k] > SCREEN_FLOOR * top and scores[k] > 0]
+        masks = cal._masks(train, theta[8])
+        r0 = cal.residuals(theta, train, masks)[0]
+        rss0, count = float(r0 @ r0), len(r0)
+        p0 = int(cal.free_mask().sum())
+        test_masks = cal._masks(test, theta[8])
+        r_test0 = cal.residuals(theta, test, test_masks)[0]
+        results: list[tuple[Candidate, Calibrator]] = []
+        for name in ranked:
+            say(f"refitting with {name}")
+            cand = Candidate(name, scores[name])
+            spec = lib[name]
+            if name in BASE_GROUPS:
+                trial = Calibrator(robot, dataset, loss=loss, effects=effects,
+                                   fixed=fixed - {name})
+                start = theta.copy()
+            else:
+                trial = Calibrator(robot, dataset, loss=loss, effects=effects + [spec],
+                                   fixed=fixed)
+                start = np.concatenate([theta, np.array(spec.typical)])
+                start[len(theta):] = np.clip(start[len(theta):], spec.lower, spec.upper)
+            trial._cache = dict(cal._cache)
+            try:
+                trial.fit(train, start=start, max_nfev=30)
+            except Exception as exc:  # noqa: BLE001 (a candidate that cannot be fitted)
+                cand.reason = f"refit failed: {exc}"
+                results.append((cand, trial))
+                continue
+            after = trial.score(trial.params_, test)
+            r1 = trial.residuals(trial.params_, train, trial._masks(train, trial.params_[8]))[0]
+            gain = before.tip_mm - after.tip_mm
+            cand.test_before, cand.test_after = float(before.tip_mm.mean()), float(
+                after.tip_mm.mean())
+            cand.paired_t = float(gain.mean() / max(gain.std(ddof=1) / math.sqrt(len(gain)),
+                                                    1e-12))
+            cand.delta_bic = _bic(float(r1 @ r1), count, int(trial.free_mask().sum())) - _bic(
+                rss0, count, p0)
+            r_test1 = trial.residuals(trial.params_, test, test_masks)[0]
+            change = r_test0 - r_test1
+            cand.signature = float(change @ r_test0 / max(
+                np.linalg.norm(change) * np.linalg.norm(r_test0), 1e-300))
+            if name in BASE_GROUPS:
+                idx = list(BASE_GROUPS[name])
+                vals, sds = trial.params_[idx], trial.std_[idx]
+                cand.params = {trial.names[i]: float(trial.params_[i]) for i in idx}
+                lo, hi = trial.bounds()
+                lo, hi = lo[idx], hi[idx]
+            else:
+                vals = trial.params_[len(theta):]
+                sds = trial.std_[len(theta):]
+                cand.params = {p: float(v) for p, v in zip(spec.params, vals, strict=True)}
+                lo, hi = np.array(spec.lower), np.array(spec.upper)
+            cand.snr = float(np.nanmax(np.abs(vals) / np.maximum(sds, 1e-300)))
+            cand.plausible = _plausible(name, vals, lo, hi)
+            checks = [
+                (cand.test_after <= (1 - MIN_TEST_GAIN) * cand.test_before,
+                 f"held-out tip error {cand.test_before:.2f} -> {cand.test_after:.2f} mm"),
+                (cand.paired_t >= MIN_PAIRED_T, f"paired t {cand.paired_t:.1f}"),
+                (cand.delta_bic <= MAX_DELTA_BIC, f"delta BIC {cand.delta_bic:.0f}"),
+                (cand.plausible and cand.snr >= MIN_SNR,
+                 f"parameters {cand.params} (SNR {cand.snr:.1f})"),
+                (cand.signature >= MIN_SIGNATURE, f"signature correlation {cand.signature:.2f}"),
+            ]
+            cand.accepted = all(ok for ok, _ in checks)
+            cand.reason = "; ".join(("" if ok else "FAILS ") + text for ok, text in checks)
+            results.append((cand, trial))
+        passing = [(c, t) for c, t in results if c.accepted]
+        if not passing:
+            steps.append(Step(scores, [c for c, _ in results], None, [], residuals, before,
+                              None))
+            break
+        best, best_cal = min(passing, key=lambda ct: ct[0].delta_bic)
+        alike = [c.name for c, _ in results if c is not best and math.isfinite(c.test_after)
+                 and c.test_after <= best.test_after * (1 + ALIKE)
+                 and c.delta_bic <= MAX_DELTA_BIC
+                 and abs(c.delta_bic - best.delta_bic) < 0.1 * abs(best.delta_bic)]
+        named.append(best.name)
+        if best.name in BASE_GROUPS:
+            fixed = fixed - {best.name}
+        else:
+            effects = effects + [lib[best.name]]
+        cal, theta = best_cal, best_cal.params_
+        steps.append(Step(scores, [c for c, _ in results], best, alike, residuals, before,
+                          cal.score(theta, test)))
+    return DiagnoseReport(robot, split, named, steps, base, cal, effects)
