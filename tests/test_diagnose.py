@@ -1,0 +1,156 @@
+"""The discrepancy workflow on data with the effect hidden, made by the truth simulator
+(never by the estimation model with the effect switched on)."""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+import ujtool
+from ujtool.cli import app
+from ujtool.data import read_dataset
+from ujtool.diagnose import diagnose
+from ujtool.model import solve_fast
+from ujtool.model.kinematics import tip_position
+from ujtool.simulate import G, Truth, simulate, trajectory_preset, truth_with, write_dataset
+
+ROBOT = "designs/ujtdcr-170.yaml"
+K = Truth().joint_stiffness_nmm_per_rad  # N mm/rad
+DOWN = (1.0, 0.0, 0.0)                     # gravity in the base frame (robot horizontal)
+
+# effect -> (simulator setting, the model parameter it should come out as, its true value)
+LIBRARY = {
+    "gravity": ("1.0", lambda fx: np.linalg.norm([fx["wx"], fx["wy"], fx["wz"]]),
+                1.0 * G / K),
+    "payload": ("0.03", lambda fx: np.linalg.norm([fx["px"], fx["py"], fx["pz"]]), 0.03 / K),
+    "dead_band": ("0.5", lambda fx: np.mean(list(fx.values())), 0.5),
+    "backlash": ("0.6", lambda fx: fx["width"], 0.6),
+    "stiffness_gradient": ("0.8", lambda fx: fx["g"], 0.8),
+    "link_length": ("0.1", lambda fx: fx["e"], 0.1),
+}
+
+
+def _case(args: tuple[str, str, int, str]) -> dict:
+    """Simulate base effects (+ one hidden effect), diagnose from a description that
+    lacks it. Runs in a worker process."""
+    effect, value, seed, folder = args
+    robot = ujtool.load(ROBOT)
+    table = trajectory_preset("mixed", robot.tendon_names, 4.0, steps=5)
+    truth = truth_with({effect: value} if effect else {}, Truth(seed=seed, gravity_direction=DOWN))
+    path = write_dataset(simulate(robot, table, truth), folder, ROBOT)
+    report = diagnose(robot, read_dataset(path, robot.tendon_names))
+    return {"named": report.named, "before": report.test_before, "after": report.test_after,
+            "effects": report.model_effects(),
+            "alike": [a for s in report.steps for a in s.alike]}
+
+
+@pytest.fixture(scope="module")
+def confusion(tmp_path_factory) -> dict[str, dict]:
+    """One diagnose per effect of the library plus negative controls (several seeds), two
+    at a time on this 2-core machine."""
+    root = tmp_path_factory.mktemp("confusion")
+    jobs = [(e, v, 7, str(root / e)) for e, (v, _, _) in LIBRARY.items()]
+    jobs += [("", "0", seed, str(root / f"none{seed}")) for seed in (7, 8, 9)]
+    with ProcessPoolExecutor(2) as pool:
+        results = list(pool.map(_case, jobs))
+    return {(job[0] or f"none{job[2]}"): res for job, res in zip(jobs, results, strict=True)}
+
+
+KNOWN_HIDDEN = {
+    "link_length": "a link-length error hides from the SPEC tip error (the tip is the FBG "
+                   "point at the model's own length) and trades against the sensor's arc "
+                   "offset; diagnose ranks link_length first and fits e = 0.12 for 0.10, but "
+                   "the held-out tip error does not fall, so it is not named",
+}
+
+
+@pytest.mark.parametrize("effect", list(LIBRARY))
+def test_the_hidden_effect_is_named_and_the_error_shrinks(confusion, effect):
+    if effect in KNOWN_HIDDEN:
+        pytest.xfail(KNOWN_HIDDEN[effect])
+    res = confusion[effect]
+    assert res["named"] == [effect], res
+    assert res["after"] <= 0.6 * res["before"], res           # shrinks by at least 40 %
+    _, fitted_value, true_value = LIBRARY[effect]
+    fitted = fitted_value(res["effects"][effect])
+    assert abs(fitted - true_value) <= 0.3 * true_value, (fitted, true_value)
+
+
+@pytest.mark.parametrize("seed", [7, 8, 9])
+def test_negative_control_names_nothing(confusion, seed):
+    res = confusion[f"none{seed}"]
+    assert res["named"] == [], res
+    assert res["after"] == res["before"]
+
+
+def test_confusion_matrix_over_the_library(confusion):
+    """The whole matrix at once: rows the hidden effect, named effects off the diagonal
+    are confusions. Only the known-hidden effect may be missed."""
+    off_diagonal = {e: [n for n in confusion[e]["named"] if n != e] for e in LIBRARY}
+    assert all(not v for v in off_diagonal.values()), off_diagonal
+    missed = [e for e in LIBRARY if e not in confusion[e]["named"]]
+    assert set(missed) <= set(KNOWN_HIDDEN), missed
+
+
+def test_gravity_and_payload_look_alike_from_one_orientation(confusion):
+    """A tip load and the links' weight bend the robot the same way from one base
+    orientation; the report says so instead of silently picking one."""
+    assert "gravity" in confusion["payload"]["alike"]
+
+
+def test_model_effects_change_the_estimate_like_the_truth(prototype):
+    """The estimation model's gravity term agrees with the independent truth simulator."""
+    ideal = Truth(stiffness_scatter=0.0, stretch_mm_per_n=2e-3, friction=0.0,
+                  gravity_link_mass_g=2.0, gravity_direction=(0.0, -1.0, 0.0))
+    sim = simulate(prototype, np.full((1, 3), -5.0), ideal)
+    truth_tip = tip_position(sim.joint_angles[0], prototype.link_lengths)
+    w = 2.0 * G / ideal.joint_stiffness_nmm_per_rad
+    robot = prototype.with_updates({"model.effects": {"gravity": {"wx": 0.0, "wy": -w,
+                                                                  "wz": 0.0}}})
+    shape = ujtool.estimate(robot, {})
+    np.testing.assert_allclose(shape.tip_mm, truth_tip, atol=1e-3)
+    assert truth_tip[1] < -10.0
+    # dead band on the command side: the same pull reaches the robot 0.5 mm shorter
+    banded = prototype.with_updates({"model.effects": {"dead_band": {"p0": 0.5}}})
+    a = ujtool.estimate(banded, {"p0": 3.0})
+    b = solve_fast(prototype.to_model(), [2.5, -np.inf, -np.inf])
+    np.testing.assert_allclose(a.tip_mm, b.tip, atol=1e-9)
+
+
+def test_cli_writes_the_augmented_description_and_the_spec_json(tmp_path):
+    robot = ujtool.load(ROBOT)
+    table = trajectory_preset("mixed", robot.tendon_names, 4.0, steps=4)
+    data = write_dataset(simulate(robot, table, truth_with({"dead_band": "0.6"},
+                                                           Truth(seed=2))), tmp_path / "d", ROBOT)
+    out, report = tmp_path / "aug.yaml", tmp_path / "report"
+    result = CliRunner().invoke(app, ["diagnose", ROBOT, str(data), "--out", str(out),
+                                      "--report", str(report), "--json"])
+    assert result.exit_code == 0, result.output
+    js = json.loads(result.stdout)
+    assert js["named"] == ["dead_band"]
+    assert js["test_tip_error_mm"]["after"] < js["test_tip_error_mm"]["before"]
+    assert js["steps"][0]["effect"] == "dead_band" and "evidence" in js["steps"][0]
+    augmented = ujtool.load(out)
+    assert set(augmented.model.effects) == {"dead_band"}
+    assert "# The paper's 170 mm prototype" in out.read_text()
+    assert yaml.safe_load(out.read_text())["tendons"] == yaml.safe_load(
+        Path(ROBOT).read_text())["tendons"]
+    assert (report / "report.md").is_file() and (report / "screening.png").is_file()
+    assert list(report.glob("step1_dead_band.png"))
+
+
+def test_cli_bad_without_is_one_line(tmp_path):
+    folder = tmp_path / "d"
+    folder.mkdir()
+    pd.DataFrame({"sample": [0], "time": [0.0], "p0": [0.0], "h1": [0.0], "h2": [0.0]}).to_csv(
+        folder / "actuation.csv", index=False)
+    result = CliRunner().invoke(app, ["diagnose", ROBOT, str(folder), "--out",
+                                      str(tmp_path / "o.yaml"), "--without", "gravity"])
+    assert result.exit_code == 2 and "--without gravity: expected one of" in result.stderr
