@@ -43,6 +43,9 @@ def actuate(
         help="Run a gait instead of a sequence: helical-roll.")] = None,
     frequency: Annotated[float, typer.Option(help="Gait frequency, Hz.")] = 0.33,
     amplitude: Annotated[float | None, typer.Option(help="Gait amplitude, mm.")] = None,
+    amplitude_from: Annotated[Path | None, typer.Option(
+        help="Take the gait amplitude from a `design routing` result (routing.json of its "
+             "--report folder, or its --json output saved to a file).")] = None,
     cycles: Annotated[float, typer.Option(
         help="Gait cycles at full amplitude (plus half a cycle of ramp in and out).")] = 1.0,
     offset: Annotated[float, typer.Option(
@@ -66,8 +69,12 @@ def actuate(
     if take_up_slack is not None:
         raise InputError("--take-up-slack goes with --zero")
     if gait is not None:
+        if amplitude_from is not None:
+            if amplitude is not None:
+                raise InputError("give --amplitude or --amplitude-from, not both")
+            amplitude = _routing_amplitude(amplitude_from)
         if amplitude is None:
-            raise InputError("--gait needs --amplitude MM")
+            raise InputError("--gait needs --amplitude MM (or --amplitude-from routing.json)")
         plan = gait_plan(desc, gait, frequency_hz=frequency, amplitude_mm=amplitude,
                          cycles=cycles, rate_hz=rate, offset_mm=offset)
     else:
@@ -132,3 +139,17 @@ def _print_plan(plan: Plan, report: PlanCheck, desc, zeros: dict[str, int]) -> N
               f"{report.max_joint_angle_deg:.1f} deg of {desc.joint.bend_limit:g}, at most "
               f"{report.max_axes_at_stop} axes on a stop (allowed "
               f"{actuators_of(desc).max_axes_at_stop})")
+
+
+def _routing_amplitude(path: Path) -> float:
+    import json
+
+    try:
+        data = json.loads(path.read_text())
+        value = float(data["gait_amplitude_mm"])
+    except OSError:
+        raise InputError(f"{path}: cannot read file") from None
+    except (ValueError, KeyError, TypeError):
+        raise InputError(f"{path}: expected a `ujtool design routing` result with "
+                         "gait_amplitude_mm") from None
+    return value

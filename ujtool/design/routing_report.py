@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 from pathlib import Path
 from typing import Any
 
@@ -133,6 +135,8 @@ def write_report(design: RoutingDesign, folder: Path, *, source: str, out_yaml: 
         lines[2:2] = ["", *[f"**Warning:** {note}." for note in design.notes]]
     md = folder / "report.md"
     md.write_text("\n".join(lines))
+    # The machine-readable result beside it: `ujtool actuate --amplitude-from` reads it.
+    (folder / "routing.json").write_text(json.dumps(data, indent=2) + "\n")
     return [md, png]
 
 
