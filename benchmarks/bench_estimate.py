@@ -76,10 +76,10 @@ def main() -> None:
         table = trajectory(chain.n_tendons, args.count, peak, seed=len(name))
         est = ujtool.Estimator(robot)
         solve(chain, table[0])  # warm caches (scales, masks)
-        warm_t, warm = timed(lambda d: est.estimate(d), table)
-        cold_t, _ = timed(lambda d: solve(chain, d), table)
+        warm_t, warm = timed(est.estimate, table)
+        cold_t, _ = timed(lambda d, c=chain: solve(c, d), table)
         pc = args.paper_count or args.count
-        paper_t, paper = timed(lambda d: solve(chain, d, solver="paper"), table[:pc])
+        paper_t, paper = timed(lambda d, c=chain: solve(c, d, solver="paper"), table[:pc])
         gaps = [np.linalg.norm(w.tip_mm - p.tip) for w, p in zip(warm, paper, strict=False)
                 if w.feasible and p.feasible]
         ok = sum(w.feasible for w in warm)

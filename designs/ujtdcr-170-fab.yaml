@@ -34,7 +34,7 @@ tendons:
     azimuth: 340.0
     twist: -12.0
 model:
-  friction: 0.0             # Capstan mu; `ujtool calibrate` fits it (the paper's need it)
+  friction: 0.0             # Capstan mu; `ujtool calibrate` fits it (the prototype needs it)
   stretch: 0.0              # tendon compliance, mm^2 (elongation = stretch x tension scale)
   effects: {}               # filled in by `ujtool diagnose`
 manufacturing:              # laser and print constraints for `ujtool design parts`

@@ -29,7 +29,7 @@ tendons:
     azimuth: 270.0
     twist: -36.0
 model:
-  friction: 0.0             # Capstan mu; `ujtool calibrate` fits it (the paper's need it)
+  friction: 0.0             # Capstan mu; `ujtool calibrate` fits it (the prototype needs it)
   stretch: 0.0              # tendon compliance, mm^2 (elongation = stretch x tension scale)
   effects: {}               # filled in by `ujtool diagnose`
 sensor:                     # FBG registration, fitted by `ujtool calibrate`

@@ -13,7 +13,8 @@ ROOT = Path(__file__).resolve().parents[1]
 DESIGNS = ROOT / "designs"
 _SHARED = ROOT.parent / "shared" / "conformance" / "estimate.json"
 # The contract lives in ../shared; a copy is kept for checkouts without it.
-CONFORMANCE = _SHARED if _SHARED.is_file() else ROOT / "tests" / "data" / "conformance_estimate.json"
+_COPY = ROOT / "tests" / "data" / "conformance_estimate.json"
+CONFORMANCE = _SHARED if _SHARED.is_file() else _COPY
 
 
 @pytest.fixture(scope="session")

@@ -34,7 +34,7 @@ def _rotated(robot: ujtool.Robot, degrees: float) -> ujtool.Robot:
 def test_parallel_frictionless_tendon_gives_the_constant_curvature_arc(d):
     """Equal joint angles; each crossing segment shortens by d/n; the chain is the
     equal-angle polygon of the arc."""
-    n, l, r, hg = 10, 17.0, 6.0, 1.5
+    n, link, r, hg = 10, 17.0, 6.0, 1.5
     shape = ujtool.estimate(_robot(), {"one": d})
     q = shape.joint_angles_deg.reshape(-1, 2)
     np.testing.assert_allclose(q[:, 0], 0.0, atol=1e-9)
@@ -46,7 +46,7 @@ def test_parallel_frictionless_tendon_gives_the_constant_curvature_arc(d):
 
     beta = brentq(lambda b: crossing(b) - (2 * hg - d / n), 0.0, 0.5)
     np.testing.assert_allclose(np.radians(q[:, 1]), beta, atol=1e-9)
-    tip = sum(l * np.array([math.sin((k + 1) * beta), 0.0, math.cos((k + 1) * beta)])
+    tip = sum(link * np.array([math.sin((k + 1) * beta), 0.0, math.cos((k + 1) * beta)])
               for k in range(n))
     np.testing.assert_allclose(shape.tip_mm, tip, atol=1e-6)
     assert shape.tensions == {"one": 1.0}

@@ -20,16 +20,17 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 
 
 def _load_torques(chain: object, qs: Array) -> Array:
     """Generalized torques of the external loads for a batch of states (B, 2n) -> (B, 2n)."""
-    lengths = np.asarray(chain.link_lengths, dtype=float)  # type: ignore[attr-defined]
+    lengths: Array = np.asarray(chain.link_lengths, dtype=np.float64)  # type: ignore[attr-defined]
     B, n = qs.shape[0], len(lengths)
     a, b = qs[:, 0::2], qs[:, 1::2]
     ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)

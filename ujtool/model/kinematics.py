@@ -6,10 +6,12 @@ Pure numpy. Angles in radians, lengths in mm. The state is
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 
 
 def rot_x(angle: ArrayLike) -> Array:
@@ -86,8 +88,8 @@ def backbone_at(q: ArrayLike, link_lengths: ArrayLike, s: ArrayLike) -> Array:
     """Points on the backbone polyline at arc lengths ``s`` (clamped to [0, L]); (len(s), 3)."""
     pts = backbone(q, link_lengths)
     knots = arc_lengths(link_lengths)
-    s = np.clip(np.asarray(s, dtype=float), 0.0, knots[-1])
-    return np.stack([np.interp(s, knots, pts[:, c]) for c in range(3)], axis=-1)
+    at = np.clip(np.asarray(s, dtype=float), 0.0, knots[-1])
+    return np.stack([np.interp(at, knots, pts[:, c]) for c in range(3)], axis=-1)
 
 
 def world_way_points(q: ArrayLike, link_lengths: ArrayLike, way_points: ArrayLike) -> Array:

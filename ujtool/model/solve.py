@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -23,7 +23,7 @@ from scipy.optimize import minimize, nnls
 from . import kinematics
 from .tendons import TendonSet, TendonState, tendon_state
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 Solver = Literal["fast", "paper"]
 
 
@@ -268,7 +268,8 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
         dload = st.torque_jacobian(t)
         if chain.loaded:
             dload = dload + ext_jac()
-        J[:n2, :n2] = np.eye(n2) - fc * dload
+        J[:n2, :n2] = -fc * dload
+        J[np.arange(n2), np.arange(n2)] += 1.0
         J[:n2, n2:] = -fc * st.torque.T
         J[n2:, :n2] = taut[:, None] * st.grad
         J[n2 + np.arange(m), n2 + np.arange(m)] = np.where(taut, c, sigma)
@@ -369,7 +370,7 @@ def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = No
         st = chain.state(q, gamma, jacobian=False)
         moment = comp * (st.torque[ref] + rel @ st.torque[others]) if others else \
             comp * st.torque[ref]
-        scale = np.linalg.norm(q) / max(np.linalg.norm(moment), 1e-300)
+        scale = float(np.linalg.norm(q)) / max(float(np.linalg.norm(moment)), 1e-300)
         t = np.zeros(m)
         t[ref] = scale
         t[others] = rel * scale
@@ -414,7 +415,7 @@ def _slsqp(chain: Chain, commanded: Array, gamma: Array, ref: int, others: list[
 
     def equality(z: Array) -> Array:
         q, mom, st = moments(z)
-        scale = np.linalg.norm(q) / max(np.linalg.norm(mom), 1e-300)
+        scale = float(np.linalg.norm(q)) / max(float(np.linalg.norm(mom)), 1e-300)
         rel = np.concatenate([[1.0], split(z)[1]])
         return st.displacement[taut] - commanded[taut] + c * scale * rel
 

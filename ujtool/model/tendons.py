@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 
 
 @dataclass(frozen=True)
@@ -114,6 +114,7 @@ class TendonState:
     dlog_phi: Array | None = None   # (m, 2n) coef * d(phi_j)/dq_j
     dlog_psi: Array | None = None   # (m, 2n) coef * d(psi_j)/dq_j
     _derive: Callable[[], None] | None = field(default=None, repr=False)
+    frictionless: bool = False
 
     def derive(self) -> TendonState:
         """Compute the derivative pieces now if they were deferred; returns self."""
@@ -132,9 +133,13 @@ class TendonState:
         assert self.dlog_psi is not None
         n2 = self.torque.shape[1]
         strict, incl, rows, cols = _masks(n2 // 2)
-        a = np.asarray(weights, dtype=float)[:, None] * self.torque
-        jac = strict * (a.T @ self.dlog_phi) + incl * (a.T @ self.dlog_psi)
-        jac[rows, cols] += np.tensordot(weights, self.hess_t, axes=1).reshape(-1)
+        w = np.asarray(weights, dtype=float)
+        if self.frictionless:  # uniform tension: only the block diagonal
+            jac = np.zeros((n2, n2))
+        else:
+            a = w[:, None] * self.torque
+            jac = strict * (a.T @ self.dlog_phi) + incl * (a.T @ self.dlog_psi)
+        jac[rows, cols] += (w @ self.hess_t.reshape(len(w), -1))
         return jac
 
     def torque_jacobians(self) -> Array:
@@ -178,26 +183,34 @@ def tendon_state(ts: TendonSet, q: Array, mu: float, gamma: Array,
     grad = np.empty((m, 2 * n))
     grad[:, 0::2], grad[:, 1::2] = -ga, -gb
 
-    # Capstan wrap angles: phi between s and w = R v_next, psi between v_prev and s.
-    Vx, Vy, Vz = ts.Vnc
-    wx = cb * Vx + sb * Vz
-    wz0 = cb * Vz - sb * Vx
-    wy = ca * Vy - sa * wz0
-    wz = sa * Vy + ca * wz0
-    C1 = sx * wx + sy * wy + sz * wz
-    X1x, X1y, X1z = sy * wz - sz * wy, sz * wx - sx * wz, sx * wy - sy * wx
-    S1 = np.sqrt(X1x * X1x + X1y * X1y + X1z * X1z)
-    phi = np.arctan2(S1, C1) * cross
-    Ux, Uy, Uz = ts.Vpc
-    C2 = Ux * sx + Uy * sy + Uz * sz
-    X2x, X2y, X2z = Uy * sz - Uz * sy, Uz * sx - Ux * sz, Ux * sy - Uy * sx
-    S2 = np.sqrt(X2x * X2x + X2y * X2y + X2z * X2z)
-    psi = np.arctan2(S2, C2) * ts.psi_mask
     coef = -np.asarray(gamma, dtype=float)[:, None] * mu
-    wrap = np.cumsum(phi, axis=1) - phi + np.cumsum(psi, axis=1)
-    tension = np.exp(coef * wrap) * cross
+    frictionless = mu == 0.0
+    if frictionless:  # uniform tension: no wrap angle matters
+        wx = wy = wz = C1 = S1 = X1x = X1y = X1z = C2 = S2 = X2x = X2y = X2z = None
+        Ux = Uy = Uz = None
+        wrap = np.zeros((m, n))
+        tension = cross
+    else:
+        # Capstan wrap angles: phi between s and w = R v_next, psi between v_prev and s.
+        Vx, Vy, Vz = ts.Vnc
+        wx = cb * Vx + sb * Vz
+        wz0 = cb * Vz - sb * Vx
+        wy = ca * Vy - sa * wz0
+        wz = sa * Vy + ca * wz0
+        C1 = sx * wx + sy * wy + sz * wz
+        X1x, X1y, X1z = sy * wz - sz * wy, sz * wx - sx * wz, sx * wy - sy * wx
+        S1 = np.sqrt(X1x * X1x + X1y * X1y + X1z * X1z)
+        phi = np.arctan2(S1, C1) * cross
+        Ux, Uy, Uz = ts.Vpc
+        C2 = Ux * sx + Uy * sy + Uz * sz
+        X2x, X2y, X2z = Uy * sz - Uz * sy, Uz * sx - Ux * sz, Ux * sy - Uy * sx
+        S2 = np.sqrt(X2x * X2x + X2y * X2y + X2z * X2z)
+        psi = np.arctan2(S2, C2) * ts.psi_mask
+        wrap = np.cumsum(phi, axis=1) - phi + np.cumsum(psi, axis=1)
+        tension = np.exp(coef * wrap) * cross
     torque = tension.repeat(2, axis=1) * grad
-    state = TendonState(displacement, grad, tension, torque, wrap * cross)
+    state = TendonState(displacement, grad, tension, torque, wrap * cross,
+                        frictionless=frictionless)
 
     def derive() -> None:
         _derivatives(state, locals_)
@@ -206,7 +219,7 @@ def tendon_state(ts: TendonSet, q: Array, mu: float, gamma: Array,
                    abx=abx, aby=aby, abz=abz, inv=inv, ga=ga, gb=gb, tension=tension,
                    wx=wx, wy=wy, wz=wz, C1=C1, S1=S1, X1x=X1x, X1y=X1y, X1z=X1z,
                    C2=C2, S2=S2, X2x=X2x, X2y=X2y, X2z=X2z, coef=coef, psi_mask=ts.psi_mask,
-                   Ux=Ux, Uy=Uy, Uz=Uz, m=m, n=n)
+                   Ux=Ux, Uy=Uy, Uz=Uz, m=m, n=n, frictionless=frictionless)
     state._derive = derive
     if jacobian:
         derive()
@@ -234,6 +247,10 @@ def _derivatives(state: TendonState, v: dict[str, Any]) -> None:
     hess_t[..., 0, 1] = hess_t[..., 1, 0] = -tension * h_ab
     hess_t[..., 1, 1] = -tension * h_bb
 
+    if v["frictionless"]:
+        zero = np.zeros((m, 2 * n))
+        state.hess_t, state.dlog_phi, state.dlog_psi = hess_t, zero, zero
+        return
     # Angle derivatives: theta = atan2(|X|, C), dtheta = (C dS - S dC) / (S^2 + C^2),
     # dS = X.dX / S. At S = 0 (segments aligned) the angle has a kink; take dS = 0 there.
     safe1 = np.where(S1 > 1e-15, S1, np.inf)
