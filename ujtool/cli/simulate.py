@@ -11,7 +11,15 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemaining
 from ..api import load
 from ..data import read_actuation
 from ..errors import InputError
-from ..simulate import EFFECTS, PRESETS, Truth, simulate, trajectory_preset, truth_with, write_dataset
+from ..simulate import (
+    EFFECTS,
+    PRESETS,
+    Truth,
+    simulate,
+    trajectory_preset,
+    truth_with,
+    write_dataset,
+)
 from ._app import command, err, out
 
 
