@@ -216,6 +216,15 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
                 raise np.linalg.LinAlgError
         except np.linalg.LinAlgError:
             step = np.linalg.lstsq(jac, -f, rcond=None)[0]
+        if _quadratic_finish(err, step, rho, J):
+            # Deep in Newton's quadratic basin with a tiny step and no switch within reach:
+            # the residual after it is O(|step|^2), below the tolerance; update the outputs
+            # to first order instead of paying one more evaluation.
+            q, t = q + step[:n2], np.maximum(t + step[n2:], 0.0)
+            st = TendonState(st.displacement + st.grad @ step[:n2], st.grad,
+                             st.crossing_tension, st.torque)
+            err = np.zeros_like(err)
+            break
         # A joint never needs to move more than its whole range in one step.
         biggest = np.abs(step[:n2]).max(initial=0.0)
         alpha = min(1.0, 2 * lim / biggest) if biggest > 0 else 1.0
@@ -277,7 +286,29 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
 
     jacobian.free = free  # type: ignore[attr-defined]
     jacobian.taut = taut  # type: ignore[attr-defined]
+    # Distances to the switches of the nonsmooth system: a joint reaching (or leaving) its
+    # stop (rad), a tendon going slack or taut (mm).
+    jacobian.margin = (float(np.abs(np.abs(torque) - lim).min(initial=np.inf)),  # type: ignore
+                       float(np.minimum(np.abs(gap - lower), np.abs(gap - upper)).min(
+                           initial=np.inf)))
     return f, jacobian, st
+
+
+QUADRATIC_STEP = 3e-7   # rad (tension steps scaled to rad by the lever scale)
+QUADRATIC_START = 1e-6  # residual below which the Newton step is in its quadratic basin
+SWITCH_MARGIN = 1e-4    # rad from a stop, mm from a slack/taut switch
+
+
+def _quadratic_finish(err: Array, step: Array, rho: Array, jacobian: Callable[[], Array]
+                      ) -> bool:
+    n2 = len(step) - len(rho)
+    if err.max() >= QUADRATIC_START:
+        return False
+    size = max(np.abs(step[:n2]).max(initial=0.0), np.abs(step[n2:] * rho).max(initial=0.0))
+    if size >= QUADRATIC_STEP:
+        return False
+    joint_margin, tendon_margin = jacobian.margin  # type: ignore[attr-defined]
+    return joint_margin > SWITCH_MARGIN and tendon_margin > SWITCH_MARGIN
 
 
 def _predict(previous: Equilibrium, commanded: Array, n2: int) -> tuple[Array, Array]:
