@@ -65,9 +65,10 @@ def confusion(tmp_path_factory) -> dict[str, dict]:
 
 KNOWN_HIDDEN = {
     "link_length": "a link-length error hides from the SPEC tip error (the tip is the FBG "
-                   "point at the model's own length) and trades against the sensor's arc "
-                   "offset; diagnose ranks link_length first and fits e = 0.12 for 0.10, but "
-                   "the held-out tip error does not fall, so it is not named",
+                   "point at the model's own length), so the held-out tip error cannot fall "
+                   "40%; and with joint-stiffness scatter its fit trades against stretch, "
+                   "arc offset and axial sensor position (e = 0.12 for 0.10; exact, 0.102, "
+                   "without scatter). Diagnose ranks it first but does not name it",
 }
 
 

@@ -310,6 +310,10 @@ def simulate(robot: Robot, commanded: Array, truth: Truth, *, time_step: float =
     pos = np.asarray(truth.sensor_position_mm, dtype=float)
     arc_max = float(sim.link_lengths.sum())
     fibre_s = np.arange(0.0, arc_max - truth.arc_offset_mm + 1e-9, truth.fbg_spacing_mm)
+    # The fibre runs to the tip: its last grating sits there, whatever the spacing.
+    end = arc_max - truth.arc_offset_mm
+    if end - fibre_s[-1] > 1e-6:
+        fibre_s = np.append(fibre_s, end)
     arc = fibre_s + truth.arc_offset_mm
     keep = arc >= 0
     fibre_s, arc = fibre_s[keep], arc[keep]
