@@ -129,9 +129,15 @@ def test_dxf_reloads_and_wraps_onto_the_solids_cut_edges(design, tmp_path):
 
 
 def _hole_centre(solid: mf.Manifold, z: float, guess: np.ndarray) -> np.ndarray:
-    loops = [p for p in solid.slice(z).to_polygons() if len(p) <= 64]
+    loops = [p for p in solid.slice(z).to_polygons() if len(p) < 144]  # not the tube walls
     best = min(loops, key=lambda p: np.linalg.norm(p.mean(axis=0) - guess[:2]))
-    return np.array([*best.mean(axis=0), z])
+    # area centroid: the vertex mean is biased where a boolean left the loop unevenly sampled
+    x, y = best[:, 0], best[:, 1]
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+    area = cross.sum() / 2
+    cx = ((x + np.roll(x, -1)) * cross).sum() / (6 * area)
+    cy = ((y + np.roll(y, -1)) * cross).sum() / (6 * area)
+    return np.array([cx, cy, z])
 
 
 @pytest.mark.parametrize("which", ["p0", "h1", "h2"])  # parallel and helical
@@ -142,7 +148,8 @@ def test_channels_pass_through_their_way_points(design, which):
     for k, spec in enumerate(design.specs[1:]):
         solid = design.links[design.link_of[k]].solid
         p, q = wp[i, 2 * k + 1], wp[i, 2 * k + 2]
-        z0, z1 = spec.body[0] + 0.3, spec.body[1] - 0.3
+        # the last link's chord ends at its last way point (an axial anchor bore follows)
+        z0, z1 = spec.body[0] + 0.3, min(spec.body[1] - 0.3, q[2] - 0.1)
         a = _hole_centre(solid, z0, p + (q - p) * (z0 - p[2]) / (q[2] - p[2]))
         b = _hole_centre(solid, z1, p + (q - p) * (z1 - p[2]) / (q[2] - p[2]))
         axis = (b - a) / np.linalg.norm(b - a)
@@ -245,13 +252,13 @@ def _check(path):
     check_design(robot, g, link_specs(robot, g), str(path))
 
 
-def test_the_bundled_fabrication_design_builds():
-    _check(PROTOTYPE.parent / "ujtdcr-170-fab.yaml")
+@pytest.mark.parametrize("name", ["ujtdcr-170-fab", "locomotion-helix"])
+def test_the_bundled_fabrication_designs_build(name):
+    _check(PROTOTYPE.parent / f"{name}.yaml")
 
 
 @pytest.mark.parametrize("name,words", [
     ("ujtdcr-170", "joint.half_gap: 1.5 mm is too small"),
-    ("locomotion-helix", "joint.bend_limit: 20 deg cannot be realized"),
     ("multisegment-30", "joint.bend_limit: 15 deg cannot be realized"),
 ])
 def test_model_only_designs_are_refused_with_what_to_change(name, words):

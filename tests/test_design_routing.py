@@ -176,23 +176,52 @@ def test_friction_tapers_the_helix():
     assert rows[0.05]["fit_rms_mm"] > 10 * max(rows[0.0]["fit_rms_mm"], 0.01)
 
 
-@pytest.mark.xfail(strict=True, reason="design parts cannot build 20 deg joints between "
-                   "8 mm links (nor tendons in the wall); the bundled design is refused too")
-def test_design_parts_accepts_the_routed_description(designed, tmp_path):
+@pytest.mark.parametrize("pitch", [70.0, 75.0, 80.0])
+def test_design_parts_builds_the_routed_description(designed, pitch):
+    """Every check of `design parts` passes (passages through the module's bore, channel
+    walls, webs, bend limit) and the parts are solids."""
+    from ujtool.design.parts import build_design
+
+    robot = ujtool.load(designed[pitch]["yaml"])
+    design = build_design(robot, str(designed[pitch]["yaml"]))
+    assert design.findings.passage_clearance >= robot.manufacturing.pivot_clearance - 1e-9
+    assert design.findings.min_wall >= robot.manufacturing.min_wall - 1e-9
+    assert math.degrees(design.findings.bend_limit) == pytest.approx(
+        robot.joint.bend_limit, abs=0.01)
+    for part in (design.joint, design.base, *design.links):
+        assert part.solid.volume() > 0 and part.solid.status().name == "NoError"
+
+
+def test_design_parts_command_accepts_the_routed_description(designed, tmp_path):
     result = run("design", "parts", designed[75.0]["yaml"], "--out", tmp_path / "parts")
     assert result.exit_code == 0, result.output
+    assert (tmp_path / "parts" / "design.json").exists()
 
 
-def test_design_parts_refuses_the_routing_only_for_what_it_refuses_in_the_input(designed,
-                                                                               tmp_path):
-    """Until the joint module builds this robot, the routed file fails `design parts` on
-    the same key as the bundled one, with its one-line message."""
-    before = run("design", "parts", LOCOMOTION, "--out", tmp_path / "a")
-    after = run("design", "parts", designed[75.0]["yaml"], "--out", tmp_path / "b")
-    assert before.exit_code == after.exit_code == 2
-    key = lambda out: out.split(": ")[2]  # noqa: E731  error: FILE: KEY: message
-    assert key(after.output) == key(before.output)
-    assert len(after.output.strip().splitlines()) == 1
+@pytest.mark.parametrize("twist", [0.0, 27.0, 54.0])
+def test_the_searched_radius_range_is_what_design_parts_accepts(twist):
+    """`design routing` searches the radius within ``radius_bounds``; both ends pass the
+    checks of `design parts` and a little beyond either end fails (one rule for both)."""
+    from ujtool.design.checks import check_design
+    from ujtool.design.joint import JointGeometry
+    from ujtool.design.links import link_specs
+    from ujtool.design.routing import Routing, radius_bounds, with_routing
+    from ujtool.errors import DescriptionError
+
+    robot = ujtool.load(LOCOMOTION)
+    lo, hi = radius_bounds(robot, twist)
+    assert lo < hi
+
+    def check(rho):
+        new = with_routing(robot, Routing(twist, rho), list(robot.tendon_names))
+        g = JointGeometry.from_robot(new)
+        check_design(new, g, link_specs(new, g), "x")
+
+    for rho in (lo + 1e-3, hi - 1e-3):
+        check(rho)
+    for rho in (lo - 0.02, hi + 0.02):
+        with pytest.raises(DescriptionError, match="tendons"):
+            check(rho)
 
 
 def test_a_flat_helix_is_infeasible_and_names_the_closest_pitch(tmp_path):

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..description import Robot, tendon_way_points
 from ..errors import DescriptionError
+from .channels import channel_limits
 from .joint import JointGeometry
 from .links import Channel, LinkSpec
 
@@ -122,7 +123,7 @@ def check_passages(robot: Robot, geom: JointGeometry, r: float, source: str) -> 
     """Every tendon must cross every joint module through its open centre: a radially cut
     ring has no other passage (a slot from edge to edge would cut the ring apart). Returns
     the smallest clearance (mm) from a crossing's channel-sized envelope to the bore."""
-    need = robot.manufacturing.pivot_clearance
+    limit = channel_limits(robot).passage  # radius a crossing's centre line may reach
     seg = crossing_segments(robot)
     t = np.linspace(0.0, 1.0, 21)[:, None]
     best = math.inf
@@ -134,7 +135,7 @@ def check_passages(robot: Robot, geom: JointGeometry, r: float, source: str) -> 
             pts = a + t * (b - a)
             rho = np.hypot(pts[:, 0], pts[:, 1])
             spare = geom.r_inner - float(rho.max()) - r
-            if spare < need - 1e-9:
+            if rho.max() > limit + 1e-9:
                 az = math.degrees(math.atan2(pts[0, 1], pts[0, 0])) % 360
                 where = ("inside the joint module's wall" if rho.max() >= geom.r_inner
                          else "against the joint module's bore")
@@ -144,7 +145,7 @@ def check_passages(robot: Robot, geom: JointGeometry, r: float, source: str) -> 
                     f"azimuth {az:.0f} deg, {where} ({geom.r_inner:g}..{geom.r_outer:g} mm), "
                     f"which has no passage for it (a laser slot from edge to edge would cut "
                     f"the ring apart); a tendon must cross within "
-                    f"{geom.r_inner - r - need:.2f} mm of the axis")
+                    f"{limit:.2f} mm of the axis")
             best = min(best, spare)
     return best
 
@@ -156,34 +157,36 @@ def _tkey(robot: Robot, i: int) -> str:
 def _check_link(robot: Robot, geom: JointGeometry, spec: LinkSpec, r: float,
                 min_wall: float, source: str) -> float:
     names = robot.tendon_names
+    lim = channel_limits(robot)  # the same radii `design routing` searches within
     z0, z1 = spec.body
-    zs = np.linspace(z0, z1, 61)
     wall = math.inf
-    pts = {}
+    pts: list[tuple[int, np.ndarray]] = []
     for c in spec.channels:
-        p = c.at_z(zs)
+        p = c.at_z(np.linspace(max(z0, c.z0), min(z1, c.z1), 61))
         rho = np.hypot(p[:, 0], p[:, 1])
-        inner = float(rho.min() - r - geom.r_link_inner)
-        outer = float(geom.r_outer - rho.max() - r)
+        inner = float(rho.min() - lim.inner) + min_wall
+        outer = float(lim.outer - rho.max()) + min_wall
         if min(inner, outer) < min_wall - 1e-9:
             side = "inner" if inner < outer else "outer"
             raise DescriptionError(source, _tkey(robot, c.tendon),
                                    f"the channel of tendon {names[c.tendon]} in {spec.name} "
                                    f"leaves {min(inner, outer):.3f} mm to the tube's {side} "
                                    f"wall, below manufacturing.min_wall {min_wall:g} mm; keep "
-                                   f"the channel within {geom.r_link_inner + r + min_wall:g}..."
-                                   f"{geom.r_outer - r - min_wall:g} mm of the axis")
+                                   f"the channel within {lim.inner:g}..."
+                                   f"{lim.outer:g} mm of the axis")
         wall = min(wall, inner, outer)
-        pts[c.tendon] = p
-    ids = list(pts)
-    for a in range(len(ids)):
-        for b in range(a + 1, len(ids)):
-            gap = float(_segment_distance(pts[ids[a]], pts[ids[b]])) - 2 * r
+        pts.append((c.tendon, p))
+    for a in range(len(pts)):
+        for b in range(a + 1, len(pts)):
+            (ta, pa), (tb, pb) = pts[a], pts[b]
+            if ta == tb:  # one tendon's chord and its anchor bore
+                continue
+            gap = float(_segment_distance(pa, pb)) - 2 * r
             if gap < min_wall - 1e-9:
                 what = "intersects" if gap < 0 else f"comes within {gap:.3f} mm of"
-                raise DescriptionError(source, _tkey(robot, ids[b]),
-                                       f"the channel of tendon {names[ids[b]]} {what} the "
-                                       f"channel of {names[ids[a]]} in {spec.name} (need "
+                raise DescriptionError(source, _tkey(robot, tb),
+                                       f"the channel of tendon {names[tb]} {what} the "
+                                       f"channel of {names[ta]} in {spec.name} (need "
                                        f"manufacturing.min_wall {min_wall:g} mm between them)")
             wall = min(wall, gap)
     for azimuth, pivot_z in spec.prongs:
@@ -195,7 +198,7 @@ def _check_link(robot: Robot, geom: JointGeometry, spec: LinkSpec, r: float,
             cs, sn = math.cos(azimuth), math.sin(azimuth)
             x, y = p[:, 0] * cs + p[:, 1] * sn, -p[:, 0] * sn + p[:, 1] * cs
             reach = np.abs(y) - r
-            if not ((x > 0) & (reach < geom.neck_half_width)).any() or _in_bore(c, geom, r):
+            if not ((x > 0) & (reach < geom.neck_half_width)).any() or _in_bore(c, lim.bore):
                 continue
             spare = geom.neck_half_width - float(np.abs(y).max()) - r
             if spare < min_wall - 1e-9:
@@ -215,11 +218,11 @@ def _check_link(robot: Robot, geom: JointGeometry, spec: LinkSpec, r: float,
     return wall
 
 
-def _in_bore(c: Channel, geom: JointGeometry, r: float) -> bool:
-    """The channel runs inside the module's bore, clear of the prongs (which stand in the
-    tube wall only)."""
+def _in_bore(c: Channel, bore: float) -> bool:
+    """The channel's cut runs inside the module's bore (centre line within ``bore`` =
+    R_i - channel/2), clear of the prongs (which stand in the tube wall only)."""
     p = c.at_z(np.linspace(c.z0, c.z1, 41))
-    return bool(np.hypot(p[:, 0], p[:, 1]).max() + r <= geom.r_inner)
+    return bool(np.hypot(p[:, 0], p[:, 1]).max() <= bore + 1e-9)
 
 
 def _segment_distance(a: np.ndarray, b: np.ndarray) -> float:

@@ -16,6 +16,7 @@ import manifold3d as mf
 import numpy as np
 
 from ..description import Robot, tendon_way_points
+from .channels import OVERRUN
 from .joint import JointGeometry, tube
 
 CHANNEL_SEGMENTS = 24
@@ -77,8 +78,14 @@ def link_specs(robot: Robot, geom: JointGeometry) -> list[LinkSpec]:
             if np.isnan(p).any():
                 continue
             d = (q - p) / np.linalg.norm(q - p)
-            spec.channels.append(Channel(i, p, d, f - 0.5, float(top) + (0.0 if last else 0.5)
-                                         + (0.5 if last else 0.0)))
+            # the cut overruns each face by OVERRUN along the channel (a steep helical chord
+            # would otherwise wander sideways into the necks)
+            over = OVERRUN * float(d[2])
+            spec.channels.append(Channel(i, p, d, f - over, float(q[2]) if last else
+                                         float(top) + over))
+            if last:  # the anchor: from the last way point straight out of the tip face
+                spec.channels.append(Channel(i, q, np.array([0.0, 0.0, 1.0]), float(q[2]),
+                                             float(top) + OVERRUN))
         specs.append(spec)
     return specs
 

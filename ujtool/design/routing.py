@@ -32,6 +32,7 @@ from ..api import FREE, Shape
 from ..description import Robot
 from ..errors import InfeasibleError, InputError
 from ..model.solve import Chain, Equilibrium, solve
+from .channels import helical_radius_range
 from .helix import HelixFit, fit_helix, uniform_chain_for
 
 Array = NDArray[np.float64]
@@ -187,14 +188,12 @@ def gait_displacements(lead_mm: float, k: int) -> Array:
 
 
 def radius_bounds(robot: Robot, twist_deg: float) -> tuple[float, float]:
-    """Tendon radius range (mm) whose straight channels stay in the wall with
-    ``manufacturing.min_wall`` on both sides (a chord across ``twist`` dips toward the axis
-    by ``cos(twist / 2)``)."""
-    man = robot.manufacturing
-    ri, ro = robot.tube.inner_diameter / 2, robot.tube.outer_diameter / 2
-    margin = man.tendon_channel_diameter / 2 + man.min_wall
-    lo = (ri + margin) / max(math.cos(math.radians(twist_deg) / 2), 1e-9)
-    return lo, ro - margin
+    """Tendon radius range (mm) that `design parts` accepts for helical tendons with this
+    twist per link: crossings through the joint module's open bore, link channels with
+    ``manufacturing.min_wall`` to the links' outer wall and bore (a chord across ``twist``
+    dips toward the axis by ``cos(twist / 2)``). The rule is ``channels.helical_radius_range``,
+    the one the checks of `design parts` use."""
+    return helical_radius_range(robot, twist_deg)
 
 
 def pitch_window(robot: Robot, radius_mm: float, min_turns: float) -> tuple[float, float]:
@@ -309,7 +308,7 @@ def design_routing(robot: Robot, request: Request, *,
     shape a helix of the requested pitch pressing on the bore.
 
     Raises InfeasibleError (naming the closest achievable pitch) when no routing within the
-    joint limits and the wall reaches it.
+    joint limits and the channel radius range reaches it.
     """
     request.validate(robot)
     started = time.perf_counter()
@@ -375,7 +374,7 @@ def _search(ev: _Evaluator, request: Request, target_r: float, *,
         at_radius(0.5)  # without friction the radius only scales the pull
     else:
         # friction: a smaller radius wraps less (tension falls less along the tendon), a
-        # larger one has more lever arm; compare both ends of the wall and its middle
+        # larger one has more lever arm; compare both ends of the range and its middle
         for where in (0.0, 0.5, 1.0):
             at_radius(where)
     inside = [c for c in candidates if c[1] <= 1e-6]
@@ -453,7 +452,9 @@ def _infeasible_message(robot: Robot, request: Request, target_r: float, low: fl
                f"{design.pitch_deg:.1f} deg, wall gap up to {design.wall_gap_mm.max():.2f} mm, "
                f"friction {robot.model.friction:g})")
     else:
-        why = "leaves no tendon radius whose channels fit the wall"
+        why = ("leaves no tendon radius that crosses the joints through the module's bore "
+               "and keeps manufacturing.min_wall around the link channels (see "
+               "manufacturing.link_inner_diameter)")
     near = (f"closest achievable pitch: {closest:g} deg" if closest is not None
             else "no pitch is achievable with this robot and tube")
     return f"--helix-pitch {request.pitch_deg:g}: {what} {why}; {near}"
