@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize, nnls
 
 from . import kinematics
+from .effects import external_torque
 from .tendons import TendonSet, TendonState, tendon_state
 
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
@@ -81,6 +82,11 @@ class Chain:
         rho = np.sqrt(sigma / counts)
         t_max = 1e3 * self.bend_limit / rho
         return sigma, rho, t_max
+
+    @cached_property
+    def _weights(self) -> Array:
+        """Residual weights of the fast system: rad for joints, mm / lever scale for tendons."""
+        return np.concatenate([np.ones(2 * self.n_joints), 1.0 / self._scales[1]])
 
     def state(self, q: ArrayLike, gamma: ArrayLike, jacobian: bool = True) -> TendonState:
         return tendon_state(self.tendons, np.asarray(q, dtype=float), self.friction,
@@ -197,7 +203,7 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
         q, t = np.array(q0, dtype=float), np.maximum(np.array(t0, dtype=float), 0.0)
     _, rho, _ = chain._scales
     lim = chain.bend_limit
-    weights = np.concatenate([np.ones(n2), 1.0 / rho])
+    weights = chain._weights
     jac = None
 
     def evaluate(q: Array, t: Array) -> tuple[Array, Callable[[], Array], TendonState]:
@@ -252,8 +258,6 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
 def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Array
                   ) -> tuple[Array, Callable[[], Array], TendonState]:
     """Residual F(q, t) of the fast formulation and a deferred Jacobian dF/d(q, t)."""
-    from .effects import external_torque
-
     m, n2 = chain.n_tendons, 2 * chain.n_joints
     sigma, _, t_max = chain._scales
     comp, lim, c = chain._compliance, chain.bend_limit, chain.stretch
@@ -288,9 +292,9 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
     jacobian.taut = taut  # type: ignore[attr-defined]
     # Distances to the switches of the nonsmooth system: a joint reaching (or leaving) its
     # stop (rad), a tendon going slack or taut (mm).
-    jacobian.margin = (float(np.abs(np.abs(torque) - lim).min(initial=np.inf)),  # type: ignore
-                       float(np.minimum(np.abs(gap - lower), np.abs(gap - upper)).min(
-                           initial=np.inf)))
+    jacobian.margin = lambda: (  # type: ignore[attr-defined]
+        float(np.abs(np.abs(torque) - lim).min(initial=np.inf)),
+        float(np.minimum(np.abs(gap - lower), np.abs(gap - upper)).min(initial=np.inf)))
     return f, jacobian, st
 
 
@@ -307,7 +311,7 @@ def _quadratic_finish(err: Array, step: Array, rho: Array, jacobian: Callable[[]
     size = max(np.abs(step[:n2]).max(initial=0.0), np.abs(step[n2:] * rho).max(initial=0.0))
     if size >= QUADRATIC_STEP:
         return False
-    joint_margin, tendon_margin = jacobian.margin  # type: ignore[attr-defined]
+    joint_margin, tendon_margin = jacobian.margin()  # type: ignore[attr-defined]
     return joint_margin > SWITCH_MARGIN and tendon_margin > SWITCH_MARGIN
 
 
