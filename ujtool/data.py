@@ -33,7 +33,8 @@ class Actuation:
     extras: pd.DataFrame
 
 
-def _read_csv(path: Path) -> pd.DataFrame:
+def read_csv(path: Path) -> pd.DataFrame:
+    """A CSV file as a frame with stripped column names; one-line errors naming the file."""
     if not path.is_file():
         raise InputError(f"{path}: file not found")
     try:
@@ -63,7 +64,7 @@ def read_actuation(path: str | Path, tendons: tuple[str, ...] | list[str]) -> Ac
     rows with missing values are excluded with a ``DataWarning`` that names them.
     """
     path = Path(path)
-    frame = _read_csv(path)
+    frame = read_csv(path)
     tendons = tuple(tendons)
     required = ["sample", "time", *tendons]
     missing = [c for c in required if c not in frame.columns]
@@ -214,7 +215,7 @@ def read_dataset(folder: str | Path, tendons: tuple[str, ...] | list[str]) -> Da
 
 
 def _read_points(path: Path, columns: list[str]) -> pd.DataFrame:
-    frame = _read_csv(path)
+    frame = read_csv(path)
     missing = [c for c in columns if c not in frame.columns]
     if missing:
         raise InputError(f"{path}: missing column {missing[0]!r}; expected {', '.join(columns)}")

@@ -17,6 +17,15 @@ from .model.kinematics import link_frames, world_way_points  # noqa: E402
 TENDON_COLOURS = plt.get_cmap("tab10").colors
 
 
+def save(fig: plt.Figure, path: str | Path) -> Path:
+    """Write a figure as PNG (creating its folder) and close it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def set_equal_3d(ax: Axes3D, points: np.ndarray) -> None:
     """Equal scale on all three axes around the given points (N, 3)."""
     lo, hi = np.nanmin(points, axis=0), np.nanmax(points, axis=0)
@@ -73,11 +82,7 @@ def plot_shape(path: str | Path, shapes: Sequence, *, title: str = "",
     ax.set_title(title)
     ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def plot_plan(path: str | Path, time_s: np.ndarray, displacement_mm: np.ndarray,
@@ -99,11 +104,7 @@ def plot_plan(path: str | Path, time_s: np.ndarray, displacement_mm: np.ndarray,
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def plot_assembly(path: str | Path, vertices: np.ndarray, faces: np.ndarray, *,
@@ -126,11 +127,7 @@ def plot_assembly(path: str | Path, vertices: np.ndarray, faces: np.ndarray, *,
     ax.set_zlabel("z (mm)")
     ax.set_title(title)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def plot_calibration(folder: str | Path, report: object) -> list[Path]:
@@ -269,11 +266,7 @@ def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarr
     wall.legend(loc="lower right", fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def plot_diagnose(folder: str | Path, report: object) -> list[Path]:

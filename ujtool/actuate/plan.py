@@ -19,6 +19,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from ..api import FREE, Estimator, motion_direction
+from ..data import read_csv
 from ..description import Actuators, Robot, Servo
 from ..errors import DescriptionError, InfeasibleError, InputError
 from .bus import DEFAULT_VELOCITY_LIMIT, MAX_CURRENT_LIMIT_MA
@@ -76,13 +77,7 @@ def read_sequence(path: str | Path, robot: Robot, rate_hz: float) -> Plan:
     path = Path(path)
     servos = actuators_of(robot).servos
     names = [s.tendon for s in servos]
-    if not path.is_file():
-        raise InputError(f"{path}: file not found")
-    try:
-        frame = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not a readable CSV file ({str(exc).splitlines()[0]})") from None
-    frame.columns = [str(c).strip() for c in frame.columns]
+    frame = read_csv(path)
     for col in frame.columns:
         if col in ("time", "sample", *names) or _LOGGED.match(col):
             continue
