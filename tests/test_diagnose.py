@@ -137,7 +137,8 @@ def test_cli_writes_the_augmented_description_and_the_spec_json(tmp_path):
     js = json.loads(result.stdout)
     assert js["named"] == ["dead_band"]
     assert js["test_tip_error_mm"]["after"] < js["test_tip_error_mm"]["before"]
-    assert js["steps"][0]["effect"] == "dead_band" and "evidence" in js["steps"][0]
+    assert [s["effect"] for s in js["steps"]] == js["named"]  # one step per named effect
+    assert "evidence" in js["steps"][0] and js["final_round"]["candidates"]
     augmented = ujtool.load(out)
     assert set(augmented.model.effects) == {"dead_band"}
     assert "# The paper's 170 mm prototype" in out.read_text()

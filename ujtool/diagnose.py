@@ -127,16 +127,21 @@ class DiagnoseReport:
         return updates
 
     def to_json(self) -> dict[str, object]:
+        """SPEC section 6: ``steps`` holds one entry per named effect, in order; the last
+        round, where nothing passed, is under ``final_round`` (project extension)."""
+
+        def evidence(s: Step) -> dict[str, object]:
+            return {"screening_score": s.screened,
+                    "candidates": {c.name: c.evidence() for c in s.candidates},
+                    "indistinguishable_from": s.alike, "residuals": s.residuals}
+
+        last = self.steps[-1] if self.steps and self.steps[-1].accepted is None else None
         return {
             "named": self.named,
             "test_tip_error_mm": {"before": self.test_before, "after": self.test_after},
-            "steps": [{"effect": s.accepted.name if s.accepted else None,
-                       "evidence": {
-                           "screening_score": s.screened,
-                           "candidates": {c.name: c.evidence() for c in s.candidates},
-                           "indistinguishable_from": s.alike,
-                           "residuals": s.residuals}}
-                      for s in self.steps],
+            "steps": [{"effect": s.accepted.name, "evidence": evidence(s)}
+                      for s in self.steps if s.accepted is not None],
+            "final_round": None if last is None else evidence(last),
             "parameters": self.updates(),
             "split": {"blocks": len(self.split.blocks),
                       "test_blocks": [i + 1 for i in self.split.test_blocks]},
