@@ -300,21 +300,19 @@ def plot_diagnose(folder: str | Path, report: object) -> list[Path]:
         if step.accepted is None or step.after is None:
             continue
         fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-        b, a = step.before, step.after
-        axes[0].plot(b.arc_mm, b.arc_error_mm, "o-", color="tab:red", label="before")
-        axes[0].plot(a.arc_mm, a.arc_error_mm, "o-", color="tab:blue",
-                     label=f"with {step.accepted.name}")
-        axes[0].set_xlabel("arc length (mm)")
-        axes[0].set_ylabel("mean |model - measured| (mm), held-out")
-        axes[0].grid(alpha=0.3)
-        axes[0].legend(fontsize=8)
-        axes[1].plot(b.samples, b.tip_mm, ".-", color="tab:red", label="before")
-        axes[1].plot(a.samples, a.tip_mm, ".-", color="tab:blue",
-                     label=f"with {step.accepted.name}")
-        axes[1].set_xlabel("held-out sample")
-        axes[1].set_ylabel("tip error (mm)")
-        axes[1].grid(alpha=0.3)
-        axes[1].legend(fontsize=8)
+        panels = [("arc_mm", "arc_error_mm", "o-", "arc length (mm)",
+                   "mean |model - measured| (mm), held-out"),
+                  ("samples", "tip_mm", ".-", "held-out sample", "tip error (mm)")]
+        for ax, (x, y, style, xlabel, ylabel) in zip(axes, panels, strict=True):
+            for scores, colour, label in ((step.before, "tab:red", "before"),
+                                          (step.after, "tab:blue",
+                                           f"with {step.accepted.name}")):
+                ax.plot(getattr(scores, x), getattr(scores, y), style, color=colour,
+                        label=label)
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel(ylabel)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
         fig.suptitle(f"round {j + 1}: the residual signature of {step.accepted.name}")
         fig.tight_layout()
         out.append(folder / f"step{j + 1}_{step.accepted.name}.png")
