@@ -479,7 +479,8 @@ def _yaml_flow(value: Any) -> str:
 
 
 def update_description_text(text: str, updates: dict[str, Any], source: str = "<text>") -> str:
-    """The description text with dotted keys set (``{"model.friction": 0.12}``).
+    """The description text with dotted keys set (``{"model.friction": 0.12}``; list items
+    by index: ``"actuators.servos.0.zero"``).
 
     Existing values are replaced where they stand; missing keys are added to their parent
     mapping (or as a new top-level block). Everything else, comments included, is kept byte
@@ -492,10 +493,13 @@ def update_description_text(text: str, updates: dict[str, Any], source: str = "<
 
 
 def _node_child(node: Any, key: str) -> Any:
+    """The child of a composed YAML node by key, or by index for a sequence."""
     if isinstance(node, yaml.MappingNode):
         for k, v in node.value:
             if k.value == key:
                 return v
+    if isinstance(node, yaml.SequenceNode) and key.isdigit() and int(key) < len(node.value):
+        return node.value[int(key)]
     return None
 
 

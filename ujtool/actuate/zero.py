@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import yaml
 
-from ..description import Robot, parse_description
+from ..description import Robot, parse_description, update_description_text
 from ..errors import DescriptionError, HardwareError
 from .bus import ServoBus
 from .plan import actuators_of
@@ -69,7 +68,10 @@ def store_zeros(robot: Robot, description_path: str | Path, zeros: dict[str, int
         path.write_text(f"# tendon zeros (servo ticks) recorded by `ujtool actuate --zero`\n{body}")
         return path
     path = Path(description_path)
-    text = _with_zeros(path.read_text(), [zeros[s.tendon] for s in actuators_of(robot).servos])
+    servos = actuators_of(robot).servos
+    text = update_description_text(
+        path.read_text(), {f"actuators.servos.{i}.zero": zeros[s.tendon]
+                           for i, s in enumerate(servos)}, source=str(path))
     check = load_description_text(text, str(path))
     if [s.zero for s in actuators_of(check).servos] != [zeros[s.tendon] for s in
                                                         actuators_of(robot).servos]:
@@ -81,41 +83,6 @@ def store_zeros(robot: Robot, description_path: str | Path, zeros: dict[str, int
 
 def load_description_text(text: str, source: str) -> Robot:
     return parse_description(yaml.safe_load(text), source=source)
-
-
-def _with_zeros(text: str, zeros: list[int]) -> str:
-    """The description text with each servo's ``zero:`` set, all else kept byte for byte."""
-    root = yaml.compose(text)
-    servos = _child(_child(root, "actuators"), "servos")
-    if servos is None or len(servos.value) != len(zeros):
-        raise DescriptionError("description", "actuators.servos", "not found in the file text")
-    edits: list[tuple[int, int, str]] = []
-    for node, zero in zip(servos.value, zeros, strict=True):
-        value = _child(node, "zero")
-        if value is not None:
-            edits.append((value.start_mark.index, value.end_mark.index, str(zero)))
-        elif node.flow_style:
-            end = node.end_mark.index - 1  # the closing brace
-            while text[end - 1] in " \t":
-                end -= 1
-            edits.append((end, end, f", zero: {zero}"))
-        else:
-            key, last = node.value[0][0], node.value[-1][1]
-            eol = text.find("\n", last.end_mark.index)
-            eol = len(text) if eol < 0 else eol
-            edits.append((eol, eol, "\n" + " " * key.start_mark.column + f"zero: {zero}"))
-    for start, end, new in sorted(edits, reverse=True):
-        text = text[:start] + new + text[end:]
-    return text
-
-
-def _child(node: Any, key: str) -> Any:
-    if node is None or not isinstance(node, yaml.MappingNode):
-        return None
-    for k, v in node.value:
-        if k.value == key:
-            return v
-    return None
 
 
 def record_zero(robot: Robot, *, port: str | None = None, take_up_ma: float | None = None,

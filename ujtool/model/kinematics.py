@@ -84,14 +84,6 @@ def arc_lengths(link_lengths: ArrayLike) -> Array:
     return np.concatenate([[0.0], np.cumsum(np.asarray(link_lengths, dtype=float))])
 
 
-def backbone_at(q: ArrayLike, link_lengths: ArrayLike, s: ArrayLike) -> Array:
-    """Points on the backbone polyline at arc lengths ``s`` (clamped to [0, L]); (len(s), 3)."""
-    pts = backbone(q, link_lengths)
-    knots = arc_lengths(link_lengths)
-    at = np.clip(np.asarray(s, dtype=float), 0.0, knots[-1])
-    return np.stack([np.interp(at, knots, pts[:, c]) for c in range(3)], axis=-1)
-
-
 def world_way_points(q: ArrayLike, link_lengths: ArrayLike, way_points: ArrayLike) -> Array:
     """Tendon way points in the base frame, shape (m, 2n+1, 3) (NaN past a tendon's end)."""
     frames, origins = link_frames(q, link_lengths)
