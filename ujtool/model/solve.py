@@ -18,6 +18,7 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import get_lapack_funcs
 from scipy.optimize import minimize, nnls
 
 from . import kinematics
@@ -26,6 +27,11 @@ from .tendons import TendonSet, TendonState, tendon_state
 
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 Solver = Literal["fast", "paper"]
+Factors = tuple[Array, Array]  # LU factorization (lu, pivots) from LAPACK getrf/gesv
+
+# The fast solver's systems are small (2n + m unknowns): LAPACK directly, without
+# np.linalg.solve's per-call checks and error-state handling.
+_gesv, _getrs = get_lapack_funcs(("gesv", "getrs"), (np.zeros(1),))
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,6 +135,7 @@ class Equilibrium:
     chain: Chain = field(repr=False)
     residual: float = 0.0
     jacobian: Array | None = field(default=None, repr=False)  # last Newton matrix (fast)
+    lu: Factors | None = field(default=None, repr=False)  # its LU factors, when regular
 
     @property
     def joint_angles_deg(self) -> Array:
@@ -190,7 +197,8 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
     (slack complementarity, plus an upper bound that flags unreachable pulls).
 
     ``previous``: an estimate for nearby displacements; its solution and last Newton matrix
-    give a first-order (continuation) prediction, so one Newton step usually suffices.
+    (factorized) give a first-order (continuation) prediction, so one Newton step usually
+    suffices.
     """
     m, n2 = chain.n_tendons, 2 * chain.n_joints
     commanded = _as_vector(commanded, m, 0.0)
@@ -204,55 +212,58 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
     _, rho, _ = chain._scales
     lim = chain.bend_limit
     weights = chain._weights
-    jac = None
+    jac: Array | None = None
+    lu: Factors | None = None
 
-    def evaluate(q: Array, t: Array) -> tuple[Array, Callable[[], Array], TendonState]:
-        return newton_system(chain, q, t, commanded, gamma)
-
-    f, J, st = evaluate(q, t)
+    f, J, st = newton_system(chain, q, t, commanded, gamma)
     err = np.abs(weights * f)
     merit = 0.5 * float(err @ err)
+    worst = float(err.max())
     it = stalls = 0
-    while err.max() >= tol and it < max_iter:
+    while worst >= tol and it < max_iter:
         it += 1
         jac = J()
-        try:
-            step = np.linalg.solve(jac, -f)
-            if not np.all(np.isfinite(step)):
-                raise np.linalg.LinAlgError
-        except np.linalg.LinAlgError:
-            step = np.linalg.lstsq(jac, -f, rcond=None)[0]
-        if _quadratic_finish(err, step, rho, J):
+        step, lu = _newton_step(jac, f)
+        if _quadratic_finish(worst, step, rho, J):
             # Deep in Newton's quadratic basin with a tiny step and no switch within reach:
             # the residual after it is O(|step|^2), below the tolerance; update the outputs
             # to first order instead of paying one more evaluation.
             q, t = q + step[:n2], np.maximum(t + step[n2:], 0.0)
             st = TendonState(st.displacement + st.grad @ step[:n2], st.grad,
                              st.crossing_tension, st.torque)
-            err = np.zeros_like(err)
+            worst = 0.0
             break
         # A joint never needs to move more than its whole range in one step.
-        biggest = np.abs(step[:n2]).max(initial=0.0)
+        biggest = float(np.abs(step[:n2]).max(initial=0.0))
         alpha = min(1.0, 2 * lim / biggest) if biggest > 0 else 1.0
         while True:  # backtracking on the merit; the Jacobian at the trial point is reused
             qn, tn = q + alpha * step[:n2], np.maximum(t + alpha * step[n2:], 0.0)
-            fn, Jn, stn = evaluate(qn, tn)
+            fn, Jn, stn = newton_system(chain, qn, tn, commanded, gamma)
             errn = np.abs(weights * fn)
             mn = 0.5 * float(errn @ errn)
             if mn <= (1 - 1e-4 * alpha) * merit or alpha < 1e-6:
                 break
             alpha *= 0.5
         stalled = mn > 0.999 * merit
-        q, t, f, J, st, err, merit = qn, tn, fn, Jn, stn, errn, mn
+        q, t, f, J, st, merit = qn, tn, fn, Jn, stn, mn
+        worst = float(errn.max())
         # No progress twice in a row: an unreachable command (the caller then searches the
         # closest reachable one) rather than a slow approach; stop instead of iterating on.
         stalls = stalls + 1 if stalled else 0
         if stalls >= 3:
             break
-    converged = bool(err.max() < 1e3 * tol)
-    eq = _result(chain, q, t, st, commanded, gamma, converged, "fast", it, float(err.max()))
-    eq.jacobian = jac
+    eq = _result(chain, q, t, st, commanded, gamma, worst < 1e3 * tol, "fast", it, worst)
+    eq.jacobian, eq.lu = jac, lu
     return eq
+
+
+def _newton_step(jac: Array, f: Array) -> tuple[Array, Factors | None]:
+    """Solve ``jac step = -f``; with the LU factors, or None when jac is singular (then the
+    least-squares step)."""
+    lu, piv, step, info = _gesv(jac, -f)
+    if info == 0 and np.isfinite(step).all():
+        return step, (lu, piv)
+    return np.linalg.lstsq(jac, -f, rcond=None)[0], None
 
 
 def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Array
@@ -261,31 +272,35 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
     m, n2 = chain.n_tendons, 2 * chain.n_joints
     sigma, _, t_max = chain._scales
     comp, lim, c = chain._compliance, chain.bend_limit, chain.stretch
-    st = chain.state(q, gamma, jacobian=False)
+    st = tendon_state(chain.tendons, q, chain.friction, gamma, jacobian=False)
     load = t @ st.torque
     if chain.loaded:
         ext, ext_jac = external_torque(chain, q)
         load = load + ext
     torque = comp * load
-    free = np.abs(torque) < lim
+    size = np.abs(torque)
+    free = size < lim
     f = np.empty(n2 + m)
-    f[:n2] = q - np.clip(torque, -lim, lim)
+    np.subtract(q, np.minimum(np.maximum(torque, -lim), lim), out=f[:n2])
     gap = st.displacement - commanded + c * t
-    lower, upper = sigma * t, sigma * (t - t_max)
+    lower, upper = sigma * t, sigma * (t - t_max)  # upper <= lower
     taut = (gap <= lower) & (gap >= upper)
-    f[n2:] = np.where(taut, gap, np.where(gap > lower, lower, upper))
+    np.minimum(np.maximum(gap, upper), lower, out=f[n2:])  # mid(lower, gap, upper)
 
     def jacobian() -> Array:  # deferred: not needed once converged
-        J = np.zeros((n2 + m, n2 + m))
+        N = n2 + m
+        J = np.empty((N, N))
+        diagonal = J.reshape(-1)[::N + 1]  # a view
         fc = (free * comp)[:, None]
         dload = st.torque_jacobian(t)
         if chain.loaded:
             dload = dload + ext_jac()
-        J[:n2, :n2] = -fc * dload
-        J[np.arange(n2), np.arange(n2)] += 1.0
-        J[:n2, n2:] = -fc * st.torque.T
-        J[n2:, :n2] = taut[:, None] * st.grad
-        J[n2 + np.arange(m), n2 + np.arange(m)] = np.where(taut, c, sigma)
+        np.multiply(-fc, dload, out=J[:n2, :n2])
+        diagonal[:n2] += 1.0
+        np.multiply(-fc, st.torque.T, out=J[:n2, n2:])
+        np.multiply(taut[:, None], st.grad, out=J[n2:, :n2])
+        J[n2:, n2:] = 0.0
+        diagonal[n2:] = np.where(taut, c, sigma)
         return J
 
     jacobian.free = free  # type: ignore[attr-defined]
@@ -293,8 +308,9 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
     # Distances to the switches of the nonsmooth system: a joint reaching (or leaving) its
     # stop (rad), a tendon going slack or taut (mm).
     jacobian.margin = lambda: (  # type: ignore[attr-defined]
-        float(np.abs(np.abs(torque) - lim).min(initial=np.inf)),
-        float(np.minimum(np.abs(gap - lower), np.abs(gap - upper)).min(initial=np.inf)))
+        float(np.minimum.reduce(np.abs(size - lim), initial=np.inf)),
+        float(np.minimum.reduce(np.minimum(np.abs(gap - lower), np.abs(gap - upper)),
+                                initial=np.inf)))
     return f, jacobian, st
 
 
@@ -303,11 +319,12 @@ QUADRATIC_START = 1e-6  # residual below which the Newton step is in its quadrat
 SWITCH_MARGIN = 1e-4    # rad from a stop, mm from a slack/taut switch
 
 
-def _quadratic_finish(err: Array, step: Array, rho: Array, jacobian: Callable[[], Array]
-                      ) -> bool:
-    n2 = len(step) - len(rho)
-    if err.max() >= QUADRATIC_START:
+def _quadratic_finish(worst: float, step: Array, rho: Array,
+                      jacobian: Callable[[], Array]) -> bool:
+    """``worst``: the largest weighted residual before ``step``."""
+    if worst >= QUADRATIC_START:
         return False
+    n2 = len(step) - len(rho)
     size = max(np.abs(step[:n2]).max(initial=0.0), np.abs(step[n2:] * rho).max(initial=0.0))
     if size >= QUADRATIC_STEP:
         return False
@@ -322,17 +339,23 @@ def _predict(previous: Equilibrium, commanded: Array, n2: int) -> tuple[Array, A
         return q, t
     both = np.isfinite(commanded) & np.isfinite(previous.commanded) & ~previous.slack
     delta = np.where(both, commanded - np.where(both, previous.commanded, 0.0), 0.0)
-    if not np.any(delta):
+    if not delta.any():
         return q, t
-    rhs = np.concatenate([np.zeros(n2), delta])
-    try:
-        dx = np.linalg.solve(previous.jacobian, rhs)
-    except np.linalg.LinAlgError:
-        return q, t
-    if not np.all(np.isfinite(dx)):
+    rhs = np.zeros(n2 + len(delta))
+    rhs[n2:] = delta
+    if previous.lu is not None:
+        dx, info = _getrs(*previous.lu, rhs)
+        if info != 0:
+            return q, t
+    else:
+        try:
+            dx = np.linalg.solve(previous.jacobian, rhs)
+        except np.linalg.LinAlgError:
+            return q, t
+    if not np.isfinite(dx).all():
         return q, t
     lim = previous.chain.bend_limit
-    return np.clip(q + dx[:n2], -lim, lim), np.maximum(t + dx[n2:], 0.0)
+    return np.minimum(np.maximum(q + dx[:n2], -lim), lim), np.maximum(t + dx[n2:], 0.0)
 
 
 def sensitivities(eq: Equilibrium) -> tuple[Array, Array]:
@@ -356,15 +379,16 @@ def sensitivities(eq: Equilibrium) -> tuple[Array, Array]:
 def _result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
             gamma: Array, converged: bool, solver: str, it: int, residual: float) -> Equilibrium:
     _, _, t_max = chain._scales
-    q = np.clip(q, -chain.bend_limit, chain.bend_limit)
+    lim = chain.bend_limit
+    q = np.minimum(np.maximum(q, -lim), lim)
     reached = commanded - chain.stretch * t
     saturated = t >= 0.999 * t_max
     # A pull beyond the limits leaves the tendon short of its command (or at t_max).
     short = st.displacement < reached - 1e-6
-    feasible = bool(not np.any(saturated | short))
+    feasible = not (saturated | short).any()
     slack = t <= 0
     return Equilibrium(q, np.where(slack, 0.0, t), slack, st.displacement, commanded, gamma,
-                       converged, feasible, solver, it, chain, residual)
+                       bool(converged), feasible, solver, it, chain, residual)
 
 
 # -- paper: normalized moments vs normalized angles, SLSQP ------------------------------
