@@ -83,12 +83,31 @@ class TendonSet:
         return _components(self.Q)
 
     @cached_property
-    def Vnc(self) -> tuple[Array, Array, Array]:
-        return _components(self.v_next)
+    def QVc(self) -> tuple[Array, Array, Array]:
+        """Q and v_next stacked, (2, m, n) per component: both rotate with joint k."""
+        return _components(np.stack([self.Q, self.v_next]))
 
     @cached_property
-    def Vpc(self) -> tuple[Array, Array, Array]:
-        return _components(self.v_prev)
+    def Vpc(self) -> Array:
+        """v_prev as (3, m, n) (fixed in frame k-1)."""
+        return np.stack(_components(self.v_prev))
+
+    @cached_property
+    def joint_index(self) -> tuple[Array, Array]:
+        """Indices into q of every (tendon, joint) entry's [alpha, beta]: (2, m, n), and
+        (2, 2, m, n) for the stacked Q / v_next arithmetic. The kernel's trigonometry is
+        taken on full-shape arrays: numpy's broadcasting of (n,) against (m, n) costs
+        more per call than the arithmetic itself at these sizes."""
+        m, n = self.shape
+        k = np.broadcast_to(2 * np.arange(n), (m, n))
+        single = np.stack([k, k + 1])
+        return single, np.ascontiguousarray(np.stack([single, single], axis=1))
+
+    @cached_property
+    def angle_mask(self) -> Array:
+        """(2, m, n): where the wrap angles phi (at link k's proximal point) and psi (at
+        the previous distal point) exist."""
+        return np.stack([self.cross, self.psi_mask])
 
 
 def _components(v: Array) -> tuple[Array, Array, Array]:
@@ -160,16 +179,24 @@ def tendon_state(ts: TendonSet, q: Array, mu: float, gamma: Array,
         (``TendonState.derive``), so a converged Newton step costs only the value pass.
     """
     # Component arithmetic on (m, n) arrays: far fewer numpy calls than (..., 3) helpers.
-    qa = np.asarray(q, dtype=float)
-    ca, sa = np.cos(qa[0::2]), np.sin(qa[0::2])
-    cb, sb = np.cos(qa[1::2]), np.sin(qa[1::2])
+    # Quantities that follow the same formula share the calls on a leading axis of 2.
     m, n = ts.shape
     cross = ts.cross
-    Qx, Qy, Qz = ts.Qc
-    rx = cb * Qx + sb * Qz                                      # RQ = Rx(a) Ry(b) Q
-    rz0 = cb * Qz - sb * Qx
-    ry = ca * Qy - sa * rz0
-    rz = sa * Qy + ca * rz0
+    frictionless = mu == 0.0
+    angles = np.asarray(q, dtype=float)[ts.joint_index[0 if frictionless else 1]]
+    cos, sin = np.cos(angles), np.sin(angles)
+    ca, cb, sa, sb = cos[0], cos[1], sin[0], sin[1]  # (indexing beats unpacking arrays)
+    # Rotate Rx(a) Ry(b) Q and, for the wrap angles, w = Rx(a) Ry(b) v_next alongside.
+    Qx, Qy, Qz = ts.Qc if frictionless else ts.QVc
+    Rx = cb * Qx + sb * Qz
+    Rz0 = cb * Qz - sb * Qx
+    Ry = ca * Qy - sa * Rz0
+    Rz = sa * Qy + ca * Rz0
+    if frictionless:
+        rx, ry, rz = Rx, Ry, Rz  # RQ
+    else:
+        rx, ry, rz = Rx[0], Ry[0], Rz[0]
+        ca, sa = ca[0], sa[0]
     Px, Py, Pz = ts.Pc
     sx, sy, sz = rx - Px, ry - Py, rz - Pz                      # crossing segment
     # d(RQ)/da = e_x x RQ ;  d(RQ)/db = (0, ca, sa) x RQ
@@ -179,61 +206,49 @@ def tendon_state(ts: TendonSet, q: Array, mu: float, gamma: Array,
     inv = cross / length
     ga = (sy * aay + sz * aaz) * inv                            # d(length)/da
     gb = (sx * abx + sy * aby + sz * abz) * inv                 # d(length)/db
-    displacement = ((ts.rest_length - length) * cross).sum(axis=1)
+    displacement = np.add.reduce((ts.rest_length - length) * cross, axis=1)
     grad = np.empty((m, 2 * n))
     grad[:, 0::2], grad[:, 1::2] = -ga, -gb
 
-    coef = -np.asarray(gamma, dtype=float)[:, None] * mu
-    frictionless = mu == 0.0
     if frictionless:  # uniform tension: no wrap angle matters
-        wx = wy = wz = C1 = S1 = X1x = X1y = X1z = C2 = S2 = X2x = X2y = X2z = None
-        Ux = Uy = Uz = None
+        coef = V = C = S = Xx = Xy = Xz = None
         wrap = np.zeros((m, n))
         tension = cross
     else:
-        # Capstan wrap angles: phi between s and w = R v_next, psi between v_prev and s.
-        Vx, Vy, Vz = ts.Vnc
-        wx = cb * Vx + sb * Vz
-        wz0 = cb * Vz - sb * Vx
-        wy = ca * Vy - sa * wz0
-        wz = sa * Vy + ca * wz0
-        C1 = sx * wx + sy * wy + sz * wz
-        X1x, X1y, X1z = sy * wz - sz * wy, sz * wx - sx * wz, sx * wy - sy * wx
-        S1 = np.sqrt(X1x * X1x + X1y * X1y + X1z * X1z)
-        phi = np.arctan2(S1, C1) * cross
-        Ux, Uy, Uz = ts.Vpc
-        C2 = Ux * sx + Uy * sy + Uz * sz
-        X2x, X2y, X2z = Uy * sz - Uz * sy, Uz * sx - Ux * sz, Ux * sy - Uy * sx
-        S2 = np.sqrt(X2x * X2x + X2y * X2y + X2z * X2z)
-        psi = np.arctan2(S2, C2) * ts.psi_mask
-        wrap = np.cumsum(phi, axis=1) - phi + np.cumsum(psi, axis=1)
+        coef = -np.asarray(gamma, dtype=float)[:, None] * mu
+        # Capstan wrap angles: phi between s and w, psi between v_prev and s; with
+        # V = [w, v_prev] (3, 2, m, n): C = s . V, X = s x V, angle = atan2(|X|, C).
+        V = np.empty((3, 2, m, n))
+        V[0, 0], V[1, 0], V[2, 0] = Rx[1], Ry[1], Rz[1]
+        V[:, 1] = ts.Vpc
+        Vx, Vy, Vz = V[0], V[1], V[2]
+        C = sx * Vx + sy * Vy + sz * Vz
+        Xx, Xy, Xz = sy * Vz - sz * Vy, sz * Vx - sx * Vz, sx * Vy - sy * Vx
+        S = np.sqrt(Xx * Xx + Xy * Xy + Xz * Xz)
+        angle = np.arctan2(S, C) * ts.angle_mask
+        phi, psi = angle[0], angle[1]
+        wrap = (np.add.accumulate(phi, axis=1) - phi + np.add.accumulate(psi, axis=1)) * cross
         tension = np.exp(coef * wrap) * cross
     torque = tension.repeat(2, axis=1) * grad
-    state = TendonState(displacement, grad, tension, torque, wrap * cross,
-                        frictionless=frictionless)
+    state = TendonState(displacement, grad, tension, torque, wrap, frictionless=frictionless)
+    # What the derivative pass reuses (a tuple: cheaper to build than a dict).
+    pieces = (ca, sa, rx, ry, rz, sx, sy, sz, abx, aby, abz, inv, ga, gb, tension,
+              V, C, S, Xx, Xy, Xz, coef, ts.angle_mask)
 
     def derive() -> None:
-        _derivatives(state, locals_)
+        _derivatives(state, pieces)
 
-    locals_ = dict(ca=ca, sa=sa, cross=cross, rx=rx, ry=ry, rz=rz, sx=sx, sy=sy, sz=sz,
-                   abx=abx, aby=aby, abz=abz, inv=inv, ga=ga, gb=gb, tension=tension,
-                   wx=wx, wy=wy, wz=wz, C1=C1, S1=S1, X1x=X1x, X1y=X1y, X1z=X1z,
-                   C2=C2, S2=S2, X2x=X2x, X2y=X2y, X2z=X2z, coef=coef, psi_mask=ts.psi_mask,
-                   Ux=Ux, Uy=Uy, Uz=Uz, m=m, n=n, frictionless=frictionless)
     state._derive = derive
     if jacobian:
         derive()
     return state
 
 
-def _derivatives(state: TendonState, v: dict[str, Any]) -> None:
+def _derivatives(state: TendonState, pieces: tuple[Any, ...]) -> None:
     """Second pass of ``tendon_state``: Hessian of crossing lengths and wrap-angle slopes."""
-    ca, sa, cross, rx, ry, rz = v["ca"], v["sa"], v["cross"], v["rx"], v["ry"], v["rz"]
-    sx, sy, sz, abx, aby, abz = v["sx"], v["sy"], v["sz"], v["abx"], v["aby"], v["abz"]
-    inv, ga, gb, tension, m, n = v["inv"], v["ga"], v["gb"], v["tension"], v["m"], v["n"]
-    wx, wy, wz, C1, S1, C2, S2 = v["wx"], v["wy"], v["wz"], v["C1"], v["S1"], v["C2"], v["S2"]
-    X1x, X1y, X1z, X2x, X2y, X2z = v["X1x"], v["X1y"], v["X1z"], v["X2x"], v["X2y"], v["X2z"]
-    Ux, Uy, Uz, coef = v["Ux"], v["Uy"], v["Uz"], v["coef"]
+    (ca, sa, rx, ry, rz, sx, sy, sz, abx, aby, abz, inv, ga, gb, tension,
+     V, C, S, Xx, Xy, Xz, coef, angle_mask) = pieces
+    m, n = tension.shape
     aay, aaz = -rz, ry
 
     # Hessian of the crossing length (2x2 per joint), times -T.
@@ -247,41 +262,35 @@ def _derivatives(state: TendonState, v: dict[str, Any]) -> None:
     hess_t[..., 0, 1] = hess_t[..., 1, 0] = -tension * h_ab
     hess_t[..., 1, 1] = -tension * h_bb
 
-    if v["frictionless"]:
+    if state.frictionless:
         zero = np.zeros((m, 2 * n))
         state.hess_t, state.dlog_phi, state.dlog_psi = hess_t, zero, zero
         return
     # Angle derivatives: theta = atan2(|X|, C), dtheta = (C dS - S dC) / (S^2 + C^2),
     # dS = X.dX / S. At S = 0 (segments aligned) the angle has a kink; take dS = 0 there.
-    safe1 = np.where(S1 > 1e-15, S1, np.inf)
-    den1 = np.maximum(S1 * S1 + C1 * C1, 1e-300)
-    safe2 = np.where(S2 > 1e-15, S2, np.inf)
-    den2 = np.maximum(S2 * S2 + C2 * C2, 1e-300)
-
-    def dphi(dsx: Array | float, dsy: Array, dsz: Array,
-             dwx: Array | float, dwy: Array, dwz: Array) -> Array:
-        dC = dsx * wx + dsy * wy + dsz * wz + sx * dwx + sy * dwy + sz * dwz
-        dXx = dsy * wz - dsz * wy + sy * dwz - sz * dwy
-        dXy = dsz * wx - dsx * wz + sz * dwx - sx * dwz
-        dXz = dsx * wy - dsy * wx + sx * dwy - sy * dwx
-        dS = (X1x * dXx + X1y * dXy + X1z * dXz) / safe1
-        return (C1 * dS - S1 * dC) / den1
-
-    def dpsi(dsx: Array | float, dsy: Array, dsz: Array) -> Array:
-        dC = Ux * dsx + Uy * dsy + Uz * dsz
-        dXx, dXy, dXz = Uy * dsz - Uz * dsy, Uz * dsx - Ux * dsz, Ux * dsy - Uy * dsx
-        dS = (X2x * dXx + X2y * dXy + X2z * dXz) / safe2
-        return (C2 * dS - S2 * dC) / den2
-
-    # w_a = e_x x w, w_b = (0, ca, sa) x w
-    kphi, kpsi = coef * cross, coef * v["psi_mask"]
-    dlog_phi = np.empty((m, 2 * n))
-    dlog_phi[:, 0::2] = kphi * dphi(0.0, aay, aaz, 0.0, -wz, wy)
-    dlog_phi[:, 1::2] = kphi * dphi(abx, aby, abz, ca * wz - sa * wy, sa * wx, -ca * wx)
-    dlog_psi = np.empty((m, 2 * n))
-    dlog_psi[:, 0::2] = kpsi * dpsi(0.0, aay, aaz)
-    dlog_psi[:, 1::2] = kpsi * dpsi(abx, aby, abz)
-    state.hess_t, state.dlog_phi, state.dlog_psi = hess_t, dlog_phi, dlog_psi
+    # Both angles (phi, psi: axis 1) along both joint angles (a, b: axis 0) at once:
+    # ds = d(RQ)/dq, dV = [dw, 0] (v_prev is fixed), w_a = e_x x w, w_b = (0, ca, sa) x w.
+    Vx, Vy, Vz = V[0], V[1], V[2]
+    wx, wy, wz = Vx[0], Vy[0], Vz[0]
+    ds = np.empty((3, 2, 1, m, n))
+    ds[0, 0], ds[1, 0], ds[2, 0] = 0.0, aay, aaz
+    ds[0, 1], ds[1, 1], ds[2, 1] = abx, aby, abz
+    dV = np.zeros((3, 2, 2, m, n))
+    dV[1, 0, 0], dV[2, 0, 0] = -wz, wy
+    dV[0, 1, 0], dV[1, 1, 0], dV[2, 1, 0] = ca * wz - sa * wy, sa * wx, -ca * wx
+    dsx, dsy, dsz = ds[0], ds[1], ds[2]
+    dVx, dVy, dVz = dV[0], dV[1], dV[2]
+    dC = dsx * Vx + dsy * Vy + dsz * Vz + sx * dVx + sy * dVy + sz * dVz
+    dXx = dsy * Vz - dsz * Vy + sy * dVz - sz * dVy
+    dXy = dsz * Vx - dsx * Vz + sz * dVx - sx * dVz
+    dXz = dsx * Vy - dsy * Vx + sx * dVy - sy * dVx
+    dS = (Xx * dXx + Xy * dXy + Xz * dXz) / np.where(S > 1e-15, S, np.inf)
+    dtheta = (C * dS - S * dC) / np.maximum(S * S + C * C, 1e-300)
+    dlog = (coef * angle_mask) * dtheta  # (a/b, phi/psi, m, n)
+    # Interleave a and b as [a_1, b_1, a_2, ...] (the layout of q).
+    state.hess_t = hess_t
+    state.dlog_phi = dlog[:, 0].transpose(1, 2, 0).reshape(m, 2 * n)
+    state.dlog_psi = dlog[:, 1].transpose(1, 2, 0).reshape(m, 2 * n)
 
 
 _MASKS: dict[int, tuple[Array, Array, Array, Array]] = {}
