@@ -291,13 +291,13 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
         N = n2 + m
         J = np.empty((N, N))
         diagonal = J.reshape(-1)[::N + 1]  # a view
-        fc = (free * comp)[:, None]
+        nfc = -(free * comp)[:, None]
         dload = st.torque_jacobian(t)
         if chain.loaded:
             dload = dload + ext_jac()
-        np.multiply(-fc, dload, out=J[:n2, :n2])
+        np.multiply(nfc, dload, out=J[:n2, :n2])
         diagonal[:n2] += 1.0
-        np.multiply(-fc, st.torque.T, out=J[:n2, n2:])
+        np.multiply(nfc, st.torque.T, out=J[:n2, n2:])
         np.multiply(taut[:, None], st.grad, out=J[n2:, :n2])
         J[n2:, n2:] = 0.0
         diagonal[n2:] = np.where(taut, c, sigma)
@@ -338,11 +338,11 @@ def _predict(previous: Equilibrium, commanded: Array, n2: int) -> tuple[Array, A
     if previous.jacobian is None:
         return q, t
     both = np.isfinite(commanded) & np.isfinite(previous.commanded) & ~previous.slack
-    delta = np.where(both, commanded - np.where(both, previous.commanded, 0.0), 0.0)
+    rhs = np.zeros(n2 + len(commanded))
+    delta = rhs[n2:]  # the change of command where both are finite, 0 elsewhere
+    np.subtract(commanded, previous.commanded, out=delta, where=both)
     if not delta.any():
         return q, t
-    rhs = np.zeros(n2 + len(delta))
-    rhs[n2:] = delta
     if previous.lu is not None:
         dx, info = _getrs(*previous.lu, rhs)
         if info != 0:

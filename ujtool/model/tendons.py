@@ -153,12 +153,14 @@ class TendonState:
         n2 = self.torque.shape[1]
         strict, incl, rows, cols = _masks(n2 // 2)
         w = np.asarray(weights, dtype=float)
+        diagonal = w @ self.hess_t.reshape(len(w), -1)
         if self.frictionless:  # uniform tension: only the block diagonal
             jac = np.zeros((n2, n2))
+            jac[rows, cols] = diagonal
         else:
             a = w[:, None] * self.torque
             jac = strict * (a.T @ self.dlog_phi) + incl * (a.T @ self.dlog_psi)
-        jac[rows, cols] += (w @ self.hess_t.reshape(len(w), -1))
+            jac[rows, cols] += diagonal
         return jac
 
     def torque_jacobians(self) -> Array:
