@@ -72,7 +72,15 @@ def test_frictionless_baseline_is_worse_on_the_same_held_out_samples(fitted):
 
 
 def test_uncertainties_are_finite_and_small(fitted):
-    assert np.all(np.isfinite(fitted.std)) and fitted.std[0] < 0.01
+    assert np.all(np.isfinite(fitted.std[fitted.free])) and fitted.std[0] < 0.01
+    assert np.isnan(fitted.std[8])  # tied to the fibre's end, not fitted
+
+
+def test_a_fibre_that_ends_at_the_tip_fixes_the_arc_offset(fitted):
+    """meta.yaml fibre_ends_at_tip: the arc offset is the backbone's length minus the
+    fibre's, so it is exact (the simulated fibre's last grating is at the tip)."""
+    assert not fitted.free[8]
+    assert fitted.params[8] == pytest.approx(TRUTH.arc_offset_mm, abs=1e-4)
 
 
 def test_without_reversals_the_report_warns(tmp_path):
@@ -165,6 +173,8 @@ def _edit_csv(name, fn):
     ((), _edit_csv("fbg.csv", lambda f: f[f["sample"] < 40]), "disagree on"),
     ((), lambda d: (d / "meta.yaml").write_text("robot: x\ncolour: red\n"),
      "meta.yaml: colour: unknown key"),
+    ((), lambda d: (d / "meta.yaml").write_text("fibre_ends_at_tip: 3\n"),
+     "meta.yaml: fibre_ends_at_tip: expected true or false"),
 ])
 def test_bad_datasets_are_one_line_errors(copy_of, drop, edit, words):
     folder = copy_of(edit, drop)

@@ -33,7 +33,9 @@ LIBRARY = {
     "dead_band": ("0.5", lambda fx: np.mean(list(fx.values())), 0.5),
     "backlash": ("0.6", lambda fx: fx["width"], 0.6),
     "stiffness_gradient": ("0.8", lambda fx: fx["g"], 0.8),
-    "link_length": ("0.1", lambda fx: fx["e"], 0.1),
+    # 15 %: the fitted sensor pose hides part of a length error by sliding the fibre along
+    # the robot, so a smaller one barely stands above the noise at the tip.
+    "link_length": ("0.15", lambda fx: fx["e"], 0.15),
 }
 
 
@@ -63,19 +65,8 @@ def confusion(tmp_path_factory) -> dict[str, dict]:
     return {(job[0] or f"none{job[2]}"): res for job, res in zip(jobs, results, strict=True)}
 
 
-KNOWN_HIDDEN = {
-    "link_length": "a link-length error hides from the SPEC tip error (the tip is the FBG "
-                   "point at the model's own length), so the held-out tip error cannot fall "
-                   "40%; and with joint-stiffness scatter its fit trades against stretch, "
-                   "arc offset and axial sensor position (e = 0.12 for 0.10; exact, 0.102, "
-                   "without scatter). Diagnose ranks it first but does not name it",
-}
-
-
 @pytest.mark.parametrize("effect", list(LIBRARY))
 def test_the_hidden_effect_is_named_and_the_error_shrinks(confusion, effect):
-    if effect in KNOWN_HIDDEN:
-        pytest.xfail(KNOWN_HIDDEN[effect])
     res = confusion[effect]
     assert res["named"] == [effect], res
     assert res["after"] <= 0.6 * res["before"], res           # shrinks by at least 40 %
@@ -93,11 +84,11 @@ def test_negative_control_names_nothing(confusion, seed):
 
 def test_confusion_matrix_over_the_library(confusion):
     """The whole matrix at once: rows the hidden effect, named effects off the diagonal
-    are confusions. Only the known-hidden effect may be missed."""
+    are confusions, and every effect is named on its own row."""
     off_diagonal = {e: [n for n in confusion[e]["named"] if n != e] for e in LIBRARY}
     assert all(not v for v in off_diagonal.values()), off_diagonal
     missed = [e for e in LIBRARY if e not in confusion[e]["named"]]
-    assert set(missed) <= set(KNOWN_HIDDEN), missed
+    assert not missed, missed
 
 
 def test_gravity_and_payload_look_alike_from_one_orientation(confusion):

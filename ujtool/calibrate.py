@@ -122,6 +122,11 @@ class Calibrator:
         self.chain: Chain = robot.to_model()
         self.length = float(self.chain.link_lengths.sum())
         self.tip_only = dataset.fbg is None
+        # meta.yaml fibre_ends_at_tip: the fibre's last point is the robot's tip, so the
+        # arc offset is no free parameter but the backbone's length minus the fibre's.
+        self.fibre_end: float | None = None
+        if dataset.fbg is not None and dataset.meta.get("fibre_ends_at_tip"):
+            self.fibre_end = float(np.median([s[-1] for s, _ in dataset.fbg.values()]))
         act = dataset.actuation
         self.commanded = act.displacement
         self.table = self.commanded
@@ -138,6 +143,20 @@ class Calibrator:
               for e in self.effects]]).astype(float)
         self.names = NAMES + tuple(f"effects.{e.name}.{p}" for e in self.effects
                                    for p in e.params)
+        self.initial = self.tied(self.initial)
+
+    def model_length(self, theta: Array) -> float:
+        """The backbone's length at parameters theta (a link-length effect scales it)."""
+        e = self.effect_values(theta).get("link_length")
+        return self.length * (1.0 + (0.0 if e is None else float(e[0])))
+
+    def tied(self, theta: Array) -> Array:
+        """theta with the arc offset the fibre's end implies (meta fibre_ends_at_tip)."""
+        if self.fibre_end is None:
+            return theta
+        out = np.array(theta, dtype=float)
+        out[8] = self.model_length(out) - self.fibre_end
+        return out
 
     def effect_values(self, theta: Array) -> dict[str, Array]:
         out, i = {}, 9
@@ -205,6 +224,7 @@ class Calibrator:
     def residuals(self, theta: Array, idx: Array, masks: dict[int, tuple[Array, Array]],
                   jacobian: bool = False) -> tuple[Array, Array | None]:
         """Stacked residuals (mm) of samples idx, base frame; and their Jacobian."""
+        theta = self.tied(theta)
         chain = self._chain(theta)
         rot = euler_xyz(np.radians(theta[5:8]))
         pos, arc_off = theta[2:5], theta[8]
@@ -254,8 +274,8 @@ class Calibrator:
         free = np.ones(len(self.initial), dtype=bool)
         for group in self.fixed:
             free[list(BASE_GROUPS[group])] = False
-        if self.tip_only:
-            free[8] = False  # the arc offset does not change where the tip is
+        if self.tip_only or self.fibre_end is not None:
+            free[8] = False  # no effect on the tip, or tied to the fibre's end
         return free
 
     def bounds(self) -> tuple[Array, Array]:
@@ -287,7 +307,7 @@ class Calibrator:
         return np.hstack([base, self.effect_columns(theta, idx, masks, r0, self.effects, 9)])
 
     def fit(self, idx: Array, start: Array | None = None, max_nfev: int = 200) -> Calibrator:
-        theta0 = (self.initial if start is None else start).copy()
+        theta0 = self.tied((self.initial if start is None else start).copy())
         if "friction" in self.fixed:
             theta0[0] = 0.0
         free = self.free_mask()
@@ -324,7 +344,7 @@ class Calibrator:
                                gtol=1e-10, max_nfev=max_nfev)
         theta = theta0.copy()
         theta[free] = result.x
-        self.params_, self.free_, self.result_ = theta, free, result
+        self.params_, self.free_, self.result_ = self.tied(theta), free, result
         self.std_, self.corr_ = self._uncertainty(result, free)
         return self
 
@@ -372,6 +392,7 @@ class Calibrator:
     def score(self, theta: Array, idx: Array) -> Scores:
         """Tip error per sample (SPEC 4: the FBG point at the backbone's length) and the RMS
         error along the fibre, with the given parameters."""
+        theta = self.tied(theta)
         chain = self._chain(theta)
         rot = euler_xyz(np.radians(theta[5:8]))
         pos, arc_off = theta[2:5], theta[8]

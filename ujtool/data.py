@@ -142,7 +142,7 @@ class Dataset:
         return self.actuation.samples
 
 
-META_KEYS = ("robot", "gravity", "notes")
+META_KEYS = ("robot", "gravity", "fibre_ends_at_tip", "notes")
 
 
 def read_dataset(folder: str | Path, tendons: tuple[str, ...] | list[str]) -> Dataset:
@@ -168,7 +168,8 @@ def read_dataset(folder: str | Path, tendons: tuple[str, ...] | list[str]) -> Da
         except yaml.YAMLError:
             raise InputError(f"{folder / 'meta.yaml'}: not valid YAML") from None
         if not isinstance(meta, dict):
-            raise InputError(f"{folder / 'meta.yaml'}: expected a mapping (robot, gravity, notes)")
+            raise InputError(f"{folder / 'meta.yaml'}: expected a mapping of "
+                             f"{', '.join(META_KEYS)}")
         for key in meta:
             if key not in META_KEYS:
                 raise InputError(f"{folder / 'meta.yaml'}: {key}: unknown key; valid: "
@@ -178,6 +179,10 @@ def read_dataset(folder: str | Path, tendons: tuple[str, ...] | list[str]) -> Da
                 isinstance(v, int | float) for v in g) or np.linalg.norm(g) == 0):
             raise InputError(f"{folder / 'meta.yaml'}: gravity: expected [gx, gy, gz], a "
                              f"non-zero vector in the robot base frame, got {g!r}")
+        end = meta.get("fibre_ends_at_tip")
+        if end is not None and not isinstance(end, bool):
+            raise InputError(f"{folder / 'meta.yaml'}: fibre_ends_at_tip: expected true or false "
+                             f"(whether the fibre's last point is the robot's tip), got {end!r}")
     fbg = _read_points(fbg_path, ["sample", "s", "x", "y", "z"]) if fbg_path.is_file() else None
     tip = _read_points(tip_path, ["sample", "x", "y", "z"]) if tip_path.is_file() else None
     have = set(act.samples.tolist())

@@ -358,6 +358,7 @@ def write_dataset(sim: Simulation, out: str | Path, robot_path: str | Path | Non
         meta["robot"] = str(robot_path)
     if t.gravity_link_mass_g > 0 or t.payload_n > 0:
         meta["gravity"] = [float(v) for v in t.gravity_direction]
+    meta["fibre_ends_at_tip"] = True  # the simulated fibre's last grating is at the tip
     meta["notes"] = (f"simulated by ujtool simulate (seed {t.seed}); true parameters in "
                      "truth.yaml")
     (out / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))

@@ -42,6 +42,12 @@ def calibrate_cmd(
         print_tables(result)
 
 
+def _why(result: CalibrationReport, name: str) -> str:
+    """Why a parameter was not fitted."""
+    tied = result.calibrator.fibre_end is not None and name == "sensor.arc_offset"
+    return "fibre end" if tied else "fixed"
+
+
 def print_tables(result: CalibrationReport) -> None:
     params = Table(title="parameters", title_justify="left")
     for col in ("parameter", "before", "after", "± 1 sigma"):
@@ -49,7 +55,7 @@ def print_tables(result: CalibrationReport) -> None:
     init = result.calibrator.initial
     for name, a, b, s, free in zip(NAMES, init, result.params, result.std, result.free,
                                    strict=True):
-        params.add_row(name, f"{a:.4g}", f"{b:.4g}", f"{s:.2g}" if free else "fixed")
+        params.add_row(name, f"{a:.4g}", f"{b:.4g}", f"{s:.2g}" if free else _why(result, name))
     out.print(params)
     length = result.calibrator.length
     table = Table(title="tip error (mm, % of length) and RMS shape error along the fibre (mm)",
@@ -81,7 +87,8 @@ def write_report(folder: Path, result: CalibrationReport, robot: Path, dataset: 
              "| parameter | before | after | ± 1 sigma |", "|---|---|---|---|"]
     for name, a, b, s, free in zip(NAMES, result.calibrator.initial, result.params, result.std,
                                    result.free, strict=True):
-        lines.append(f"| {name} | {a:.4g} | {b:.4g} | {f'{s:.2g}' if free else 'fixed'} |")
+        sigma = f"{s:.2g}" if free else _why(result, name)
+        lines.append(f"| {name} | {a:.4g} | {b:.4g} | {sigma} |")
     lines += ["", "## Errors on the same held-out samples", "",
               "| model | train tip (mm) | test tip (mm) | test tip (% of length) "
               "| test RMS shape (mm) |",
