@@ -138,7 +138,10 @@ def test_cli_writes_the_calibrated_description_keeping_everything_else(tmp_path,
     assert ujtool.load(out).model.friction > 0
     for name in ("report.md", "shapes.png", "tip_error.png", "arc_error.png"):
         assert (report / name).is_file()
-    assert "frictionless baseline" in (report / "report.md").read_text()
+    md = (report / "report.md").read_text()
+    assert "frictionless baseline" in md
+    assert "| sensor.arc_offset | 2 | 2 | fibre end |" in md  # tied, and the report says why
+    assert data["uncertainty"]["sensor.arc_offset"] is None
 
 
 # -- bad input -----------------------------------------------------------------------------
