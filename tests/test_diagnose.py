@@ -130,12 +130,20 @@ def test_cli_writes_the_augmented_description_and_the_spec_json(tmp_path):
     assert js["test_tip_error_mm"]["after"] < js["test_tip_error_mm"]["before"]
     assert [s["effect"] for s in js["steps"]] == js["named"]  # one step per named effect
     assert "evidence" in js["steps"][0] and js["final_round"]["candidates"]
+    # where the residuals were: per link (10), and a dead band's excess bending for small
+    # pulls shrinks once it is in the model
+    before, after = js["steps"][0]["evidence"]["residuals"], js["final_round"]["residuals"]
+    assert len(before["per_link_mm"]) == robot.n_joints
+    assert -1.0 <= before["error_vs_bend_corr"] <= 1.0
+    assert after["mean_error_mm"] < 0.6 * before["mean_error_mm"]
+    assert max(after["per_link_mm"]) < max(before["per_link_mm"])
     augmented = ujtool.load(out)
     assert set(augmented.model.effects) == {"dead_band"}
     assert "# The paper's 170 mm prototype" in out.read_text()
     assert yaml.safe_load(out.read_text())["tendons"] == yaml.safe_load(
         Path(ROBOT).read_text())["tendons"]
     assert (report / "report.md").is_file() and (report / "screening.png").is_file()
+    assert "- per_link_mm: " in (report / "report.md").read_text()
     assert list(report.glob("step1_dead_band.png"))
 
 

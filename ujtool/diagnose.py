@@ -26,6 +26,7 @@ from .calibrate import BASE_GROUPS, Calibrator, Scores, Split, block_split
 from .data import Dataset
 from .description import Robot
 from .model.effects import EffectSpec, library
+from .model.kinematics import arc_lengths
 
 Array = NDArray[np.float64]
 
@@ -149,15 +150,22 @@ class DiagnoseReport:
 
 
 def _residual_summary(cal: Calibrator, theta: Array, idx: Array) -> dict[str, object]:
-    """Where the residuals are: along the arc, pulling vs releasing, along gravity,
-    per most-pulled tendon, against tension."""
+    """Where the residuals are: along the arc, per link, pulling vs releasing, along
+    gravity, per most-pulled tendon, against tension and against how far the robot bends."""
+    theta = cal.tied(theta)
     masks = cal._masks(idx, theta[8])
     chain = cal._chain(theta)
+    knots = arc_lengths(chain.link_lengths)
+    n = chain.n_joints
+    link_sum, link_n = np.zeros(n), np.zeros(n)
     rows: list[dict[str, float]] = []
     for k in idx:
         r = cal.residuals(theta, np.array([k]), masks)[0].reshape(-1, 3)
         eq = cal._cache[int(k)]
-        arc = masks[int(k)][0] + theta[8] if not cal.tip_only else np.array([cal.length])
+        arc = masks[int(k)][0] + theta[8] if not cal.tip_only else np.array([knots[-1]])
+        link = np.clip(np.searchsorted(knots, arc, side="right") - 1, 0, n - 1)
+        np.add.at(link_sum, link, np.linalg.norm(r, axis=1))
+        np.add.at(link_n, link, 1)
         releasing = bool(np.any((cal.gamma[k] < 0) & np.isfinite(cal.commanded[k])
                                 & (cal.commanded[k] > 0.05)))
         pulled = np.where(np.isfinite(cal.commanded[k]), cal.commanded[k], -np.inf)
@@ -165,12 +173,13 @@ def _residual_summary(cal: Calibrator, theta: Array, idx: Array) -> dict[str, ob
                      "tip": float(np.linalg.norm(r[-1])),
                      "releasing": releasing, "tendon": int(np.argmax(pulled)),
                      "tension": float(eq.tension_scale.max()),
+                     "bend": float(np.degrees(np.hypot(*eq.joint_angles.reshape(-1, 2).T).sum())),
                      "down": float((r[arc > 0.5 * cal.length] @ cal.gravity).mean())
                      if cal.gravity is not None else math.nan})
-    del chain
     err = np.array([r["err"] for r in rows])
     rel = np.array([r["releasing"] for r in rows])
     ten = np.array([r["tension"] for r in rows])
+    bend = np.array([r["bend"] for r in rows])
     names = cal.robot.tendon_names
     out: dict[str, object] = {
         "mean_error_mm": float(err.mean()),
@@ -178,8 +187,10 @@ def _residual_summary(cal: Calibrator, theta: Array, idx: Array) -> dict[str, ob
         "releasing_mm": float(err[rel].mean()) if rel.any() else None,
         "per_tendon_mm": {names[i]: float(err[[r["tendon"] == i for r in rows]].mean())
                           for i in range(len(names)) if any(r["tendon"] == i for r in rows)},
-        "error_vs_tension_corr": float(np.corrcoef(ten, err)[0, 1])
-        if ten.std() > 0 and err.std() > 0 else 0.0,
+        "error_vs_tension_corr": _corr(ten, err),
+        "error_vs_bend_corr": _corr(bend, err),
+        "per_link_mm": [None if c == 0 else round(float(t / c), 4)
+                        for t, c in zip(link_sum, link_n, strict=True)],
     }
     if cal.gravity is not None:
         out["along_gravity_mm"] = float(np.nanmean([r["down"] for r in rows]))
@@ -187,6 +198,11 @@ def _residual_summary(cal: Calibrator, theta: Array, idx: Array) -> dict[str, ob
     out["along_arc_mm"] = {f"{a:.0f}": (None if not np.isfinite(e) else round(float(e), 4))
                            for a, e in zip(sc.arc_mm, sc.arc_error_mm, strict=True)}
     return out
+
+
+def _corr(a: Array, b: Array) -> float:
+    """Correlation coefficient, 0 when either does not vary."""
+    return float(np.corrcoef(a, b)[0, 1]) if a.std() > 0 and b.std() > 0 else 0.0
 
 
 def _screen(cal: Calibrator, theta: Array, train: Array, candidates: dict[str, EffectSpec],

@@ -15,6 +15,17 @@ from ..errors import InputError
 from ._app import command, err, out, print_json, write_outcome
 
 
+def _fmt(value: object) -> str:
+    """A residual-summary value for the report: numbers to 3 digits, mappings as k v."""
+    if isinstance(value, dict):
+        return ", ".join(f"{k} {_fmt(v)}" for k, v in value.items())
+    if isinstance(value, list):
+        return " ".join(_fmt(v) for v in value)
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return "-" if value is None else str(value)
+
+
 @command("diagnose")
 def diagnose_cmd(
     robot: Path = typer.Argument(..., help="Robot description (YAML)."),
@@ -81,8 +92,9 @@ def write_report(folder: Path, result: DiagnoseReport, robot: Path, dataset: Pat
     for j, step in enumerate(result.steps):
         lines += [f"## Round {j + 1}: " + (f"{step.accepted.name} added" if step.accepted
                                           else "nothing passes"), "",
-                  "Where the residuals were (held-out samples): " + ", ".join(
-                      f"{k} {v}" for k, v in step.residuals.items() if k != "along_arc_mm"), "",
+                  "Where the residuals were (held-out samples, mean point error in mm "
+                  "unless a correlation):", "",
+                  *[f"- {k}: {_fmt(v)}" for k, v in step.residuals.items()], "",
                   "| candidate | screening score | held-out tip (mm) | paired t | delta BIC | "
                   "signature | verdict |", "|---|---|---|---|---|---|---|"]
         for c in step.candidates:
