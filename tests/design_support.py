@@ -13,7 +13,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 import ujtool
+from ujtool.description import tendon_way_points
+from ujtool.model.kinematics import link_frames, rot_x, world_way_points
 
 ROOT = Path(__file__).resolve().parents[1]
 PROTOTYPE = ROOT / "designs" / "ujtdcr-170.yaml"
@@ -37,3 +41,25 @@ def with_tendon(robot: ujtool.Robot, i: int, **update) -> ujtool.Robot:
     tendons = list(robot.tendons)
     tendons[i] = tendons[i].model_copy(update=update)
     return robot.model_copy(update={"tendons": tendons})
+
+
+def crossing_radius_through_the_chain(robot, geom, alpha, beta=None) -> float:
+    """Independent route: world way points of the posed chain (SPEC kinematics), each
+    crossing taken into its module's frame R_{k-1} Rx(alpha_k) at joint k. ``alpha``: one
+    angle for every joint (with ``beta``), or the whole state q."""
+    n = robot.n_joints
+    q = np.tile([alpha, beta], n) if beta is not None else np.asarray(alpha)
+    frames, origins = link_frames(q, robot.link_lengths)
+    wp = world_way_points(q, robot.link_lengths, tendon_way_points(robot))
+    worst = 0.0
+    for k in range(n):
+        module = (np.eye(3) if k == 0 else frames[k - 1]) @ rot_x(q[2 * k])
+        for a, b in zip(wp[:, 2 * k], wp[:, 2 * k + 1], strict=True):
+            if np.isnan(a).any():
+                continue
+            for t in np.linspace(0.0, 1.0, 201):
+                p = (a + t * (b - a) - origins[k]) @ module
+                theta = np.arctan2(p[1], p[0])
+                if geom.bottom_edge(theta) <= p[2] <= geom.top_edge(theta):
+                    worst = max(worst, float(np.hypot(p[0], p[1])))
+    return worst

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from design_support import PROTOTYPE, bore_routed, with_tendon
+from design_support import PROTOTYPE, bore_routed, crossing_radius_through_the_chain, with_tendon
 from typer.testing import CliRunner
 
 from ujtool.cli import app
@@ -104,3 +104,69 @@ def test_good_design_writes_every_file(tmp_path):
     assert info["tendon_passage_clearance_mm"] >= 0.05
     with zipfile.ZipFile(out / "joint.3mf") as z:
         assert "3D/3dmodel.model" in z.namelist()
+
+
+# -- tendon crossings at bent poses ----------------------------------------------------------
+
+def test_bent_crossings_are_clear_up_to_the_reported_bend_and_touch_just_past_it():
+    import math
+
+    from ujtool.design.channels import channel_limits
+    from ujtool.design.checks import passage_clear_bend
+
+    robot = bore_routed()  # tendons at 4.0 mm in a 4.5 mm bore: they touch early
+    geom = JointGeometry.from_robot(robot)
+    clear, contact = passage_clear_bend(robot, geom)
+    bore = channel_limits(robot).bore
+    signs = [(1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (-1, 0), (0, 1), (0, -1)]
+    assert contact is not None and 0 < clear < geom.realized_bend_limit()
+    assert all(crossing_radius_through_the_chain(robot, geom, sa * clear, sb * clear)
+               <= bore + 1e-6 for sa, sb in signs)
+    past = clear + math.radians(0.25)
+    assert max(crossing_radius_through_the_chain(robot, geom, sa * past, sb * past)
+               for sa, sb in signs) > bore
+
+
+def test_tendons_nearer_the_axis_stay_clear_longer_and_near_it_throughout():
+    import math
+
+    from ujtool.design.checks import passage_clear_bend
+
+    def at(radius):
+        robot = bore_routed()
+        robot = robot.model_copy(update={"tendons": [
+            t.model_copy(update={"radius": radius}) for t in robot.tendons]})
+        return passage_clear_bend(robot, JointGeometry.from_robot(robot))
+
+    clears = [at(r)[0] for r in (4.0, 3.5, 3.0)]
+    assert clears[0] < clears[1] < clears[2]
+    clear, contact = at(1.5)
+    assert contact is None
+    assert math.degrees(clear) == pytest.approx(25.0, abs=0.01)
+
+
+def test_design_json_and_the_command_report_where_tendons_touch(tmp_path):
+    import json
+
+    from ujtool.design.report import write_parts
+
+    out = tmp_path / "parts"
+    _, notes = write_parts(bore_routed(), out, "bore-routed prototype")
+    info = json.loads((out / "design.json").read_text())
+    assert 0 < info["tendon_passage_clear_to_deg"] < 25
+    assert info["first_tendon_contact"]["tendon"] in {"p0", "h1", "h2"}
+    assert info["notes"] == notes and "module bore" in notes[0]
+
+
+def test_crossing_radius_at_any_pose_matches_the_chain():
+    import numpy as np
+
+    from ujtool.design.checks import crossing_radius
+
+    robot = bore_routed()
+    geom = JointGeometry.from_robot(robot)
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        q = rng.uniform(-1, 1, 2 * robot.n_joints) * geom.realized_bend_limit()
+        rho, i, k = crossing_radius(robot, geom, q)
+        assert rho == pytest.approx(crossing_radius_through_the_chain(robot, geom, q), abs=1e-9)

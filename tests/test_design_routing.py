@@ -14,11 +14,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from design_support import crossing_radius_through_the_chain
 from scipy.optimize import least_squares
 from typer.testing import CliRunner
 
 import ujtool
 from ujtool.cli import app
+from ujtool.design.channels import channel_limits, helical_radius_range
+from ujtool.design.joint import JointGeometry
 from ujtool.design.routing import Request, design_routing, friction_sensitivity, pitch_window
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,7 +90,8 @@ def designed(tmp_path_factory) -> dict[float, dict]:
             args += ["--report", folder / "report"]
         result = run(*args)
         assert result.exit_code == 0, result.output
-        out[pitch] = {"json": json.loads(result.stdout), "yaml": new, "folder": folder}
+        out[pitch] = {"json": json.loads(result.stdout), "yaml": new, "folder": folder,
+                      "stderr": result.stderr}
     return out
 
 
@@ -108,6 +112,30 @@ def test_feasible_targets_form_the_helix_when_estimated_again(designed, pitch):
     # pressing on the wall along the whole length, not only at the outermost vertex
     assert TUBE / 2 - (dist.min() + robot.tube.outer_diameter / 2) < 0.5
     assert radius == pytest.approx(3.0, abs=0.3)
+
+
+@pytest.mark.parametrize("pitch", [70.0, 75.0, 80.0])
+def test_the_tendons_cross_clear_of_the_module_bores_at_the_helix(designed, pitch):
+    """Where the straight-crossing model holds: at the helix, every tendon crossing
+    (channel-wide) stays inside its joint module's bore, checked through the posed chain;
+    or, where no radius of the channel range can keep clear, the command says so."""
+    result = designed[pitch]["json"]
+    robot = ujtool.load(designed[pitch]["yaml"])
+    q = np.radians(ujtool.estimate(robot, result["displacements"]).joint_angles_deg)
+    geom = JointGeometry.from_robot(robot)
+    bore = channel_limits(robot).bore
+    reach = crossing_radius_through_the_chain(robot, geom, q)
+    assert result["tendon_crossing_clearance_mm"] == pytest.approx(bore - reach, abs=1e-3)
+    lo, hi = helical_radius_range(robot, result["routing"]["twist_deg"])
+    assert lo <= result["routing"]["radius_mm"] <= hi
+    if reach > bore:  # then even the smallest radius of the range touches at this shape
+        smallest = robot.model_copy(update={"tendons": [
+            t.model_copy(update={"radius": lo}) for t in robot.tendons]})
+        assert crossing_radius_through_the_chain(smallest, geom, q) > bore
+        assert "touches joint" in designed[pitch]["stderr"]
+    else:
+        assert "touches joint" not in designed[pitch]["stderr"]
+    assert pitch != 75.0 or reach <= bore  # the bundled example's helix crosses clear
 
 
 def test_json_has_what_estimate_and_actuate_need(designed):

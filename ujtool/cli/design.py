@@ -43,9 +43,11 @@ def parts(
                              f"{robot} has {desc.n_joints}")
         q = np.radians(estimate(pose_desc, parse_displacements(tendon)).joint_angles_deg)
     with err.status("building parts", spinner="dots"):
-        written = write_parts(desc, out_dir, source=str(robot), joint_angles=q)
+        written, notes = write_parts(desc, out_dir, source=str(robot), joint_angles=q)
     for path, what in written:
         out.print(f"{path}  {what}")
+    for text in notes:
+        err.print(f"note: {text}")
     if q is not None:
         out.print(f"assembly posed at max |angle| {math.degrees(np.abs(q).max()):.2f} deg")
 

@@ -28,6 +28,10 @@ class Findings:
     bend_limit: float
     narrowest_slot: float
     passage_clearance: float = math.nan  # tendon crossing to the module's bore, straight pose
+    # Largest bend (rad, about both axes at once) up to which every crossing stays clear of
+    # the module's bore, and the first (tendon, joint) to touch it beyond that.
+    passage_clear_to: float = math.nan
+    first_contact: tuple[str, int] | None = None
 
 
 def _max_realizable(robot: Robot, geom: JointGeometry, body_min: float) -> float:
@@ -104,8 +108,10 @@ def check_design(robot: Robot, geom: JointGeometry, specs: list[LinkSpec],
     wall = math.inf
     for spec in specs:
         wall = min(wall, _check_link(robot, geom, spec, r, man.min_wall, source))
+    clear_to, contact = passage_clear_bend(robot, geom)
     return Findings(min_web=web, min_wall=wall, bend_limit=geom.realized_bend_limit(),
-                    narrowest_slot=geom.narrowest_slot(), passage_clearance=passage)
+                    narrowest_slot=geom.narrowest_slot(), passage_clearance=passage,
+                    passage_clear_to=clear_to, first_contact=contact)
 
 
 def crossing_segments(robot: Robot) -> np.ndarray:
@@ -148,6 +154,61 @@ def check_passages(robot: Robot, geom: JointGeometry, r: float, source: str) -> 
                     f"{limit:.2f} mm of the axis")
             best = min(best, spare)
     return best
+
+
+#: Points along each crossing (the largest radius is where it leaves the module: 0.05 mm
+#: along a 10 mm crossing).
+CROSSING_SAMPLES = 201
+#: Poses (signs of alpha, beta) where a crossing swings furthest from the module's axis.
+_EXTREMES = np.array([(1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (-1, 0), (0, 1), (0, -1)])
+
+
+def crossing_radius(robot: Robot, geom: JointGeometry, q: np.ndarray
+                    ) -> tuple[float, int, int]:
+    """Largest distance (mm) from its joint module's axis of any tendon crossing, counted
+    where the crossing is within the module's height, at the joint angles ``q``
+    ([alpha_1, beta_1, ...], rad); and the (tendon, joint) index where it occurs.
+
+    The module of joint k turns with alpha_k about link k-1's x axis and link k with beta_k
+    about the module's y axis (SPEC: R_k = R_{k-1} Rx(alpha) Ry(beta)), so in the module's
+    frame the crossing runs from Rx(alpha)^T a to Ry(beta) b.
+    """
+    seg = crossing_segments(robot)
+    m, n = seg.shape[:2]
+    alpha, beta = np.asarray(q, dtype=float).reshape(n, 2).T
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    zero, one = np.zeros(n), np.ones(n)
+    rx = np.stack([one, zero, zero, zero, ca, -sa, zero, sa, ca], axis=1).reshape(n, 3, 3)
+    ry = np.stack([cb, zero, sb, zero, one, zero, -sb, zero, cb], axis=1).reshape(n, 3, 3)
+    a = np.einsum("kji,mkj->mki", rx, seg[:, :, 0])          # Rx(alpha)^T a
+    b = np.einsum("kij,mkj->mki", ry, seg[:, :, 1])          # Ry(beta) b
+    t = np.linspace(0.0, 1.0, CROSSING_SAMPLES)[:, None]
+    pts = a[:, :, None] + t * (b - a)[:, :, None]            # (m, n, samples, 3)
+    theta = np.arctan2(pts[..., 1], pts[..., 0])
+    inside = (pts[..., 2] >= geom.bottom_edge(theta)) & (pts[..., 2] <= geom.top_edge(theta))
+    rho = np.where(inside, np.hypot(pts[..., 0], pts[..., 1]), 0.0)
+    rho = np.nan_to_num(rho, nan=0.0).max(axis=2)            # NaN: past a tendon's end
+    i, k = np.unravel_index(int(np.argmax(rho)), (m, n))
+    return float(rho[i, k]), int(i), int(k)
+
+
+def passage_clear_bend(robot: Robot, geom: JointGeometry, step_deg: float = 0.25
+                       ) -> tuple[float, tuple[str, int] | None]:
+    """Largest bend (rad, both axes at once, in ``step_deg`` steps up to the realized bend
+    limit) at which every crossing, as wide as a tendon channel, stays clear of the joint
+    modules' bore; beyond it a tendon touches a module, a contact the straight-crossing
+    model does not have. Also the first (tendon name, joint number) to touch, or None."""
+    limit = channel_limits(robot).bore
+    top = geom.realized_bend_limit()
+    bends = np.append(np.arange(math.radians(step_deg), top, math.radians(step_deg)), top)
+    clear = 0.0
+    for bend in bends:
+        for signs in _EXTREMES:
+            rho, i, k = crossing_radius(robot, geom, np.tile(signs * bend, robot.n_joints))
+            if rho > limit + 1e-9:
+                return clear, (robot.tendon_names[i], k + 1)
+        clear = float(bend)
+    return clear, None
 
 
 def _tkey(robot: Robot, i: int) -> str:

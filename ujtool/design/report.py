@@ -28,6 +28,9 @@ def summary(design: Design) -> dict:
         "min_wall_mm": round(f.min_wall, 4),
         "narrowest_slot_mm": round(f.narrowest_slot, 4),
         "tendon_passage_clearance_mm": round(f.passage_clearance, 4),
+        "tendon_passage_clear_to_deg": round(math.degrees(f.passage_clear_to), 2),
+        "first_tendon_contact": None if f.first_contact is None else {
+            "tendon": f.first_contact[0], "joint": f.first_contact[1]},
         "link_inner_diameter_mm": round(2 * geom.r_link_inner, 4),
         "joint": {"axis_offset_mm": 0.0, "link_face_mm": round(geom.face, 4),
                   "half_gap_mm": design.robot.joint.half_gap,
@@ -35,12 +38,27 @@ def summary(design: Design) -> dict:
                   "socket_web_mm": round(geom.socket_web_realized, 4),
                   "pivot_radius_mm": geom.lobe_radius, "socket_radius_mm": geom.socket_radius,
                   "module_height_mm": round(2 * geom.z_far - 0.5, 4)},
+        "notes": design_notes(design),
     }
 
 
+def design_notes(design: Design) -> list[str]:
+    """What a builder should know that is not a failed check."""
+    f = design.findings
+    if f.first_contact is None or not math.isfinite(f.passage_clear_to):
+        return []
+    name, joint = f.first_contact
+    return [f"past {math.degrees(f.passage_clear_to):.2f} deg of bend (about both axes) "
+            f"tendon {name} touches joint {joint}'s module bore: the straight crossings the "
+            "model assumes hold up to there; tendons closer to the axis or a smaller "
+            "joint.half_gap keep clear longer"]
+
+
 def write_parts(robot: Robot, out_dir: Path, source: str = "<description>",
-                joint_angles: np.ndarray | None = None) -> list[tuple[Path, str]]:
-    """Build, then write; returns (path, description) of every file written."""
+                joint_angles: np.ndarray | None = None
+                ) -> tuple[list[tuple[Path, str]], list[str]]:
+    """Build, then write; returns (path, description) of every file written, and the
+    design notes (as in design.json)."""
     design = build_design(robot, source)  # raises before anything is written
     assembly = pose_assembly(design, joint_angles)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -67,5 +85,6 @@ def write_parts(robot: Robot, out_dir: Path, source: str = "<description>",
     plot_assembly(note("assembly.png", "rendered assembly"), mesh.vertices, mesh.faces,
                   title=f"{robot.name}: {len(design.links)} distinct links, "
                         f"{robot.n_joints} joints")
-    export_json(summary(design), note("design.json", "part list, masses, checks"))
-    return written
+    info = summary(design)
+    export_json(info, note("design.json", "part list, masses, checks"))
+    return written, info["notes"]

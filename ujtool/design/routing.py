@@ -32,7 +32,7 @@ from ..api import FREE, Shape
 from ..description import Robot
 from ..errors import InfeasibleError, InputError
 from ..model.solve import Chain, Equilibrium, solve
-from .channels import helical_radius_range
+from .channels import channel_limits, helical_radius_range
 from .helix import HelixFit, fit_helix, uniform_chain_for
 
 Array = NDArray[np.float64]
@@ -136,6 +136,17 @@ class RoutingDesign:
         return bool(self.wall_gap_mm.max() <= self.request.wall_tolerance)
 
     @property
+    def crossing_clearance(self) -> tuple[float, str, int]:
+        """At the helix: the smallest clearance (mm; negative: it touches) of a tendon
+        crossing, channel-wide, to its joint module's bore; the tendon and the joint."""
+        from .checks import crossing_radius
+        from .joint import JointGeometry
+
+        q = np.radians(self.shape.joint_angles_deg)
+        rho, i, k = crossing_radius(self.robot, JointGeometry.from_robot(self.robot), q)
+        return channel_limits(self.robot).bore - rho, self.robot.tendon_names[i], k + 1
+
+    @property
     def turns(self) -> float:
         return abs(self.fit.turn_deg) * (len(self.fit.radial_mm) - 1) / 360.0
 
@@ -165,6 +176,7 @@ class RoutingDesign:
             "gait_amplitude_mm": round(self.gait_amplitude_mm, 4),
             "gait": {"name": "helical-roll", "amplitude_mm": round(self.gait_amplitude_mm, 4),
                      "offset_mm": 0.0, "tendons": list(names)},
+            "tendon_crossing_clearance_mm": round(self.crossing_clearance[0], 4),
             "joints_at_stop": int(self.shape.equilibrium.at_limit.reshape(-1, 2).any(1).sum()),
             "friction": self.robot.model.friction,
             "seconds": round(self.seconds, 3),
@@ -326,6 +338,16 @@ def design_routing(robot: Robot, request: Request, *,
         closest = _closest_achievable(robot, request, ev, low, high)
         raise InfeasibleError(_infeasible_message(robot, request, target_r, low, high, closest,
                                                   design))
+    if design.crossing_clearance[0] < 0:
+        # The crossings touch a module's bore at the helix: take the largest radius of the
+        # range whose crossings clear it, if there is one, and settle the pull there.
+        radius = _clear_radius(design)
+        if radius is not None:
+            say(f"tendon radius {radius:.3f} mm keeps the crossings clear of the bore")
+            redo = _search(ev, request, target_r, radius=radius,
+                           start=(design.routing.twist_deg, design.gait_amplitude_mm))
+            if redo is not None and _acceptable(redo, request):
+                design = redo
     design.seconds = time.perf_counter() - started
     design.evaluations = ev.count
     if not design.presses_along_length:
@@ -336,7 +358,41 @@ def design_routing(robot: Robot, request: Request, *,
             f"off the wall (at {where:.0f} mm of arc; tolerance {request.wall_tolerance:g} "
             f"mm), so it presses on the wall only part of its length")
         warnings.warn(design.notes[-1], stacklevel=2)
+    clearance, name, joint = design.crossing_clearance
+    if clearance < 0:
+        design.notes.append(
+            f"at the helix, tendon {name} touches joint {joint}'s module bore (its crossing "
+            f"reaches {-clearance:.2f} mm into it): the straight crossings the model assumes "
+            "do not hold there; a smaller tendon radius or joint.half_gap would keep clear")
+        warnings.warn(design.notes[-1], stacklevel=2)
     return design
+
+
+def _clear_radius(design: RoutingDesign, margin: float = 0.005) -> float | None:
+    """The largest tendon radius (mm) in the channel range, at most the design's, whose
+    crossings stay ``margin`` clear of the module bore at the design's joint angles (the
+    shape does not depend on the radius without friction); None if even the smallest
+    touches."""
+    from .checks import crossing_radius
+    from .joint import JointGeometry
+
+    robot, routing = design.robot, design.routing
+    q = np.radians(design.shape.joint_angles_deg)
+    geom, bore = JointGeometry.from_robot(robot), channel_limits(robot).bore
+    names = list(robot.tendon_names)
+
+    def spare(radius: float) -> float:
+        trial = with_routing(robot, Routing(routing.twist_deg, radius, routing.azimuth_deg),
+                             names)
+        return bore - margin - crossing_radius(trial, geom, q)[0]
+
+    lo, hi = radius_bounds(robot, routing.twist_deg)[0], routing.radius_mm
+    if spare(lo) < 0:
+        return None
+    for _ in range(30):  # bisection: lo clears, hi touches
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if spare(mid) >= 0 else (lo, mid)
+    return lo
 
 
 def _search(ev: _Evaluator, request: Request, target_r: float, *,

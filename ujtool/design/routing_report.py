@@ -70,6 +70,8 @@ def write_report(design: RoutingDesign, folder: Path, *, source: str, out_yaml: 
         ("gap to the wall (mm)", f"<= {req.wall_tolerance:g} along the length",
          f"{gap.min():.3f}...{gap.max():.3f} (mean {gap.mean():.3f})"),
         ("turns over the length", f">= {req.min_turns:g}", f"{design.turns:.2f}"),
+        ("tendon crossings to the module bore (mm)", ">= 0 (clear)",
+         "{:.3f} ({} at joint {})".format(*design.crossing_clearance)),
     ]
     lines = [
         f"# Tendon routing for a {req.pitch_deg:g} deg helix: {design.robot.name}",
