@@ -170,3 +170,25 @@ def test_crossing_radius_at_any_pose_matches_the_chain():
         q = rng.uniform(-1, 1, 2 * robot.n_joints) * geom.realized_bend_limit()
         rho, i, k = crossing_radius(robot, geom, q)
         assert rho == pytest.approx(crossing_radius_through_the_chain(robot, geom, q), abs=1e-9)
+
+
+def test_a_posed_assembly_reports_its_crossings(tmp_path):
+    import json
+
+    import numpy as np
+
+    from ujtool.design.channels import channel_limits
+    from ujtool.design.report import write_parts
+
+    robot = bore_routed()
+    geom = JointGeometry.from_robot(robot)
+    bore = channel_limits(robot).bore
+    for degrees, touches in ((0.0, False), (8.0, True)):
+        q = np.radians(np.tile([degrees, -degrees], robot.n_joints))
+        out = tmp_path / f"posed{degrees:g}"
+        _, notes = write_parts(robot, out, "bore-routed prototype", joint_angles=q)
+        pose = json.loads((out / "design.json").read_text())["pose"]
+        reach = crossing_radius_through_the_chain(robot, geom, q)
+        assert pose["tendon_crossing_clearance_mm"] == pytest.approx(bore - reach, abs=1e-4)
+        assert (pose["tendon_crossing_clearance_mm"] < 0) == touches
+        assert any("assembly's pose" in n for n in notes) == touches

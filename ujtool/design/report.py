@@ -8,15 +8,24 @@ from pathlib import Path
 import numpy as np
 
 from ..description import Robot
+from .channels import channel_limits
+from .checks import crossing_radius
 from .export import export_3mf, export_dxf, export_json, export_stl, export_svg, to_trimesh
 from .parts import Design, build_design, pose_assembly
 
 
-def summary(design: Design) -> dict:
-    """design.json: part list with counts, volumes and masses, and what the checks found."""
+def summary(design: Design, joint_angles: np.ndarray | None = None) -> dict:
+    """design.json: part list with counts, volumes and masses, and what the checks found;
+    with ``joint_angles`` (the assembly's pose, rad) also the tendon crossings there."""
     geom, f = design.geometry, design.findings
     parts = [design.joint, design.base, *design.links]
-    return {
+    posed = None
+    if joint_angles is not None:
+        rho, i, k = crossing_radius(design.robot, geom, joint_angles)
+        posed = {"max_joint_angle_deg": round(math.degrees(float(np.abs(joint_angles).max())), 3),
+                 "tendon_crossing_clearance_mm": round(channel_limits(design.robot).bore - rho, 4),
+                 "closest_tendon": design.robot.tendon_names[i], "at_joint": k + 1}
+    info = {
         "robot": design.robot.name,
         "parts": [{"name": p.name, "file": f"{p.name}.stl", "count": p.count,
                    "links": p.members or None, "volume_mm3": round(p.volume_mm3, 3),
@@ -38,17 +47,24 @@ def summary(design: Design) -> dict:
                   "socket_web_mm": round(geom.socket_web_realized, 4),
                   "pivot_radius_mm": geom.lobe_radius, "socket_radius_mm": geom.socket_radius,
                   "module_height_mm": round(2 * geom.z_far - 0.5, 4)},
-        "notes": design_notes(design),
+        "pose": posed,
     }
+    info["notes"] = design_notes(design, posed)
+    return info
 
 
-def design_notes(design: Design) -> list[str]:
+def design_notes(design: Design, posed: dict | None = None) -> list[str]:
     """What a builder should know that is not a failed check."""
     f = design.findings
+    notes = []
+    if posed is not None and posed["tendon_crossing_clearance_mm"] < 0:
+        notes.append(f"at the assembly's pose tendon {posed['closest_tendon']} touches joint "
+                     f"{posed['at_joint']}'s module bore (its crossing reaches "
+                     f"{-posed['tendon_crossing_clearance_mm']:.2f} mm into it)")
     if f.first_contact is None or not math.isfinite(f.passage_clear_to):
-        return []
+        return notes
     name, joint = f.first_contact
-    return [f"past {math.degrees(f.passage_clear_to):.2f} deg of bend (about both axes) "
+    return notes + [f"past {math.degrees(f.passage_clear_to):.2f} deg of bend (about both axes) "
             f"tendon {name} touches joint {joint}'s module bore: the straight crossings the "
             "model assumes hold up to there; tendons closer to the axis or a smaller "
             "joint.half_gap keep clear longer"]
@@ -85,6 +101,6 @@ def write_parts(robot: Robot, out_dir: Path, source: str = "<description>",
     plot_assembly(note("assembly.png", "rendered assembly"), mesh.vertices, mesh.faces,
                   title=f"{robot.name}: {len(design.links)} distinct links, "
                         f"{robot.n_joints} joints")
-    info = summary(design)
+    info = summary(design, joint_angles)
     export_json(info, note("design.json", "part list, masses, checks"))
     return written, info["notes"]
