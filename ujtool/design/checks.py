@@ -8,6 +8,7 @@ pivot: the channel is continued through the neck and lobe) and returns what it f
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,6 +63,23 @@ def _slot_fits(g: JointGeometry) -> bool:
                 and g.socket_radius < g.r_inner * math.sin(math.pi / 8))
 
 
+def _pivots_do_not_fit(robot: Robot, geom: JointGeometry, fail: Callable[[str, str], None]
+                       ) -> None:
+    """Name what keeps even a straight joint from being cut in this tube."""
+    man, sin8 = robot.manufacturing, math.sin(math.pi / 8)
+    if geom.socket_radius >= geom.r_inner * sin8:
+        most = geom.r_inner * sin8 - man.pivot_clearance
+        fail("manufacturing.pivot_radius",
+             f"{man.pivot_radius:g} mm pivots (sockets {geom.socket_radius:g} mm) do not fit "
+             f"a {robot.tube.inner_diameter:g} mm bore: four sockets need a radius below "
+             f"{geom.r_inner * sin8:.2f} mm (bore radius x sin 22.5 deg); pivot_radius "
+             f"under {max(most, 0.0):.2f} mm, or tube.inner_diameter over "
+             f"{2 * geom.socket_radius / sin8:.2f} mm")
+    fail("manufacturing.neck_width",
+         f"{man.neck_width:g} mm necks need slots wider than a quarter of the "
+         f"{robot.tube.inner_diameter:g} mm bore allows at any bend; use a narrower neck")
+
+
 def check_design(robot: Robot, geom: JointGeometry, specs: list[LinkSpec],
                  source: str) -> Findings:
     """Raise DescriptionError for the first violated constraint; extend hollow-pivot channels."""
@@ -76,6 +94,8 @@ def check_design(robot: Robot, geom: JointGeometry, specs: list[LinkSpec],
     least = JointGeometry(**{**geom.__dict__, "face": geom.min_face})
     if shortest - 2 * least.face < body_min or not _slot_fits(least):
         best = _max_realizable(robot, geom, body_min)
+        if best < 0.05:  # no bend at all: the pivots themselves do not fit this tube
+            _pivots_do_not_fit(robot, geom, fail)
         fail("joint.bend_limit", f"{robot.joint.bend_limit:g} deg cannot be realized by this "
              f"tube: the relief needs link faces {least.face:.2f} mm from each joint centre "
              f"(links of {shortest:g} mm) and neck slots within a quarter turn; at most "
