@@ -10,7 +10,7 @@ import pytest
 import ujtool
 from ujtool.data import read_dataset
 from ujtool.errors import InputError
-from ujtool.model.kinematics import tip_position
+from ujtool.model.kinematics import euler_xyz, tip_position
 from ujtool.simulate import (
     Truth,
     actuator_output,
@@ -90,6 +90,25 @@ def test_written_dataset_follows_the_spec(prototype, tmp_path):
     data = read_dataset(folder, prototype.tendon_names)
     assert len(data.samples) == len(table) and data.meta["robot"] == "designs/ujtdcr-170.yaml"
     assert (folder / "truth.yaml").is_file()
+
+
+@pytest.mark.parametrize("error", [0.0, 0.15])
+def test_the_fibre_ends_at_the_true_tip_as_meta_says(prototype, tmp_path, error):
+    """What meta.yaml's fibre_ends_at_tip promises: the fibre's last point is the robot's
+    tip, so last s + arc offset is the true length, link-length error included."""
+    table = trajectory_preset("single", prototype.tendon_names, 3.0, steps=2)
+    truth = Truth(seed=4, noise_mm=0.0, noise_growth=0.0, link_length_error=error)
+    sim = simulate(prototype, table, truth)
+    data = read_dataset(write_dataset(sim, tmp_path / "ds", None), prototype.tendon_names)
+    assert data.meta["fibre_ends_at_tip"] is True
+    rot = np.radians(truth.sensor_rotation_deg)
+    R, p = euler_xyz(rot), np.array(truth.sensor_position_mm)
+    true_lengths = prototype.link_lengths * (1 + error)
+    for k, sample in enumerate(data.samples):
+        s, pts = data.fbg[int(sample)]
+        assert s[-1] + truth.arc_offset_mm == pytest.approx(true_lengths.sum(), abs=1e-4)
+        tip = tip_position(sim.joint_angles[k], true_lengths)
+        np.testing.assert_allclose(R @ pts[-1] + p, tip, atol=1e-4)
 
 
 @pytest.mark.parametrize("effect,words", [
