@@ -259,7 +259,7 @@ def test_the_bundled_fabrication_designs_build(name):
 
 @pytest.mark.parametrize("name,words", [
     ("ujtdcr-170", "joint.half_gap: 1.5 mm is too small"),
-    ("multisegment-30", "joint.bend_limit: 15 deg cannot be realized"),
+    ("multisegment-30", "manufacturing.pivot_radius: 1.2 mm pivots .* do not fit a 6 mm bore"),
 ])
 def test_model_only_designs_are_refused_with_what_to_change(name, words):
     """The SPEC-example geometry (half_gap 1.5 mm, tendons mid-wall) is a model, not a
