@@ -111,6 +111,24 @@ def test_tip_only_tracking_data_calibrates(tmp_path, mixed):
     assert result.after["test"].tip_mm.mean() < 2 * NOISE_FLOOR_TIP
 
 
+def test_a_tip_marker_beside_the_fibre_is_named_as_unused(tmp_path, mixed):
+    """Nothing silently ignored: with fbg.csv and tip.csv both present the fit uses the
+    fibre and says that the marker was not used."""
+    folder = tmp_path / "both"
+    folder.mkdir()
+    for name in ("actuation.csv", "fbg.csv", "meta.yaml"):
+        (folder / name).write_text((mixed / name).read_text())
+    fbg = pd.read_csv(mixed / "fbg.csv")
+    last = fbg.groupby("sample").tail(1)[["sample", "x", "y", "z"]]
+    last.to_csv(folder / "tip.csv", index=False)
+    robot = ujtool.load(ROBOT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = calibrate(robot, read_dataset(folder, robot.tendon_names), baseline=False)
+    assert any("tip.csv is not used" in n for n in result.notes)
+    assert result.free[2:8].all()  # the fibre's fit: the registration is free
+
+
 def test_split_is_contiguous_reproducible_and_disjoint():
     a, b = block_split(100, 0.3, seed=5), block_split(100, 0.3, seed=5)
     assert a.test_blocks == b.test_blocks

@@ -524,6 +524,10 @@ def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, see
     elif abs(cal.corr_[0, 1]) > 0.95:
         notes.append(f"friction and stretch are strongly correlated in this data "
                      f"(r = {cal.corr_[0, 1]:.2f}); treat them as poorly separated")
+    if dataset.fbg is not None and dataset.tip is not None:
+        notes.append("tip.csv is not used: the fit is on fbg.csv, and the tracker's frame "
+                     "would need a registration of its own; calibrate on tip.csv alone by "
+                     "moving fbg.csv out of the folder")
     for note in notes:
         warnings.warn(note, CalibrationWarning, stacklevel=2)
     before = {k: cal.score(cal.initial, getattr(split, k)) for k in ("train", "test")}
