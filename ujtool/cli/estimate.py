@@ -87,13 +87,14 @@ def estimate(
 def _print_shape(shape: Shape, length: float) -> None:
     eq = shape.equilibrium
     joints = Table(title="joint angles (deg)", title_justify="left")
-    for col in ("joint", "alpha", "beta", ""):
-        joints.add_column(col, justify="right")
     stops = eq.at_limit.reshape(-1, 2)
+    flagged = bool(stops.any())  # a stop column only when some joint is on its stop
+    for col in ("joint", "alpha", "beta", *(("stop",) if flagged else ())):
+        joints.add_column(col, justify="right")
     for k, (a, b) in enumerate(shape.joint_angles_deg.reshape(-1, 2)):
-        joints.add_row(str(k + 1), f"{a + 0.0:8.3f}".replace("-0.000", " 0.000"),
-                       f"{b + 0.0:8.3f}".replace("-0.000", " 0.000"),
-                       "at stop" if stops[k].any() else "")
+        row = [str(k + 1), f"{a + 0.0:8.3f}".replace("-0.000", " 0.000"),
+               f"{b + 0.0:8.3f}".replace("-0.000", " 0.000")]
+        joints.add_row(*row, *((("at stop" if stops[k].any() else ""),) if flagged else ()))
     out.print(joints)
     tens = Table(title="tendons", title_justify="left")
     for col in ("tendon", "commanded (mm)", "taken up (mm)", "rel. tension", "state"):
