@@ -63,10 +63,13 @@ def _slot_fits(g: JointGeometry) -> bool:
                 and g.socket_radius < g.r_inner * math.sin(math.pi / 8))
 
 
-def _pivots_do_not_fit(robot: Robot, geom: JointGeometry, fail: Callable[[str, str], None]
-                       ) -> None:
-    """Name what keeps even a straight joint from being cut in this tube."""
+def _pivots_do_not_fit(robot: Robot, geom: JointGeometry, shortest: float, body_min: float,
+                       fail: Callable[[str, str], None]) -> None:
+    """Name what keeps even a straight joint from being cut in this tube: the sockets in
+    the bore, the links' length, or the neck slots (the conditions of ``_max_realizable``
+    as the bend goes to zero)."""
     man, sin8 = robot.manufacturing, math.sin(math.pi / 8)
+    face = JointGeometry(**{**geom.__dict__, "bend_limit": 0.0}).min_face
     if geom.socket_radius >= geom.r_inner * sin8:
         most = geom.r_inner * sin8 - man.pivot_clearance
         fail("manufacturing.pivot_radius",
@@ -75,6 +78,11 @@ def _pivots_do_not_fit(robot: Robot, geom: JointGeometry, fail: Callable[[str, s
              f"{geom.r_inner * sin8:.2f} mm (bore radius x sin 22.5 deg); pivot_radius "
              f"under {max(most, 0.0):.2f} mm, or tube.inner_diameter over "
              f"{2 * geom.socket_radius / sin8:.2f} mm")
+    if shortest - 2 * face < body_min:
+        fail("links", f"links of {shortest:g} mm are too short for this joint module even "
+             f"straight: its sockets need faces {face:.2f} mm from each joint centre and "
+             f"2 x manufacturing.min_wall of body between them; at least "
+             f"{math.ceil((2 * face + body_min) * 100) / 100:.2f} mm")
     fail("manufacturing.neck_width",
          f"{man.neck_width:g} mm necks need slots wider than a quarter of the "
          f"{robot.tube.inner_diameter:g} mm bore allows at any bend; use a narrower neck")
@@ -95,7 +103,7 @@ def check_design(robot: Robot, geom: JointGeometry, specs: list[LinkSpec],
     if shortest - 2 * least.face < body_min or not _slot_fits(least):
         best = _max_realizable(robot, geom, body_min)
         if best < 0.05:  # no bend at all: the pivots themselves do not fit this tube
-            _pivots_do_not_fit(robot, geom, fail)
+            _pivots_do_not_fit(robot, geom, shortest, body_min, fail)
         fail("joint.bend_limit", f"{robot.joint.bend_limit:g} deg cannot be realized by this "
              f"tube: the relief needs link faces {least.face:.2f} mm from each joint centre "
              f"(links of {shortest:g} mm) and neck slots within a quarter turn; at most "
@@ -212,21 +220,31 @@ def crossing_radius(robot: Robot, geom: JointGeometry, q: np.ndarray
     return float(rho[i, k]), int(i), int(k)
 
 
+def crossing_clearance(robot: Robot, q: np.ndarray, geom: JointGeometry | None = None
+                       ) -> tuple[float, str, int]:
+    """At joint angles ``q`` (rad): the smallest clearance (mm; negative: it touches) of a
+    tendon crossing, as wide as a tendon channel, to its joint module's bore; and that
+    tendon's name and joint number (1-based)."""
+    geom = geom or JointGeometry.from_robot(robot)
+    rho, i, k = crossing_radius(robot, geom, q)
+    return channel_limits(robot).bore - rho, robot.tendon_names[i], k + 1
+
+
 def passage_clear_bend(robot: Robot, geom: JointGeometry, step_deg: float = 0.25
                        ) -> tuple[float, tuple[str, int] | None]:
     """Largest bend (rad, both axes at once, in ``step_deg`` steps up to the realized bend
     limit) at which every crossing, as wide as a tendon channel, stays clear of the joint
     modules' bore; beyond it a tendon touches a module, a contact the straight-crossing
     model does not have. Also the first (tendon name, joint number) to touch, or None."""
-    limit = channel_limits(robot).bore
     top = geom.realized_bend_limit()
     bends = np.append(np.arange(math.radians(step_deg), top, math.radians(step_deg)), top)
     clear = 0.0
     for bend in bends:
         for signs in _EXTREMES:
-            rho, i, k = crossing_radius(robot, geom, np.tile(signs * bend, robot.n_joints))
-            if rho > limit + 1e-9:
-                return clear, (robot.tendon_names[i], k + 1)
+            spare, name, joint = crossing_clearance(
+                robot, np.tile(signs * bend, robot.n_joints), geom)
+            if spare < -1e-9:
+                return clear, (name, joint)
         clear = float(bend)
     return clear, None
 

@@ -8,8 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..description import Robot
-from .channels import channel_limits
-from .checks import crossing_radius
+from .checks import crossing_clearance
 from .export import export_3mf, export_dxf, export_json, export_stl, export_svg, to_trimesh
 from .parts import Design, build_design, pose_assembly
 
@@ -21,10 +20,10 @@ def summary(design: Design, joint_angles: np.ndarray | None = None) -> dict:
     parts = [design.joint, design.base, *design.links]
     posed = None
     if joint_angles is not None:
-        rho, i, k = crossing_radius(design.robot, geom, joint_angles)
+        spare, name, joint = crossing_clearance(design.robot, joint_angles, geom)
         posed = {"max_joint_angle_deg": round(math.degrees(float(np.abs(joint_angles).max())), 3),
-                 "tendon_crossing_clearance_mm": round(channel_limits(design.robot).bore - rho, 4),
-                 "closest_tendon": design.robot.tendon_names[i], "at_joint": k + 1}
+                 "tendon_crossing_clearance_mm": round(spare, 4),
+                 "closest_tendon": name, "at_joint": joint}
     info = {
         "robot": design.robot.name,
         "parts": [{"name": p.name, "file": f"{p.name}.stl", "count": p.count,

@@ -32,7 +32,7 @@ from ..api import FREE, Shape
 from ..description import Robot
 from ..errors import InfeasibleError, InputError
 from ..model.solve import Chain, Equilibrium, solve
-from .channels import channel_limits, helical_radius_range
+from .channels import helical_radius_range
 from .helix import HelixFit, fit_helix, uniform_chain_for
 
 Array = NDArray[np.float64]
@@ -139,12 +139,9 @@ class RoutingDesign:
     def crossing_clearance(self) -> tuple[float, str, int]:
         """At the helix: the smallest clearance (mm; negative: it touches) of a tendon
         crossing, channel-wide, to its joint module's bore; the tendon and the joint."""
-        from .checks import crossing_radius
-        from .joint import JointGeometry
+        from .checks import crossing_clearance  # the CAD side: imported only when asked
 
-        q = np.radians(self.shape.joint_angles_deg)
-        rho, i, k = crossing_radius(self.robot, JointGeometry.from_robot(self.robot), q)
-        return channel_limits(self.robot).bore - rho, self.robot.tendon_names[i], k + 1
+        return crossing_clearance(self.robot, np.radians(self.shape.joint_angles_deg))
 
     @property
     def turns(self) -> float:
@@ -373,18 +370,18 @@ def _clear_radius(design: RoutingDesign, margin: float = 0.005) -> float | None:
     crossings stay ``margin`` clear of the module bore at the design's joint angles (the
     shape does not depend on the radius without friction); None if even the smallest
     touches."""
-    from .checks import crossing_radius
+    from .checks import crossing_clearance
     from .joint import JointGeometry
 
     robot, routing = design.robot, design.routing
     q = np.radians(design.shape.joint_angles_deg)
-    geom, bore = JointGeometry.from_robot(robot), channel_limits(robot).bore
+    geom = JointGeometry.from_robot(robot)
     names = list(robot.tendon_names)
 
     def spare(radius: float) -> float:
         trial = with_routing(robot, Routing(routing.twist_deg, radius, routing.azimuth_deg),
                              names)
-        return bore - margin - crossing_radius(trial, geom, q)[0]
+        return crossing_clearance(trial, q, geom)[0] - margin
 
     lo, hi = radius_bounds(robot, routing.twist_deg)[0], routing.radius_mm
     if spare(lo) < 0:
