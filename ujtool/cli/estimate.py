@@ -87,14 +87,16 @@ def estimate(
 def _print_shape(shape: Shape, length: float) -> None:
     eq = shape.equilibrium
     joints = Table(title="joint angles (deg)", title_justify="left")
-    stops = eq.at_limit.reshape(-1, 2)
+    stops = eq.at_limit.reshape(-1, 2).any(axis=1)
     flagged = bool(stops.any())  # a stop column only when some joint is on its stop
-    for col in ("joint", "alpha", "beta", *(("stop",) if flagged else ())):
+    for col in ["joint", "alpha", "beta"] + (["stop"] if flagged else []):
         joints.add_column(col, justify="right")
     for k, (a, b) in enumerate(shape.joint_angles_deg.reshape(-1, 2)):
         row = [str(k + 1), f"{a + 0.0:8.3f}".replace("-0.000", " 0.000"),
                f"{b + 0.0:8.3f}".replace("-0.000", " 0.000")]
-        joints.add_row(*row, *((("at stop" if stops[k].any() else ""),) if flagged else ()))
+        if flagged:
+            row.append("at stop" if stops[k] else "")
+        joints.add_row(*row)
     out.print(joints)
     tens = Table(title="tendons", title_justify="left")
     for col in ("tendon", "commanded (mm)", "taken up (mm)", "rel. tension", "state"):
