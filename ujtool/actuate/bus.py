@@ -9,7 +9,7 @@ hardware errors are seen every cycle at no extra cost.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -128,10 +128,9 @@ class ServoBus:
     # -- single-servo exchanges --------------------------------------------------------------
     def ping(self, dxl_id: int) -> int:
         """Model number of a servo that answers; HardwareError otherwise."""
-        for _ in range(self.retries + 1):
-            model, result, error = self.packets.ping(self.port, dxl_id)
-            if result == self._sdk.COMM_SUCCESS:
-                return int(model)
+        (model, result, _), ok = self._retried(lambda: self.packets.ping(self.port, dxl_id))
+        if ok:
+            return int(model)
         raise HardwareError(f"{self.who(dxl_id)} does not answer on {self.port_name} at "
                             f"{self.baudrate} baud ({self._comm(result)}); check power, cabling, "
                             "id and baud rate")
@@ -144,11 +143,9 @@ class ServoBus:
         addr, size = register
         fn: Any = {1: self.packets.write1ByteTxRx, 2: self.packets.write2ByteTxRx,
                    4: self.packets.write4ByteTxRx}[size]
-        for _ in range(self.retries + 1):
-            result, error = fn(self.port, dxl_id, addr, unsigned(value, 8 * size))
-            if result == self._sdk.COMM_SUCCESS:
-                break
-        else:
+        (result, error), ok = self._retried(
+            lambda: fn(self.port, dxl_id, addr, unsigned(value, 8 * size)))
+        if not ok:
             raise HardwareError(f"{self.who(dxl_id)}: no answer writing {what} "
                                 f"({self._comm(result)})")
         self._check_error(dxl_id, error, f"writing {what} = {value}")
@@ -157,15 +154,21 @@ class ServoBus:
         addr, size = register
         fn: Any = {1: self.packets.read1ByteTxRx, 2: self.packets.read2ByteTxRx,
                    4: self.packets.read4ByteTxRx}[size]
-        for _ in range(self.retries + 1):
-            value, result, error = fn(self.port, dxl_id, addr)
-            if result == self._sdk.COMM_SUCCESS:
-                break
-        else:
+        (value, result, error), ok = self._retried(lambda: fn(self.port, dxl_id, addr))
+        if not ok:
             raise HardwareError(f"{self.who(dxl_id)}: no answer reading {what} "
                                 f"({self._comm(result)})")
         self._check_error(dxl_id, error, f"reading {what}")
         return int(value)
+
+    def _retried(self, call: Callable[[], tuple[Any, ...]]) -> tuple[tuple[Any, ...], bool]:
+        """An SDK exchange, repeated up to ``retries`` more times while no answer comes: its
+        last answer (``(..., comm result, error byte)``) and whether it was answered."""
+        for _ in range(self.retries + 1):
+            answer = call()
+            if answer[-2] == self._sdk.COMM_SUCCESS:
+                return answer, True
+        return answer, False
 
     def _check_error(self, dxl_id: int, error: int, doing: str) -> None:
         if error & ERRBIT_ALERT:
