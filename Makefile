@@ -1,15 +1,19 @@
 # Two entry points for a newcomer: `make demo` and `make test`.
-PYTHON ?= python3
-VENV   ?= .venv
-BIN    := $(VENV)/bin
+# Both install the exact, tested set of packages from requirements.lock (pip-compile);
+# `make lock` refreshes that file from pyproject.toml's ranges, deliberately.
+PYTHON    ?= python3
+VENV      ?= .venv
+BIN       := $(VENV)/bin
+LOCK      := requirements.lock
+PIP_TOOLS := pip-tools==7.7.0
 
-$(BIN)/ujtool: pyproject.toml
+$(BIN)/ujtool: pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[test]'
+	$(BIN)/python -m pip install -q --disable-pip-version-check -r $(LOCK)
+	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 
-.PHONY: setup demo test lint bench
+.PHONY: setup demo test lint bench lock
 setup: $(BIN)/ujtool
 
 demo: setup
@@ -24,3 +28,11 @@ lint: setup
 
 bench: setup
 	$(BIN)/python benchmarks/bench_estimate.py
+
+# Resolve pyproject.toml's ranges (runtime, the test extra and the build backend) to exact
+# versions for this Python. Review the diff, run `make test`, commit both files together.
+lock:
+	$(PYTHON) -m venv $(VENV)-lock
+	$(VENV)-lock/bin/python -m pip install -q --disable-pip-version-check $(PIP_TOOLS)
+	$(VENV)-lock/bin/pip-compile -q --upgrade --extra test --all-build-deps --allow-unsafe \
+	  --strip-extras --no-emit-index-url --no-emit-find-links -o $(LOCK) pyproject.toml

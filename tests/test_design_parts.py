@@ -100,17 +100,13 @@ def test_dxf_reloads_and_wraps_onto_the_solids_cut_edges(design, tmp_path):
     mesh = to_trimesh(design.joint.solid)
     v = mesh.vertices
     on_outer = np.abs(np.hypot(v[:, 0], v[:, 1]) - g.r_outer) < 1e-3
-    # the solid's cut edges: where a face of the outer surface (radial normal) meets a cut
-    # face (normal across the radius)
-    centre = mesh.triangles_center
-    radial = centre[:, :2] / np.linalg.norm(centre[:, :2], axis=1, keepdims=True)
-    along = np.abs(np.sum(mesh.face_normals[:, :2] * radial, axis=1))
-    pair = along[mesh.face_adjacency]
-    sizable = (mesh.area_faces > 1e-4)[mesh.face_adjacency].all(axis=1)  # no slivers
-    is_cut = (pair.max(axis=1) > 0.99) & (pair.min(axis=1) < 0.2) & sizable
-    edges = mesh.face_adjacency_edges[is_cut]
-    edges = edges[on_outer[edges].all(axis=1)]
-    edge_pts = v[np.unique(edges)]
+    # the solid's cut edges: the outer-surface ends of the cut faces, which run through the
+    # wall (their corners at different radii); faces of the outer surface span none. Face
+    # normals would not tell them apart: the outer surface may be triangulated in slivers
+    radii = np.hypot(v[:, 0], v[:, 1])[mesh.faces]
+    through = np.ptp(radii, axis=1) > 0.1 * (g.r_outer - g.r_inner)
+    corners = np.unique(mesh.faces[through])
+    edge_pts = v[corners[on_outer[corners]]]
     # the solid is wrapped in two halves joined at SEAM + pi; their union leaves sub-micron
     # steps there and at the seam which this face-normal test would count as cuts
     az = np.mod(np.arctan2(edge_pts[:, 1], edge_pts[:, 0]) - SEAM + math.pi / 2,
@@ -189,7 +185,7 @@ def test_link_faces_sit_at_half_gap(design):
 def _segment_solid(a: np.ndarray, b: np.ndarray, radius: float) -> mf.Manifold:
     from ujtool.design.links import _frame
 
-    cyl = mf.Manifold.cylinder(float(np.linalg.norm(b - a)), radius, circular_segments=24)
+    cyl = mf.Manifold.cylinder(float(np.linalg.norm(b - a)), radius, quality=24)
     return cyl.transform(_frame(b - a, a))
 
 

@@ -25,7 +25,7 @@ from .description import Robot
 from .errors import InputError
 from .model import Chain, Equilibrium, solve_fast
 from .model.effects import EffectSpec, play_operator
-from .model.kinematics import arc_lengths, euler_xyz, link_frames, rot_x, rot_y, rot_z
+from .model.kinematics import arc_lengths, cross, euler_xyz, link_frames, rot_x, rot_y, rot_z
 from .model.solve import sensitivities
 
 Array = NDArray[np.float64]
@@ -448,8 +448,8 @@ def _vertex_jacobian(q: Array, frames: Array, origins: Array) -> Array:
         axis_a = prev[:, 0]
         axis_b = prev @ np.array([0.0, math.cos(q[2 * k]), math.sin(q[2 * k])])
         lever = origins[k + 1:] - origins[k]
-        out[k + 1:, :, 2 * k] = np.cross(axis_a, lever)
-        out[k + 1:, :, 2 * k + 1] = np.cross(axis_b, lever)
+        out[k + 1:, :, 2 * k] = cross(axis_a, lever)
+        out[k + 1:, :, 2 * k + 1] = cross(axis_b, lever)
     return out
 
 

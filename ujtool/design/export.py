@@ -15,6 +15,11 @@ import trimesh
 
 from .joint import SEAM, JointGeometry
 
+# Mesh files hold what the solid is to within this (mm): edges collapse below it before
+# export, so no sliver of a boolean survives that float32 STL rounding and a reader's
+# vertex merge could fold into a non-manifold edge. Far below a laser's kerf or a print.
+MESH_TOLERANCE_MM = 1e-3
+
 
 def to_trimesh(solid: mf.Manifold) -> trimesh.Trimesh:
     mesh = solid.to_mesh()
@@ -22,15 +27,26 @@ def to_trimesh(solid: mf.Manifold) -> trimesh.Trimesh:
                            np.asarray(mesh.tri_verts), process=False)
 
 
+def export_mesh(solid: mf.Manifold) -> trimesh.Trimesh:
+    """The mesh a file gets: simplified within MESH_TOLERANCE_MM, checked to keep every
+    vertex and triangle distinct once rounded to float32 (as STL stores it)."""
+    mesh = to_trimesh(solid.simplify(MESH_TOLERANCE_MM))
+    v32 = mesh.vertices.astype(np.float32)
+    if len(np.unique(v32, axis=0)) != len(v32):
+        raise ValueError("mesh vertices coincide in float32; refusing to write a mesh a "
+                         "reader would merge into a non-manifold one")
+    return mesh
+
+
 def export_stl(solid: mf.Manifold, path: Path) -> None:
-    to_trimesh(solid).export(path, file_type="stl")
+    export_mesh(solid).export(path, file_type="stl")
 
 
 def export_3mf(solid: mf.Manifold, path: Path, name: str = "part") -> None:
     """3MF core (millimetre units) written with the standard library: trimesh's own exporter
     needs networkx and lxml, which ujtool does not depend on."""
-    mesh = solid.to_mesh()
-    v, t = np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts)
+    mesh = export_mesh(solid)
+    v, t = mesh.vertices, mesh.faces
     verts = "".join(f'<vertex x="{a:.6f}" y="{b:.6f}" z="{c:.6f}"/>' for a, b, c in v)
     tris = "".join(f'<triangle v1="{a}" v2="{b}" v3="{c}"/>' for a, b, c in t)
     model = ('<?xml version="1.0" encoding="UTF-8"?>\n<model unit="millimeter" xml:lang="en-US" '

@@ -190,7 +190,8 @@ class JointGeometry:
 
 
 def _cs(polys: list[Array]) -> mf.CrossSection:
-    return mf.CrossSection([np.asarray(p, dtype=float) for p in polys], mf.FillRule.NonZero)
+    """Cross-section of (possibly overlapping) polygons, read by the non-zero winding rule."""
+    return mf.CrossSection.non_zero([np.asarray(p, dtype=float) for p in polys])
 
 
 def _largest(polys: list[Array]) -> Array:
@@ -231,8 +232,8 @@ def radial_extrusion(polys: list[Array], r_inner: float, r_outer: float,
 def tube(r_inner: float, r_outer: float, z0: float, z1: float) -> mf.Manifold:
     """Tube section between z0 and z1 (mm)."""
     h = z1 - z0
-    outer = mf.Manifold.cylinder(h, r_outer, circular_segments=TUBE_SEGMENTS)
-    inner = mf.Manifold.cylinder(h + 2, r_inner, circular_segments=TUBE_SEGMENTS).translate(
+    outer = mf.Manifold.cylinder(h, r_outer, quality=TUBE_SEGMENTS)
+    inner = mf.Manifold.cylinder(h + 2, r_inner, quality=TUBE_SEGMENTS).translate(
         (0, 0, -1))
     return (outer - inner).translate((0, 0, z0))
 

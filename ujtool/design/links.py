@@ -96,7 +96,7 @@ def prong_solid(geom: JointGeometry, azimuth: float, pivot_z: float, face_z: flo
     lo, hi = sorted((pivot_z, face_z))
     ro, w = geom.r_outer, geom.neck_half_width
     neck = mf.Manifold.cube((ro + 1, 2 * w, hi - lo + 0.2)).translate((0, -w, lo - 0.1))
-    lobe = (mf.Manifold.cylinder(ro + 1, geom.lobe_radius, circular_segments=LOBE_SEGMENTS)
+    lobe = (mf.Manifold.cylinder(ro + 1, geom.lobe_radius, quality=LOBE_SEGMENTS)
             .rotate((0, 90, 0)).translate((0, 0, pivot_z)))
     wall = tube(geom.r_inner, ro, pivot_z - geom.lobe_radius - 0.2,
                 pivot_z + geom.lobe_radius + 0.2) + tube(geom.r_inner, ro, lo - 0.1, hi + 0.1)
@@ -109,7 +109,7 @@ def channel_solid(ch: Channel, radius: float) -> mf.Manifold:
     """Cylinder of the channel between its axial heights."""
     a, b = ch.at_z(np.array([ch.z0, ch.z1]))
     length = float(np.linalg.norm(b - a))
-    cyl = mf.Manifold.cylinder(length, radius, circular_segments=CHANNEL_SEGMENTS)
+    cyl = mf.Manifold.cylinder(length, radius, quality=CHANNEL_SEGMENTS)
     return cyl.transform(_frame(b - a, a))
 
 

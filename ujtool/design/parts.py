@@ -82,4 +82,4 @@ def pose_assembly(design: Design, joint_angles: np.ndarray | None = None) -> mf.
         link = design.links[design.link_of[k]].solid
         placed.append(link.transform(np.column_stack([frames[k], origins[k]])))
         previous = frames[k]
-    return mf.Manifold.compose(placed)
+    return mf.Manifold.batch_boolean(placed, mf.OpType.Add)

@@ -25,6 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .kinematics import cross
+
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 
 
@@ -50,14 +52,14 @@ def _load_torques(chain: object, qs: Array) -> Array:
     weight = chain.link_weight  # type: ignore[attr-defined]
     if weight is not None:
         centres = origins[:, :-1] + 0.5 * frames[:, :, :, 2] * lengths[None, :, None]
-        per_link += np.cross(centres, weight)
+        per_link += cross(centres, weight)
         per_force += weight
     tip = chain.tip_force  # type: ignore[attr-defined]
     if tip is not None:
-        per_link[:, -1] += np.cross(origins[:, -1], tip)
+        per_link[:, -1] += cross(origins[:, -1], tip)
         per_force[:, -1] += tip
     moment = (np.cumsum(per_link[:, ::-1], axis=1)[:, ::-1]
-              - np.cross(origins[:, :-1], np.cumsum(per_force[:, ::-1], axis=1)[:, ::-1]))
+              - cross(origins[:, :-1], np.cumsum(per_force[:, ::-1], axis=1)[:, ::-1]))
     prev = np.concatenate([np.broadcast_to(np.eye(3), (B, 1, 3, 3)), frames[:, :-1]], axis=1)
     axis_b = np.einsum("bkij,bkj->bki", prev, np.stack([0 * ca, ca, sa], axis=-1))
     out = np.empty((B, 2 * n))

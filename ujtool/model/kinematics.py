@@ -14,6 +14,15 @@ from numpy.typing import ArrayLike, NDArray
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 
 
+def cross(a: ArrayLike, b: ArrayLike) -> Array:
+    """Cross product over the last axis (..., 3), broadcasting like ``np.cross``, without its
+    axis bookkeeping (which dominates for the small batches of the solvers)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def rot_x(angle: ArrayLike) -> Array:
     """Rotation matrices about x, shape (..., 3, 3)."""
     a = np.asarray(angle, dtype=float)
