@@ -30,9 +30,11 @@ bench: setup
 	$(BIN)/python benchmarks/bench_estimate.py
 
 # Resolve pyproject.toml's ranges (runtime, the test extra and the build backend) to exact
-# versions for this Python. Review the diff, run `make test`, commit both files together.
+# versions for this Python, keeping the present pins where they still fit; `make lock
+# UPGRADE=1` moves every pin to the newest release in range. Review the diff, run
+# `make test`, commit both files together.
 lock:
 	$(PYTHON) -m venv $(VENV)-lock
 	$(VENV)-lock/bin/python -m pip install -q --disable-pip-version-check $(PIP_TOOLS)
-	$(VENV)-lock/bin/pip-compile -q --upgrade --extra test --all-build-deps --allow-unsafe \
+	$(VENV)-lock/bin/pip-compile -q $(if $(UPGRADE),--upgrade) --extra test --all-build-deps --allow-unsafe \
 	  --strip-extras --no-emit-index-url --no-emit-find-links -o $(LOCK) pyproject.toml

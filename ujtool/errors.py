@@ -30,3 +30,8 @@ class HardwareError(UjtoolError):
     """A fault on the servo bus; the message names the servo and what happened."""
 
     exit_code = 3
+
+
+class OutputError(UjtoolError):
+    """An output that cannot be written where asked (an input's path, a file where a folder
+    is needed, a read-only place, a full disk); nothing is left half-written."""
