@@ -20,10 +20,13 @@ from .description import Robot, load_description
 from .errors import InputError
 from .model import Chain, Equilibrium, solve
 from .model.kinematics import arc_lengths
-from .model.solve import Solver
+from .model.solve import SOLVERS, Solver
 
 Array = NDArray[np.float64]
 FREE = -np.inf  # a tendon not commanded: loose, never taut
+# Largest displacement magnitude taken (mm): far beyond any tendon's length, so a larger
+# value is a unit or typing mistake, refused before it overflows the model.
+MAX_DISPLACEMENT_MM = 1e4
 
 
 def load(path: str | Path) -> Robot:
@@ -107,8 +110,8 @@ class Estimator:
 
     def __init__(self, robot: Robot | Chain, *, solver: Solver = "fast",
                  names: Iterable[str] | None = None) -> None:
-        if solver not in ("fast", "paper"):
-            raise InputError(f"--solver must be 'fast' or 'paper', got {solver!r}")
+        if solver not in SOLVERS:
+            raise InputError(f"solver: expected 'fast' or 'paper', got {solver!r}")
         self.chain = robot.to_model() if isinstance(robot, Robot) else robot
         self.names = tuple(names) if names is not None else self.chain.tendon_names
         fx = robot.model.effects if isinstance(robot, Robot) else {}
@@ -124,19 +127,24 @@ class Estimator:
         if isinstance(displacements, Mapping):
             unknown = [k for k in displacements if k not in self.names]
             if unknown:
-                raise InputError(f"--tendon {unknown[0]}: unknown tendon; tendons: "
+                raise InputError(f"unknown tendon {unknown[0]!r}; tendons: "
                                  f"{', '.join(self.names)}")
-            return np.array([float(displacements.get(k, FREE)) for k in self.names])
-        vec = np.asarray(displacements, dtype=float).reshape(-1)
-        if vec.shape != (len(self.names),):
-            raise InputError(f"expected {len(self.names)} displacements, got {vec.size}")
+            vec = np.array([float(displacements.get(k, FREE)) for k in self.names])
+        else:
+            vec = np.asarray(displacements, dtype=float).reshape(-1)
+            if vec.shape != (len(self.names),):
+                raise InputError(f"expected {len(self.names)} displacements, got {vec.size}")
+        for name, value in zip(self.names, vec, strict=True):
+            if not (value == FREE or abs(value) <= MAX_DISPLACEMENT_MM):
+                raise InputError(f"tendon {name}: displacement {value:g} mm; expected a finite "
+                                 f"value within +-{MAX_DISPLACEMENT_MM:g} mm (or loose)")
         return vec
 
     def gamma_vector(self, releasing: Iterable[str] = ()) -> Array:
         releasing = list(releasing)
         unknown = [k for k in releasing if k not in self.names]
         if unknown:
-            raise InputError(f"--release {unknown[0]}: unknown tendon; tendons: "
+            raise InputError(f"unknown tendon {unknown[0]!r} to release; tendons: "
                              f"{', '.join(self.names)}")
         return np.array([-1.0 if k in releasing else 1.0 for k in self.names])
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import warnings
 from dataclasses import dataclass
@@ -11,7 +12,8 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from .errors import InputError
+from .errors import InputError, clip
+from .files import atomic_path
 
 Array = NDArray[np.float64]
 _EXTRA = re.compile(r"^(?P<tendon>[A-Za-z][A-Za-z0-9_]*)\.(?P<kind>current|position)$")
@@ -38,23 +40,52 @@ def read_csv(path: Path) -> pd.DataFrame:
     if not path.is_file():
         raise InputError(f"{path}: file not found")
     try:
-        frame = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not a readable CSV file ({str(exc).splitlines()[0]})") from None
+        frame = pd.read_csv(path, encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not UTF-8 text (byte {exc.start}); save it as UTF-8 "
+                         "CSV") from None
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise InputError(f"{path}: not a readable CSV file "
+                         f"({clip(str(exc).splitlines()[0])})") from None
     frame.columns = [str(c).strip() for c in frame.columns]
     return frame
 
 
+# Largest magnitude a column may hold; beyond it a value is a unit or export mistake
+# (a position of 1e300 mm), refused rather than carried into the model.
+MAX_ABS = {"sample": 2.0 ** 53, "time": 1e9}
+MAX_ABS_MM = 1e5  # every length column (displacements, positions, arc lengths), mm
+
+
 def _numeric(frame: pd.DataFrame, path: Path, columns: list[str]) -> pd.DataFrame:
+    """Columns as numbers; a cell that is not a number, not finite or beyond the column's
+    limit is a one-line error naming the file, the column and the line (empty cells stay
+    NaN, for the callers to exclude and name)."""
     for col in columns:
         converted = pd.to_numeric(frame[col], errors="coerce")
         bad = converted.isna() & frame[col].notna()
         if bad.any():
             row = int(np.flatnonzero(bad.to_numpy())[0]) + 2  # header is line 1
             raise InputError(f"{path}: column {col!r} line {row}: expected a number, "
-                             f"got {frame[col].iloc[row - 2]!r}")
+                             f"got {clip(frame[col].iloc[row - 2])!r}")
+        limit = MAX_ABS.get(col, MAX_ABS_MM)
+        values = converted.to_numpy(dtype=float)
+        wild = ~np.isnan(values) & ~(np.abs(values) <= limit)
+        if wild.any():
+            row = int(np.flatnonzero(wild)[0]) + 2
+            raise InputError(f"{path}: column {col!r} line {row}: expected a finite number "
+                             f"within +-{limit:g}, got {values[row - 2]:g}")
         frame[col] = converted
     return frame
+
+
+def _whole(values: NDArray[np.float64], path: Path, column: str = "sample") -> None:
+    """Sample ids must be whole numbers (never silently truncated)."""
+    frac = np.mod(values, 1) != 0
+    if frac.any():
+        row = int(np.flatnonzero(frac)[0]) + 2
+        raise InputError(f"{path}: column {column!r} line {row}: expected a whole number "
+                         f"(a sample id), got {values[row - 2]:g}")
 
 
 def read_actuation(path: str | Path, tendons: tuple[str, ...] | list[str]) -> Actuation:
@@ -92,9 +123,8 @@ def read_actuation(path: str | Path, tendons: tuple[str, ...] | list[str]) -> Ac
         warnings.warn(f"{path}: excluded rows with missing values: samples {names}",
                       DataWarning, stacklevel=2)
         frame = frame[~bad].reset_index(drop=True)
-    samples = frame["sample"].to_numpy()
-    if not np.all(np.equal(np.mod(samples, 1), 0)):
-        raise InputError(f"{path}: column 'sample' must hold whole numbers")
+    samples = frame["sample"].to_numpy(dtype=float)
+    _whole(samples, path)
     samples = samples.astype(np.int64)
     dup = pd.Series(samples).duplicated()
     if dup.any():
@@ -109,18 +139,23 @@ def read_actuation(path: str | Path, tendons: tuple[str, ...] | list[str]) -> Ac
 
 def write_backbones(path: str | Path, samples: list[int], arc: Array,
                     backbones: list[Array]) -> None:
-    """Write backbone points per sample: columns sample, point, s, x, y, z (base frame, mm)."""
-    rows = []
-    for sample, pts in zip(samples, backbones, strict=True):
-        block = pd.DataFrame(pts, columns=["x", "y", "z"])
-        block.insert(0, "s", arc)
-        block.insert(0, "point", np.arange(len(pts)))
-        block.insert(0, "sample", sample)
-        rows.append(block)
-    frame = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(
-        columns=["sample", "point", "s", "x", "y", "z"])
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    frame.to_csv(path, index=False, float_format="%.6f")
+    """Write backbone points per sample: columns sample, point, s, x, y, z (base frame, mm),
+    built from the arrays in one go and written atomically."""
+    k = len(arc)
+    pts = np.asarray(backbones, dtype=float).reshape(-1, 3)
+    frame = pd.DataFrame({"sample": np.repeat(np.asarray(samples, dtype=np.int64), k),
+                          "point": np.tile(np.arange(k), len(samples)),
+                          "s": np.tile(np.asarray(arc, dtype=float), len(samples)),
+                          "x": pts[:, 0], "y": pts[:, 1], "z": pts[:, 2]})
+    write_csv(frame, path)
+
+
+def write_csv(frame: pd.DataFrame, path: str | Path, float_format: str = "%.6f") -> None:
+    """Write a table as CSV atomically (its folder created)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        frame.to_csv(tmp, index=False, float_format=float_format)
 
 
 @dataclass
@@ -164,8 +199,11 @@ def read_dataset(folder: str | Path, tendons: tuple[str, ...] | list[str]) -> Da
     meta: dict = {}
     if (folder / "meta.yaml").is_file():
         try:
-            meta = yaml.safe_load((folder / "meta.yaml").read_text()) or {}
-        except yaml.YAMLError:
+            meta = yaml.safe_load((folder / "meta.yaml").read_bytes().decode("utf-8")) or {}
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{folder / 'meta.yaml'}: not UTF-8 text (byte {exc.start})") \
+                from None
+        except (yaml.YAMLError, RecursionError):
             raise InputError(f"{folder / 'meta.yaml'}: not valid YAML") from None
         if not isinstance(meta, dict):
             raise InputError(f"{folder / 'meta.yaml'}: expected a mapping of "
@@ -176,9 +214,11 @@ def read_dataset(folder: str | Path, tendons: tuple[str, ...] | list[str]) -> Da
                                  f"{', '.join(META_KEYS)}")
         g = meta.get("gravity")
         if g is not None and (not isinstance(g, list) or len(g) != 3 or not all(
-                isinstance(v, int | float) for v in g) or np.linalg.norm(g) == 0):
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                for v in g) or np.linalg.norm(g) == 0):
             raise InputError(f"{folder / 'meta.yaml'}: gravity: expected [gx, gy, gz], a "
-                             f"non-zero vector in the robot base frame, got {g!r}")
+                             f"finite non-zero vector in the robot base frame, got "
+                             f"{clip(repr(g))}")
         end = meta.get("fibre_ends_at_tip")
         if end is not None and not isinstance(end, bool):
             raise InputError(f"{folder / 'meta.yaml'}: fibre_ends_at_tip: expected true or false "
@@ -236,4 +276,5 @@ def _read_points(path: Path, columns: list[str]) -> pd.DataFrame:
         warnings.warn(f"{path}: excluded rows with missing values (lines {lines})",
                       DataWarning, stacklevel=3)
         frame = frame[~bad].reset_index(drop=True)
+    _whole(frame["sample"].to_numpy(dtype=float), path)
     return frame

@@ -26,6 +26,10 @@ class InfeasibleError(UjtoolError):
     """A request the robot cannot realize (for example a displacement beyond the joint limits)."""
 
 
+class ConvergenceError(UjtoolError):
+    """A solver that did not reach its tolerance: the result shown is not an equilibrium."""
+
+
 class HardwareError(UjtoolError):
     """A fault on the servo bus; the message names the servo and what happened."""
 
@@ -35,3 +39,10 @@ class HardwareError(UjtoolError):
 class OutputError(UjtoolError):
     """An output that cannot be written where asked (an input's path, a file where a folder
     is needed, a read-only place, a full disk); nothing is left half-written."""
+
+
+def clip(value: object, limit: int = 200) -> str:
+    """``value`` as text of at most ``limit`` characters (an ellipsis marks the cut), for
+    messages that echo what a user gave: a message never carries a whole huge value."""
+    text = str(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"

@@ -12,14 +12,19 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import shutil
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from .errors import OutputError
 
-__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "check_output_dir",
-           "check_output_file", "describe_os_error", "fsync_dir"]
+# Formats a picture can be written in, by the path's suffix (matplotlib's writers).
+PICTURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+__all__ = ["PICTURE_SUFFIXES", "atomic_path", "atomic_write_bytes", "atomic_write_text",
+           "check_output_dir", "check_output_file", "describe_os_error", "fsync_dir",
+           "output_folder"]
 
 
 def describe_os_error(exc: OSError) -> str:
@@ -69,10 +74,54 @@ def atomic_path(path: Path | str) -> Iterator[Path]:
         raise
 
 
-def _default_mode() -> int:
+@contextlib.contextmanager
+def output_folder(path: Path | str) -> Iterator[Path]:
+    """Yield a temporary folder beside ``path`` to write a set of files into; on success
+    the set appears at ``path`` at once (a rename when ``path`` does not exist yet, else
+    file by file, each atomically), on any failure or interruption the temporary folder is
+    removed and ``path`` is as it was."""
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{path.name}.", suffix=".tmp"))
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write here ({describe_os_error(exc)})") from exc
+    try:
+        yield tmp
+        for f in tmp.rglob("*"):
+            if f.is_file():
+                with open(f, "rb+") as handle:
+                    os.fsync(handle.fileno())
+        os.chmod(tmp, 0o777 & ~_umask())
+        if not path.exists():
+            os.replace(tmp, path)
+        else:
+            for f in sorted(tmp.rglob("*")):
+                target = path / f.relative_to(tmp)
+                if f.is_dir():
+                    target.mkdir(exist_ok=True)
+                else:
+                    os.replace(f, target)
+            shutil.rmtree(tmp, ignore_errors=True)
+        fsync_dir(parent)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise OutputError(f"{path}: could not be written ({describe_os_error(exc)}); "
+                          "nothing was changed there") from exc
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _umask() -> int:
     umask = os.umask(0)
     os.umask(umask)
-    return 0o666 & ~umask
+    return umask
+
+
+def _default_mode() -> int:
+    return 0o666 & ~_umask()
 
 
 def atomic_write_bytes(path: Path | str, data: bytes) -> None:

@@ -12,17 +12,22 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.axes3d import Axes3D  # noqa: E402
 
+from .files import atomic_path  # noqa: E402
 from .model.kinematics import link_frames, world_way_points  # noqa: E402
 
 TENDON_COLOURS = plt.get_cmap("tab10").colors
 
 
 def save(fig: plt.Figure, path: str | Path) -> Path:
-    """Write a figure as PNG (creating its folder) and close it."""
+    """Write a figure (creating its folder), atomically, in the format its suffix names
+    (ujtool.files.PICTURE_SUFFIXES), and close it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110, format=path.suffix.lstrip(".").lower() or "png")
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -171,8 +176,7 @@ def plot_calibration(folder: str | Path, report: object) -> list[Path]:
     fig.suptitle("held-out shapes: measured (dots) vs calibrated model (lines), base frame")
     fig.tight_layout()
     out.append(folder / "shapes.png")
-    fig.savefig(out[-1], dpi=110)
-    plt.close(fig)
+    save(fig, out[-1])
     # 2. tip error per sample
     fig, ax = plt.subplots(figsize=(10, 4))
     for name, scores, style in [("before", report.before, "0.6"),  # type: ignore[attr-defined]
@@ -195,8 +199,7 @@ def plot_calibration(folder: str | Path, report: object) -> list[Path]:
     ax.legend(fontsize=8)
     fig.tight_layout()
     out.append(folder / "tip_error.png")
-    fig.savefig(out[-1], dpi=110)
-    plt.close(fig)
+    save(fig, out[-1])
     # 3. error along the arc
     if cal.dataset.fbg is not None:
         fig, ax = plt.subplots(figsize=(7, 4))
@@ -211,8 +214,7 @@ def plot_calibration(folder: str | Path, report: object) -> list[Path]:
         ax.legend(fontsize=8)
         fig.tight_layout()
         out.append(folder / "arc_error.png")
-        fig.savefig(out[-1], dpi=110)
-        plt.close(fig)
+        save(fig, out[-1])
     return out
 
 
@@ -294,8 +296,7 @@ def plot_diagnose(folder: str | Path, report: object) -> list[Path]:
     ax.legend(fontsize=8)
     fig.tight_layout()
     out.append(folder / "screening.png")
-    fig.savefig(out[-1], dpi=110)
-    plt.close(fig)
+    save(fig, out[-1])
     for j, step in enumerate(steps):
         if step.accepted is None or step.after is None:
             continue
@@ -316,6 +317,5 @@ def plot_diagnose(folder: str | Path, report: object) -> list[Path]:
         fig.suptitle(f"round {j + 1}: the residual signature of {step.accepted.name}")
         fig.tight_layout()
         out.append(folder / f"step{j + 1}_{step.accepted.name}.png")
-        fig.savefig(out[-1], dpi=110)
-        plt.close(fig)
+        save(fig, out[-1])
     return out

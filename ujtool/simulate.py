@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares, root
 
 from .description import Robot, tendon_way_points
-from .errors import InputError
+from .errors import ConvergenceError, InputError
 from .model.kinematics import euler_xyz, link_frames, world_way_points
 
 Array = NDArray[np.float64]
@@ -270,7 +270,8 @@ class TruthRobot:
                                 xtol=1e-14, ftol=1e-14, gtol=1e-14)
             x = lsq.x
             if np.abs(balance(x)).max() > 1e-6:
-                raise RuntimeError("truth simulator: equilibrium not found")
+                raise ConvergenceError("truth simulator: no equilibrium found for a sample; lower "
+                                       "the peak or the effects' size")
         return x, self.residual(x, free, gamma)[1]
 
 
@@ -347,11 +348,11 @@ def _direction(table: Array) -> Array:
 
 
 def write_dataset(sim: Simulation, out: str | Path, robot_path: str | Path | None) -> Path:
-    """Write actuation.csv, fbg.csv, meta.yaml (SPEC 4) and truth.yaml (the true values)."""
+    """Write actuation.csv, fbg.csv, meta.yaml (SPEC 4) and truth.yaml (the true values);
+    the four files appear together or not at all."""
+    from .files import output_folder
+
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    sim.actuation.to_csv(out / "actuation.csv", index=False, float_format="%.6f")
-    sim.fbg.to_csv(out / "fbg.csv", index=False, float_format="%.5f")
     t = sim.truth
     meta: dict[str, Any] = {}
     if robot_path is not None:
@@ -361,7 +362,6 @@ def write_dataset(sim: Simulation, out: str | Path, robot_path: str | Path | Non
     meta["fibre_ends_at_tip"] = True  # the simulated fibre's last grating is at the tip
     meta["notes"] = (f"simulated by ujtool simulate (seed {t.seed}); true parameters in "
                      "truth.yaml")
-    (out / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
     truth = {k: (list(v) if isinstance(v, tuple) else v) for k, v in t.__dict__.items()}
     truth["estimator_equivalent"] = {
         "model.friction": t.friction,
@@ -370,5 +370,9 @@ def write_dataset(sim: Simulation, out: str | Path, robot_path: str | Path | Non
         "sensor.rotation": list(t.sensor_rotation_deg),
         "sensor.arc_offset": t.arc_offset_mm,
     }
-    (out / "truth.yaml").write_text(yaml.safe_dump(truth, sort_keys=False))
+    with output_folder(out) as tmp:
+        sim.actuation.to_csv(tmp / "actuation.csv", index=False, float_format="%.6f")
+        sim.fbg.to_csv(tmp / "fbg.csv", index=False, float_format="%.5f")
+        (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+        (tmp / "truth.yaml").write_text(yaml.safe_dump(truth, sort_keys=False))
     return out

@@ -4,19 +4,31 @@ from __future__ import annotations
 
 import functools
 import json
+import math
+import signal
 import sys
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar
 
 import typer
 from rich.console import Console
+from rich.text import Text
 
 from ..errors import UjtoolError
+from ..files import (
+    PICTURE_SUFFIXES,
+    atomic_write_text,
+    check_output_dir,
+    check_output_file,
+    output_folder,
+)
 
-out = Console(highlight=False, soft_wrap=True)
-err = Console(stderr=True, highlight=False, soft_wrap=True)
+# markup=False: paths, tendon names and messages are printed as they are (a file called
+# "[bold].yaml" or a hint "[gx, gy, gz]" must not be read as rich markup).
+out = Console(highlight=False, soft_wrap=True, markup=False)
+err = Console(stderr=True, highlight=False, soft_wrap=True, markup=False)
 
 app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
                   help="Design, estimate, calibrate and run universal-jointed tendon-driven "
@@ -37,10 +49,45 @@ def handles_errors(fn: F) -> F:
             try:
                 return fn(*args, **kwargs)
             except UjtoolError as exc:
-                err.print(f"[bold red]error:[/] {exc}", markup=True)
+                print_error(str(exc))
                 raise typer.Exit(exc.exit_code) from None
+            except KeyboardInterrupt as exc:
+                name = exc.signal_name if isinstance(exc, Interrupted) else "Ctrl-C"
+                print_error(f"interrupted ({name}); files not finished were removed, "
+                            "finished ones kept")
+                raise typer.Exit(128 + getattr(exc, "signum", signal.SIGINT)) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where the process is, like Ctrl-C, so that every command
+    unwinds the same way (temporary outputs removed, servos' torque off)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+        self.signal_name = signal.Signals(signum).name
+
+
+def _raise_interrupted(signum: int, frame: Any) -> None:
+    raise Interrupted(signum)
+
+
+def install_signal_handlers() -> None:
+    """SIGTERM and SIGHUP end a command like Ctrl-C (see ``Interrupted``)."""
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _raise_interrupted)
+
+
+def print_error(message: str) -> None:
+    """``error: <message>`` on stderr, one line, the message taken literally."""
+    err.print(Text.assemble(("error: ", "bold red"), " ".join(message.split())))
+
+
+def print_warning(message: str) -> None:
+    """``warning: <message>`` on stderr, one line, the message taken literally."""
+    err.print(Text.assemble(("warning: ", "yellow"), " ".join(str(message).split())))
 
 
 def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
@@ -54,32 +101,68 @@ def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
 
 
 def _show_warning(message: Warning | str, category: type[Warning], *args: Any, **kw: Any) -> None:
-    err.print(f"[yellow]warning:[/] {message}", markup=True)
+    print_warning(str(message))
+
+
+def strict_json(obj: Any) -> Any:
+    """``obj`` with every non-finite float replaced by None (JSON null): --json output is
+    strict JSON, which has no NaN or Infinity."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [strict_json(v) for v in obj]
+    if hasattr(obj, "tolist") and hasattr(obj, "dtype"):  # numpy scalars and arrays
+        return strict_json(obj.tolist())
+    return obj
 
 
 def print_json(obj: Any) -> None:
-    """Exactly one JSON object on stdout."""
-    sys.stdout.write(json.dumps(obj, indent=2) + "\n")
+    """Exactly one strict JSON object on stdout (non-finite numbers as null)."""
+    sys.stdout.write(json.dumps(strict_json(obj), indent=2, allow_nan=False) + "\n")
     sys.stdout.flush()
 
 
 @app.callback()
 def _root() -> None:
     """Design, estimate, calibrate and run universal-jointed tendon-driven continuum robots
-    from one YAML robot description (see ../shared/SPEC.md and the README)."""
+    from one YAML robot description (docs/ describes every command and file format)."""
+
+
+def check_picture(path: Path | None, label: str, inputs: Iterable[Path | None] = ()) -> None:
+    """Before any work: a picture can be written at ``path`` (PNG, PDF or SVG)."""
+    if path is not None:
+        check_output_file(path, label, [p for p in inputs if p is not None],
+                          suffixes=PICTURE_SUFFIXES)
+
+
+def check_outcome(robot: Path, dataset: Path, out_yaml: Path, report: Path | None) -> None:
+    """Before any work, for calibrate and diagnose: the description can be written at
+    ``out_yaml`` and the report folder at ``report``, neither of them an input."""
+    check_output_file(out_yaml, "--out", [robot, dataset], suffixes=(".yaml", ".yml"))
+    if report is not None:
+        check_output_dir(report, "--report", [robot, dataset, out_yaml], force=True)
 
 
 def write_outcome(robot: Path, updates: dict[str, Any], out_yaml: Path, split: str,
                   report: Path | None, write_report: Callable[[Path], None]) -> None:
     """The shared end of calibrate and diagnose: the updated description (values replaced
-    in place, comments kept), the split, and the optional report folder."""
+    in place, comments kept), the split, and the optional report folder. The report is
+    written first into a temporary folder; if anything fails neither output appears."""
     from ..description import update_description_text
 
-    text = update_description_text(robot.read_text(), updates, source=str(out_yaml))
-    out_yaml.parent.mkdir(parents=True, exist_ok=True)
-    out_yaml.write_text(text)
+    text = update_description_text(robot.read_bytes().decode("utf-8"), updates,
+                                   source=str(out_yaml))
     err.print(f"split: {split}")
+    if report is None:
+        out_yaml.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out_yaml, text)
+        err.print(f"wrote {out_yaml}")
+        return
+    with output_folder(report) as folder:
+        write_report(folder)
+        out_yaml.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out_yaml, text)
     err.print(f"wrote {out_yaml}")
-    if report is not None:
-        write_report(report)
-        err.print(f"wrote {report / 'report.md'}")
+    err.print(f"wrote {report / 'report.md'}")

@@ -10,7 +10,7 @@ from rich.table import Table
 from ..api import load
 from ..calibrate import LOSSES, NAMES, CalibrationReport, calibrate
 from ..data import read_dataset
-from ._app import command, err, out, print_json, write_outcome
+from ._app import check_outcome, command, err, out, print_json, write_outcome
 
 
 @command("calibrate")
@@ -26,6 +26,7 @@ def calibrate_cmd(
     json_out: bool = typer.Option(False, "--json", help="Print the SPEC JSON object."),
 ) -> None:
     """Calibrate model.friction, model.stretch and the sensor registration."""
+    check_outcome(robot, dataset, out_yaml, report)
     desc = load(robot)
     data = read_dataset(dataset, desc.tendon_names)
     with err.status("calibrating") as status:

@@ -11,6 +11,7 @@ import typer
 
 from ..api import estimate, load
 from ..errors import InputError
+from ..files import check_output_dir
 from ._app import app, err, handles_errors, out
 from .estimate import parse_displacements
 
@@ -32,6 +33,8 @@ def parts(
     design.json."""
     from ..design.report import write_parts
 
+    check_output_dir(out_dir, "--out", [p for p in (robot, pose_from) if p is not None],
+                     force=True)
     desc = load(robot)
     q = None
     if pose_from is not None and not tendon:
@@ -41,7 +44,8 @@ def parts(
         if pose_desc.n_joints != desc.n_joints:
             raise InputError(f"--pose-from {pose_from}: {pose_desc.n_joints} joints, but "
                              f"{robot} has {desc.n_joints}")
-        q = np.radians(estimate(pose_desc, parse_displacements(tendon)).joint_angles_deg)
+        q = np.radians(estimate(pose_desc, parse_displacements(
+            tendon, pose_desc.tendon_names)).joint_angles_deg)
     with err.status("building parts", spinner="dots"):
         written, notes = write_parts(desc, out_dir, source=str(robot), joint_angles=q)
     for path, what in written:

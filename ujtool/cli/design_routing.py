@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from ..api import load
-from ..errors import InputError
+from ..files import check_output_dir, check_output_file, output_folder
 from ._app import err, handles_errors, out, print_json
 from .design import design_app
 
@@ -42,19 +42,23 @@ def routing(
     from ..design.routing import Request, design_routing, friction_sensitivity
     from ..design.routing_report import write_description, write_report
 
-    if out_yaml.resolve() == robot.resolve():
-        raise InputError(f"--out {out_yaml}: would overwrite the input description; "
-                         "give a new file name")
+    check_output_file(out_yaml, "--out", [robot], suffixes=(".yaml", ".yml"))
+    if report is not None:
+        check_output_dir(report, "--report", [robot, out_yaml], force=True)
     desc = load(robot)
     request = Request(helix_pitch, tube_inner_diameter, tendons, min_turns, wall_tolerance)
     with err.status("searching the routing", spinner="dots"):
         design = design_routing(desc, request)
         sensitivity = friction_sensitivity(design)
-    write_description(design, out_yaml, str(robot))
     written = [out_yaml]
-    if report is not None:
-        written += write_report(design, report, source=str(robot), out_yaml=str(out_yaml),
-                                sensitivity=sensitivity)
+    if report is None:
+        write_description(design, out_yaml, str(robot))
+    else:
+        with output_folder(report) as folder:
+            names = write_report(design, folder, source=str(robot), out_yaml=str(out_yaml),
+                                 sensitivity=sensitivity)
+            write_description(design, out_yaml, str(robot))
+        written += [report / p.name for p in names]
     if json_out:
         data = design.to_json()
         data["friction_sensitivity"] = [{k: (round(v, 4) if isinstance(v, float) else v)

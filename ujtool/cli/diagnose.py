@@ -12,7 +12,7 @@ from ..calibrate import BASE_GROUPS
 from ..data import read_dataset
 from ..diagnose import DiagnoseReport, diagnose
 from ..errors import InputError
-from ._app import command, err, out, print_json, write_outcome
+from ._app import check_outcome, command, err, out, print_json, write_outcome
 
 
 def _fmt(value: object) -> str:
@@ -40,6 +40,7 @@ def diagnose_cmd(
     json_out: bool = typer.Option(False, "--json", help="Print the SPEC JSON object."),
 ) -> None:
     """Find where model and measurements disagree, name the missing effect, add it."""
+    check_outcome(robot, dataset, out_yaml, report)
     desc = load(robot)
     for group in without:
         if group not in BASE_GROUPS:

@@ -9,27 +9,34 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 from rich.table import Table
 
-from ..api import Estimator, Shape, load
+from ..api import MAX_DISPLACEMENT_MM, Estimator, Shape, load
 from ..data import read_actuation, write_backbones
-from ..errors import InfeasibleError, InputError
-from ._app import command, err, out, print_json
+from ..errors import ConvergenceError, InfeasibleError, InputError
+from ..files import check_output_file
+from ..model.solve import SOLVERS
+from ._app import check_picture, command, err, out, print_json, print_warning
 
 
-def parse_displacements(items: list[str]) -> dict[str, float]:
-    """``["h1=3", "h2=2.5"]`` -> {"h1": 3.0, "h2": 2.5}; one-line errors otherwise."""
+def parse_displacements(items: list[str], names: tuple[str, ...] | list[str] | None = None
+                        ) -> dict[str, float]:
+    """``["h1=3", "h2=2.5"]`` -> {"h1": 3.0, "h2": 2.5}; one-line errors naming --tendon
+    otherwise (unknown names too, when the robot's tendon ``names`` are given)."""
     result: dict[str, float] = {}
     for item in items:
         name, sep, value = item.partition("=")
         name = name.strip()
         if not sep or not name:
             raise InputError(f"--tendon: expected NAME=MM (e.g. h1=3.0), got {item!r}")
+        if names is not None and name not in names:
+            raise InputError(f"--tendon {name}: unknown tendon; tendons: {', '.join(names)}")
         try:
             result[name] = float(value)
         except ValueError:
             raise InputError(f"--tendon {name}: expected a displacement in mm, got "
                              f"{value!r}") from None
-        if not np.isfinite(result[name]):
-            raise InputError(f"--tendon {name}: expected a finite displacement, got {value!r}")
+        if not abs(result[name]) <= MAX_DISPLACEMENT_MM:
+            raise InputError(f"--tendon {name}: expected a finite displacement within "
+                             f"+-{MAX_DISPLACEMENT_MM:g} mm, got {value!r}")
     return result
 
 
@@ -50,6 +57,12 @@ def estimate(
                                         "points per sample here (CSV)."),
 ) -> None:
     """Estimate the robot's shape from tendon displacements."""
+    if solver not in SOLVERS:
+        raise InputError(f"--solver must be 'fast' or 'paper', got {solver!r}")
+    check_picture(plot, "--plot", [robot, input_csv])
+    if out_csv is not None:
+        check_output_file(out_csv, "--out", [p for p in (robot, input_csv) if p],
+                          suffixes=(".csv",))
     desc = load(robot)
     est = Estimator(desc, solver=solver)  # type: ignore[arg-type]
     if input_csv is not None:
@@ -64,7 +77,12 @@ def estimate(
     if not tendon:
         raise InputError(f"give at least one --tendon NAME=MM; tendons: "
                          f"{', '.join(desc.tendon_names)}")
-    shape = est.estimate(parse_displacements(tendon), releasing=release, sample=0)
+    for name in release:
+        if name not in desc.tendon_names:
+            raise InputError(f"--release {name}: unknown tendon; tendons: "
+                             f"{', '.join(desc.tendon_names)}")
+    shape = est.estimate(parse_displacements(tendon, desc.tendon_names), releasing=release,
+                         sample=0)
     if json_out:
         print_json({"samples": [shape.to_json()]})
     else:
@@ -74,14 +92,20 @@ def estimate(
         plot_shape(plot, [shape], title=f"{desc.name}: " + ", ".join(tendon),
                    tube_radius=desc.tube.outer_diameter / 2)
         err.print(f"wrote {plot}")
+    if not shape.equilibrium.converged:
+        raise ConvergenceError(f"{robot}: the {solver} solver did not converge (residual "
+                               f"{shape.equilibrium.residual:.2g}); the shape shown is not an "
+                               "equilibrium" + ("; --solver fast is more robust"
+                                                if solver == "paper" else ""))
     if not shape.feasible:
         short = {k: v for k, v in shape.reached_mm.items()
                  if shape.equilibrium.commanded[shape.names.index(k)] > v + 1e-6}
-        reach = ", ".join(f"{k} reaches {v:.2f} mm" for k, v in short.items())
+        reach = (", where " + ", ".join(f"{k} reaches {v:.2f} mm" for k, v in short.items())
+                 if short else "")
         raise InfeasibleError(f"{robot}: the commanded displacements cannot all be reached "
                               f"within the joint limits (bend_limit {desc.joint.bend_limit:g} "
                               f"deg) and the other tendons' lengths; shown: the closest "
-                              f"feasible shape, where {reach}")
+                              f"feasible shape{reach}")
 
 
 def _print_shape(shape: Shape, length: float) -> None:
@@ -109,6 +133,8 @@ def _print_shape(shape: Shape, length: float) -> None:
     out.print(tens)
     x, y, z = shape.tip_mm
     flag = "" if shape.feasible else "   [bold red]INFEASIBLE: closest feasible shape[/]"
+    if not eq.converged:
+        flag += "   [bold red]NOT CONVERGED[/]"
     out.print(f"tip (mm): x={x:.3f}  y={y:.3f}  z={z:.3f}   deflection "
               f"{np.hypot(x, y):.2f} mm ({100 * np.hypot(x, y) / length:.1f}% of length)"
               f"   solver={eq.solver}{flag}", markup=True)
@@ -130,6 +156,7 @@ def _estimate_file(est: Estimator, path: Path, out_csv: Path | None, json_out: b
         err.print(f"wrote {out_csv}: {len(shapes)} samples x {len(shapes[0].arc_lengths_mm)} "
                   "backbone points")
     bad = [s.sample for s in shapes if not s.feasible]
+    unconverged = [s.sample for s in shapes if not s.equilibrium.converged]
     if json_out:
         print_json({"samples": [s.to_json() for s in shapes]})
     else:
@@ -144,6 +171,10 @@ def _estimate_file(est: Estimator, path: Path, out_csv: Path | None, json_out: b
                    labels=[f"sample {s.sample}" for s in pick])
         err.print(f"wrote {plot}")
     if bad:
-        err.print(f"[yellow]warning:[/] samples beyond the joint limits (closest feasible shape "
-                  f"used): {', '.join(map(str, bad[:20]))}{' ...' if len(bad) > 20 else ''}",
-                  markup=True)
+        print_warning(f"samples beyond the joint limits (closest feasible shape used): "
+                      f"{', '.join(map(str, bad[:20]))}{' ...' if len(bad) > 20 else ''}")
+    if unconverged:
+        raise ConvergenceError(f"{path}: the solver did not converge at samples "
+                               f"{', '.join(map(str, unconverged[:20]))}"
+                               f"{' ...' if len(unconverged) > 20 else ''} (results written, "
+                               "flagged converged: false in the JSON)")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemaining
 from ..api import load
 from ..data import read_actuation
 from ..errors import InputError
+from ..files import check_output_dir
 from ..simulate import (
     EFFECTS,
     PRESETS,
@@ -21,6 +23,9 @@ from ..simulate import (
     write_dataset,
 )
 from ._app import command, err, out
+
+MAX_PEAK_MM = 100.0  # presets' largest pull; beyond it every shape is on the stops
+MAX_STEPS = 1000     # samples per ramp of a preset
 
 
 def parse_effects(items: list[str]) -> dict[str, str]:
@@ -46,21 +51,28 @@ def simulate_cmd(
     steps: int = typer.Option(8, help="Samples per ramp of the presets."),
     gravity: str = typer.Option("0,-1,0", help="Gravity direction in the base frame."),
     seed: int = typer.Option(0, help="Random seed (noise, stiffness scatter)."),
+    force: bool = typer.Option(False, "--force", help="Write into a non-empty --out folder "
+                               "(files of the same name are replaced)."),
 ) -> None:
     """Simulate a realistic dataset (actuation.csv, fbg.csv, meta.yaml, truth.yaml)."""
+    inputs = [robot] + ([Path(trajectory)] if Path(trajectory).is_file() else [])
+    check_output_dir(out_dir, "--out", inputs, force=force, force_flag="--force")
+    if not (math.isfinite(peak) and 0 < abs(peak) <= MAX_PEAK_MM):
+        raise InputError(f"--peak: expected a pull in mm, 0 < |peak| <= {MAX_PEAK_MM:g}, "
+                         f"got {peak:g}")
+    if not 2 <= steps <= MAX_STEPS:
+        raise InputError(f"--steps: expected 2 to {MAX_STEPS} samples per ramp, got {steps}")
     desc = load(robot)
     try:
         g = tuple(float(v) for v in gravity.split(","))
     except ValueError:
         g = ()
-    if len(g) != 3 or not np.linalg.norm(g) > 0:
+    if len(g) != 3 or not np.all(np.isfinite(g)) or not np.linalg.norm(g) > 0:
         raise InputError(f"--gravity: expected three numbers gx,gy,gz (not all 0), got {gravity!r}")
     truth = truth_with(parse_effects(effect), Truth(seed=seed, gravity_direction=g))  # type: ignore
     if Path(trajectory).suffix == ".csv" or Path(trajectory).is_file():
         table = read_actuation(Path(trajectory), desc.tendon_names).displacement
     else:
-        if steps < 2:
-            raise InputError(f"--steps must be at least 2, got {steps}")
         table = trajectory_preset(trajectory, desc.tendon_names, peak, steps)
     with Progress("simulating", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                   console=err, transient=True) as bar:

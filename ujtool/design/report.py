@@ -1,4 +1,5 @@
-"""Write every file of `design parts` into a folder; nothing is written if a check fails."""
+"""Write every file of `design parts` into a folder; nothing is written if a check fails,
+and the files appear together (a failure or interruption while writing leaves none)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..description import Robot
+from ..files import output_folder
 from .checks import crossing_clearance
 from .export import export_3mf, export_dxf, export_json, export_stl, export_svg, to_trimesh
 from .parts import Design, build_design, pose_assembly
@@ -76,30 +78,29 @@ def write_parts(robot: Robot, out_dir: Path, source: str = "<description>",
     design notes (as in design.json)."""
     design = build_design(robot, source)  # raises before anything is written
     assembly = pose_assembly(design, joint_angles)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written: list[tuple[Path, str]] = []
+    files: list[tuple[str, str]] = []
+    with output_folder(out_dir) as tmp:
 
-    def note(name: str, what: str) -> Path:
-        path = out_dir / name
-        written.append((path, what))
-        return path
+        def note(name: str, what: str) -> Path:
+            files.append((name, what))
+            return tmp / name
 
-    g = design.geometry
-    export_stl(design.joint.solid, note("joint.stl", f"joint module x{design.joint.count}"))
-    export_3mf(design.joint.solid, note("joint.3mf", "joint module (3MF, mm)"), "joint")
-    export_dxf(g, note("joint.dxf", "unrolled cut pattern, mm, layer CUT"))
-    export_svg(g, note("joint.svg", "unrolled cut pattern drawing"))
-    export_stl(design.base.solid, note("base.stl", "base adapter (joint 1's x-axis lobes)"))
-    for p in design.links:
-        export_stl(p.solid, note(f"{p.name}.stl", f"link x{p.count} (links "
-                                 f"{', '.join(map(str, p.members))})"))
-    export_stl(assembly, note("assembly.stl", "whole robot, posed"))
-    from ..plots import plot_assembly
+        g = design.geometry
+        export_stl(design.joint.solid, note("joint.stl", f"joint module x{design.joint.count}"))
+        export_3mf(design.joint.solid, note("joint.3mf", "joint module (3MF, mm)"), "joint")
+        export_dxf(g, note("joint.dxf", "unrolled cut pattern, mm, layer CUT"))
+        export_svg(g, note("joint.svg", "unrolled cut pattern drawing"))
+        export_stl(design.base.solid, note("base.stl", "base adapter (joint 1's x-axis lobes)"))
+        for p in design.links:
+            export_stl(p.solid, note(f"{p.name}.stl", f"link x{p.count} (links "
+                                     f"{', '.join(map(str, p.members))})"))
+        export_stl(assembly, note("assembly.stl", "whole robot, posed"))
+        from ..plots import plot_assembly
 
-    mesh = to_trimesh(assembly)
-    plot_assembly(note("assembly.png", "rendered assembly"), mesh.vertices, mesh.faces,
-                  title=f"{robot.name}: {len(design.links)} distinct links, "
-                        f"{robot.n_joints} joints")
-    info = summary(design, joint_angles)
-    export_json(info, note("design.json", "part list, masses, checks"))
-    return written, info["notes"]
+        mesh = to_trimesh(assembly)
+        plot_assembly(note("assembly.png", "rendered assembly"), mesh.vertices, mesh.faces,
+                      title=f"{robot.name}: {len(design.links)} distinct links, "
+                            f"{robot.n_joints} joints")
+        info = summary(design, joint_angles)
+        export_json(info, note("design.json", "part list, masses, checks"))
+    return [(out_dir / name, what) for name, what in files], info["notes"]

@@ -10,6 +10,7 @@ import numpy as np
 import yaml
 
 from ..description import dump_description, parse_description
+from ..files import atomic_write_text
 from .routing import RoutingDesign, friction_sensitivity
 
 NOT_A_HELIX_MM = 2.0  # fit rms (mm) beyond which a pitch says nothing about the shape
@@ -38,7 +39,7 @@ def description_text(design: RoutingDesign, source: str) -> str:
 
 def write_description(design: RoutingDesign, path: Path, source: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(description_text(design, source))
+    atomic_write_text(path, description_text(design, source))
     return path
 
 

@@ -27,6 +27,7 @@ from .tendons import TendonSet, TendonState, tendon_state
 
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 Solver = Literal["fast", "paper"]
+SOLVERS: tuple[Solver, ...] = ("fast", "paper")
 Factors = tuple[Array, Array]  # LU factorization (lu, pivots) from LAPACK getrf/gesv
 
 # The fast solver's systems are small (2n + m unknowns): LAPACK directly, without
@@ -507,7 +508,7 @@ def solve(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
     back until it is reachable); ``paper`` returns SLSQP's closest point. ``feasible`` is
     False in both cases.
     """
-    if solver not in ("fast", "paper"):
+    if solver not in SOLVERS:
         raise ValueError(f"solver must be 'fast' or 'paper', got {solver!r}")
     if solver == "paper":
         # SLSQP already returns the closest point it reaches within the bounds.
@@ -532,6 +533,12 @@ def _closest_feasible(chain: Chain, commanded: Array, gamma: ArrayLike | None,
             hi = mid
         if hi - lo < 1e-9:
             break
+    if best is not None and lo > 1.0 - 1e-6:
+        # The whole command is reachable: only the cold start failed, which the
+        # continuation up to it has now warm-started.
+        full = fn(chain, commanded, gamma, previous=best)  # type: ignore[operator]
+        if full.feasible and full.converged:
+            return full
     if best is None:  # nothing of the pull is reachable: the robot stays as without it
         best = fn(chain, base, gamma)  # type: ignore[operator]
         if not best.converged:
