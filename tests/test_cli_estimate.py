@@ -143,3 +143,29 @@ def test_rows_with_missing_values_are_named_and_skipped(tmp_path):
     assert result.exit_code == 0, result.output
     assert "excluded rows with missing values: samples 7" in result.stderr
     assert 7 not in set(pd.read_csv(out)["sample"])
+
+
+def test_a_paper_solve_that_does_not_converge_is_flagged_and_fails():
+    """SLSQP stops short on this pull (its residual stays at 0.17): the table says so, the
+    JSON says converged false, and the exit code is not 0."""
+    args = ["-t", "p0=9.955", "-t", "h1=11.718", "-t", "h2=11.358", "--solver", "paper"]
+    table = run("estimate", ROBOT, *args)
+    assert table.exit_code == 2 and "NOT CONVERGED" in table.stdout
+    assert "paper solver did not converge" in table.stderr
+    js = run("estimate", ROBOT, *args, "--json")
+    assert js.exit_code == 2
+    assert json.loads(js.stdout)["samples"][0]["converged"] is False
+    fast = run("estimate", ROBOT, *args[:-2])
+    assert fast.exit_code == 0, fast.output
+
+
+@pytest.mark.parametrize("pull,feasible", [(26.6, True), (26.68, True), (26.7, False)])
+def test_both_solvers_agree_on_what_is_feasible(pull, feasible):
+    """Near the stops (p0 reaches at most 26.684 mm): a reachable pull is not called
+    infeasible because the cold Newton start failed, and the message names the tendon."""
+    for solver in ("fast", "paper"):
+        result = run("estimate", ROBOT, "-t", f"p0={pull}", "--solver", solver, "--json")
+        assert json.loads(result.stdout)["samples"][0]["feasible"] is feasible, solver
+        assert result.exit_code == (0 if feasible else 2), result.stderr
+        if not feasible:
+            assert "where p0 reaches 26.68 mm" in result.stderr

@@ -13,20 +13,30 @@ import math
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
-from scipy.spatial.transform import Rotation
 
 from .api import motion_direction
-from .data import Dataset
 from .description import Robot
 from .errors import InputError
 from .model import Chain, Equilibrium, solve_fast
 from .model.effects import EffectSpec, play_operator
-from .model.kinematics import arc_lengths, cross, euler_xyz, link_frames, rot_x, rot_y, rot_z
+from .model.kinematics import (
+    arc_lengths,
+    euler_xyz,
+    link_frames,
+    rot_x,
+    rot_y,
+    rot_z,
+    vertex_jacobian,
+)
 from .model.solve import sensitivities
+
+if TYPE_CHECKING:
+    from .data import Dataset
 
 Array = NDArray[np.float64]
 NAMES = ("model.friction", "model.stretch", "sensor.position.x", "sensor.position.y",
@@ -253,7 +263,7 @@ class Calibrator:
                 continue
             J = np.zeros((len(r), 3, 9))
             if True:
-                dv = _vertex_jacobian(eq.joint_angles, frames, origins)  # (n+1, 3, 2n)
+                dv = vertex_jacobian(eq.joint_angles, frames, origins)  # (n+1, 3, 2n)
                 dpt = dv[seg] * (1 - w)[:, None, None] + dv[seg + 1] * w[:, None, None]
                 dq_mu, dq_c = sensitivities(eq)
                 J[:, :, 0] = -dpt @ dq_mu
@@ -349,7 +359,7 @@ class Calibrator:
         return self
 
     def _register(self, theta: Array, idx: Array, masks: dict) -> Array:
-        """Initial sensor pose: rigid (Kabsch) alignment of measured to modelled points."""
+        """Initial sensor pose: rigid alignment of measured to modelled points."""
         res_pts, model_pts = [], []
         zero = theta.copy()
         zero[2:8] = 0.0
@@ -363,11 +373,12 @@ class Calibrator:
         if len(a) < 3 or np.linalg.matrix_rank(a - a.mean(axis=0)) < 2:
             return theta
         ca, cb = a.mean(axis=0), b.mean(axis=0)
-        u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
-        d = np.sign(np.linalg.det(vt.T @ u.T))
-        rot = vt.T @ np.diag([1, 1, d]) @ u.T
+        from scipy.spatial.transform import Rotation
+
+        turn, _ = Rotation.align_vectors(b - cb, a - ca)  # Kabsch: turn (a - ca) onto b - cb
+        rot = turn.as_matrix()
         out = theta.copy()
-        out[5:8] = Rotation.from_matrix(rot).as_euler("xyz", degrees=True)
+        out[5:8] = turn.as_euler("xyz", degrees=True)
         out[2:5] = cb - rot @ ca
         self._cache.clear()
         return out
@@ -437,20 +448,6 @@ def _euler_derivatives(angles: Array) -> list[Array]:
     ez = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 0.0]])
     Rx, Ry, Rz = rot_x(a), rot_y(b), rot_z(c)
     return [Rz @ Ry @ Rx @ ex, Rz @ Ry @ ey @ Rx, Rz @ ez @ Ry @ Rx]
-
-
-def _vertex_jacobian(q: Array, frames: Array, origins: Array) -> Array:
-    """d(backbone vertex)/dq, (n+1, 3, 2n): vertex j moves with joints before it."""
-    n = len(frames)
-    out = np.zeros((n + 1, 3, 2 * n))
-    for k in range(n):
-        prev = np.eye(3) if k == 0 else frames[k - 1]
-        axis_a = prev[:, 0]
-        axis_b = prev @ np.array([0.0, math.cos(q[2 * k]), math.sin(q[2 * k])])
-        lever = origins[k + 1:] - origins[k]
-        out[k + 1:, :, 2 * k] = cross(axis_a, lever)
-        out[k + 1:, :, 2 * k + 1] = cross(axis_b, lever)
-    return out
 
 
 @dataclass

@@ -18,15 +18,18 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .calibrate import BASE_GROUPS, Calibrator, Scores, Split, block_split
-from .data import Dataset
 from .description import Robot
 from .model.effects import EffectSpec, library
 from .model.kinematics import arc_lengths
+
+if TYPE_CHECKING:
+    from .data import Dataset
 
 Array = NDArray[np.float64]
 

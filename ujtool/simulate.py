@@ -16,17 +16,19 @@ import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 import yaml
 from numpy.typing import NDArray
 from scipy.optimize import least_squares, root
 
 from .description import Robot, tendon_way_points
 from .errors import ConvergenceError, InputError
-from .model.kinematics import euler_xyz, link_frames, world_way_points
+from .model.kinematics import euler_xyz, joint_torques, link_frames, world_way_points
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 Array = NDArray[np.float64]
 G = 9.81e-3  # N per gram
@@ -240,12 +242,7 @@ class TruthRobot:
         suffix_m = np.cumsum(per_link_moment[::-1], axis=0)[::-1]
         suffix_f = np.cumsum(per_link_force[::-1], axis=0)[::-1]
         moment = suffix_m - np.cross(origins[:-1], suffix_f)
-        prev = np.concatenate([np.eye(3)[None], frames[:-1]])
-        ca, sa = np.cos(q[0::2]), np.sin(q[0::2])
-        axis_b = np.einsum("kij,kj->ki", prev, np.stack([0 * ca, ca, sa], axis=1))
-        torque = np.empty(2 * n)
-        torque[0::2] = np.einsum("ki,ki->k", moment, prev[:, :, 0])
-        torque[1::2] = np.einsum("ki,ki->k", moment, axis_b)
+        torque = joint_torques(moment, q, frames)
         k = np.repeat(self.stiffness, 2)
         over = np.abs(q) - self.limit
         stop = np.where(over > 0, 200.0 * k * over * np.sign(q), 0.0)  # stiff end stops
@@ -302,6 +299,8 @@ class Simulation:
 def simulate(robot: Robot, commanded: Array, truth: Truth, *, time_step: float = 0.5,
              progress: Callable[[], None] | None = None) -> Simulation:
     """Simulate the robot along commanded displacements (N, m), mm; returns the dataset."""
+    import pandas as pd
+
     commanded = np.asarray(commanded, dtype=float)
     sim = TruthRobot(robot, truth)
     effective = actuator_output(commanded, truth.dead_band_mm, truth.backlash_mm)

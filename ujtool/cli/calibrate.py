@@ -9,7 +9,6 @@ from rich.table import Table
 
 from ..api import load
 from ..calibrate import LOSSES, NAMES, CalibrationReport, calibrate
-from ..data import read_dataset
 from ._app import check_outcome, command, err, out, print_json, write_outcome
 
 
@@ -27,6 +26,8 @@ def calibrate_cmd(
 ) -> None:
     """Calibrate model.friction, model.stretch and the sensor registration."""
     check_outcome(robot, dataset, out_yaml, report)
+    from ..data import read_dataset
+
     desc = load(robot)
     data = read_dataset(dataset, desc.tendon_names)
     with err.status("calibrating") as status:

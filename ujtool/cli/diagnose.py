@@ -9,7 +9,6 @@ from rich.table import Table
 
 from ..api import load
 from ..calibrate import BASE_GROUPS
-from ..data import read_dataset
 from ..diagnose import DiagnoseReport, diagnose
 from ..errors import InputError
 from ._app import check_outcome, command, err, out, print_json, write_outcome
@@ -45,6 +44,8 @@ def diagnose_cmd(
     for group in without:
         if group not in BASE_GROUPS:
             raise InputError(f"--without {group}: expected one of {', '.join(BASE_GROUPS)}")
+    from ..data import read_dataset
+
     data = read_dataset(dataset, desc.tendon_names)
     with err.status("diagnosing") as status:
         result = diagnose(desc, data, test_fraction=test_fraction, seed=seed,

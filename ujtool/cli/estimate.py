@@ -10,7 +10,6 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemaining
 from rich.table import Table
 
 from ..api import MAX_DISPLACEMENT_MM, Estimator, Shape, load
-from ..data import read_actuation, write_backbones
 from ..errors import ConvergenceError, InfeasibleError, InputError
 from ..files import check_output_file
 from ..model.solve import SOLVERS
@@ -142,6 +141,8 @@ def _print_shape(shape: Shape, length: float) -> None:
 
 def _estimate_file(est: Estimator, path: Path, out_csv: Path | None, json_out: bool,
                    plot: Path | None) -> None:
+    from ..data import read_actuation, write_backbones
+
     table = read_actuation(path, est.names)
     shapes: list[Shape] = []
     with Progress("estimating", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),

@@ -10,7 +10,6 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
 from ..api import load
-from ..data import read_actuation
 from ..errors import InputError
 from ..files import check_output_dir
 from ..simulate import (
@@ -71,6 +70,8 @@ def simulate_cmd(
         raise InputError(f"--gravity: expected three numbers gx,gy,gz (not all 0), got {gravity!r}")
     truth = truth_with(parse_effects(effect), Truth(seed=seed, gravity_direction=g))  # type: ignore
     if Path(trajectory).suffix == ".csv" or Path(trajectory).is_file():
+        from ..data import read_actuation
+
         table = read_actuation(Path(trajectory), desc.tendon_names).displacement
     else:
         table = trajectory_preset(trajectory, desc.tendon_names, peak, steps)

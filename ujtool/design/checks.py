@@ -15,6 +15,7 @@ import numpy as np
 
 from ..description import Robot, tendon_way_points
 from ..errors import DescriptionError
+from ..model.kinematics import rot_x, rot_y
 from .channels import channel_limits
 from .joint import JointGeometry
 from .links import Channel, LinkSpec
@@ -204,10 +205,7 @@ def crossing_radius(robot: Robot, geom: JointGeometry, q: np.ndarray
     seg = crossing_segments(robot)
     m, n = seg.shape[:2]
     alpha, beta = np.asarray(q, dtype=float).reshape(n, 2).T
-    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
-    zero, one = np.zeros(n), np.ones(n)
-    rx = np.stack([one, zero, zero, zero, ca, -sa, zero, sa, ca], axis=1).reshape(n, 3, 3)
-    ry = np.stack([cb, zero, sb, zero, one, zero, -sb, zero, cb], axis=1).reshape(n, 3, 3)
+    rx, ry = rot_x(alpha), rot_y(beta)
     a = np.einsum("kji,mkj->mki", rx, seg[:, :, 0])          # Rx(alpha)^T a
     b = np.einsum("kij,mkj->mki", ry, seg[:, :, 1])          # Ry(beta) b
     t = np.linspace(0.0, 1.0, CROSSING_SAMPLES)[:, None]

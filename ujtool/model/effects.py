@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .kinematics import cross
+from .kinematics import cross, joint_torques, link_frames
 
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 
@@ -34,19 +34,7 @@ def _load_torques(chain: object, qs: Array) -> Array:
     """Generalized torques of the external loads for a batch of states (B, 2n) -> (B, 2n)."""
     lengths: Array = np.asarray(chain.link_lengths, dtype=np.float64)  # type: ignore[attr-defined]
     B, n = qs.shape[0], len(lengths)
-    a, b = qs[:, 0::2], qs[:, 1::2]
-    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
-    rel = np.empty((B, n, 3, 3))  # Rx(a) Ry(b)
-    rel[..., 0, 0], rel[..., 0, 1], rel[..., 0, 2] = cb, 0.0, sb
-    rel[..., 1, 0], rel[..., 1, 1], rel[..., 1, 2] = sa * sb, ca, -sa * cb
-    rel[..., 2, 0], rel[..., 2, 1], rel[..., 2, 2] = -ca * sb, sa, ca * cb
-    frames = np.empty((B, n, 3, 3))
-    origins = np.zeros((B, n + 1, 3))
-    current = np.broadcast_to(np.eye(3), (B, 3, 3))
-    for k in range(n):
-        current = current @ rel[:, k]
-        frames[:, k] = current
-        origins[:, k + 1] = origins[:, k] + current[:, :, 2] * lengths[k]
+    frames, origins = link_frames(qs, lengths)
     per_link = np.zeros((B, n, 3))
     per_force = np.zeros((B, n, 3))
     weight = chain.link_weight  # type: ignore[attr-defined]
@@ -60,12 +48,7 @@ def _load_torques(chain: object, qs: Array) -> Array:
         per_force[:, -1] += tip
     moment = (np.cumsum(per_link[:, ::-1], axis=1)[:, ::-1]
               - cross(origins[:, :-1], np.cumsum(per_force[:, ::-1], axis=1)[:, ::-1]))
-    prev = np.concatenate([np.broadcast_to(np.eye(3), (B, 1, 3, 3)), frames[:, :-1]], axis=1)
-    axis_b = np.einsum("bkij,bkj->bki", prev, np.stack([0 * ca, ca, sa], axis=-1))
-    out = np.empty((B, 2 * n))
-    out[:, 0::2] = np.einsum("bki,bki->bk", moment, prev[:, :, :, 0])
-    out[:, 1::2] = np.einsum("bki,bki->bk", moment, axis_b)
-    return out
+    return joint_torques(moment, qs, frames)
 
 
 def external_torque(chain: object, q: Array) -> tuple[Array, Callable[[], Array]]:

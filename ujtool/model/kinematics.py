@@ -54,28 +54,70 @@ def euler_xyz(angles_rad: ArrayLike) -> Array:
 
 
 def joint_rotations(q: ArrayLike) -> Array:
-    """Relative rotations ``Rx(alpha_k) Ry(beta_k)`` of every joint, shape (n, 3, 3)."""
-    q = np.asarray(q, dtype=float).reshape(-1, 2)
-    return rot_x(q[:, 0]) @ rot_y(q[:, 1])
+    """Relative rotations ``Rx(alpha_k) Ry(beta_k)`` of every joint, shape (..., n, 3, 3)
+    for states (..., 2n)."""
+    q = np.asarray(q, dtype=float)
+    pairs = q.reshape(*q.shape[:-1], -1, 2) if q.ndim > 1 else q.reshape(-1, 2)
+    return rot_x(pairs[..., 0]) @ rot_y(pairs[..., 1])
 
 
 def link_frames(q: ArrayLike, link_lengths: ArrayLike) -> tuple[Array, Array]:
-    """Orientation and origin of every link frame in the base frame.
+    """Orientation and origin of every link frame in the base frame, for one state (2n,)
+    or a batch (..., 2n) on the leading axes.
 
-    Returns ``R`` (n, 3, 3) and ``origins`` (n+1, 3): origins[k] is joint k+1 (link k+1's
-    frame origin, 0-based k), origins[n] the tip.
+    Returns ``R`` (..., n, 3, 3) and ``origins`` (..., n+1, 3): origins[k] is joint k+1
+    (link k+1's frame origin, 0-based k), origins[n] the tip.
     """
     lengths = np.asarray(link_lengths, dtype=float)
+    q = np.asarray(q, dtype=float)
     rel = joint_rotations(q)
-    n = len(lengths)
-    frames = np.empty((n, 3, 3))
-    origins = np.zeros((n + 1, 3))
-    current = np.eye(3)
+    n, batch = len(lengths), q.shape[:-1]
+    frames = np.empty((*batch, n, 3, 3))
+    origins = np.zeros((*batch, n + 1, 3))
+    current = np.broadcast_to(np.eye(3), (*batch, 3, 3))
     for k in range(n):
-        current = current @ rel[k]
-        frames[k] = current
-        origins[k + 1] = origins[k] + current[:, 2] * lengths[k]
+        current = current @ rel[..., k, :, :]
+        frames[..., k, :, :] = current
+        origins[..., k + 1, :] = origins[..., k, :] + current[..., :, 2] * lengths[k]
     return frames, origins
+
+
+def joint_axes(q: ArrayLike, frames: ArrayLike) -> tuple[Array, Array]:
+    """Both axes of every joint in the base frame, each (..., n, 3): axis 1 is the proximal
+    link's x, axis 2 its y after the alpha turn (SPEC section 2). ``frames`` from
+    ``link_frames`` of the same states."""
+    q = np.asarray(q, dtype=float)
+    frames = np.asarray(frames, dtype=float)
+    eye = np.broadcast_to(np.eye(3), (*frames.shape[:-3], 1, 3, 3))
+    prev = np.concatenate([eye, frames[..., :-1, :, :]], axis=-3)
+    alpha = q[..., 0::2]
+    turned = np.stack([np.zeros_like(alpha), np.cos(alpha), np.sin(alpha)], axis=-1)
+    return prev[..., :, 0], np.einsum("...kij,...kj->...ki", prev, turned)
+
+
+def joint_torques(moment: ArrayLike, q: ArrayLike, frames: ArrayLike) -> Array:
+    """Generalized torques (..., 2n) of moments (..., n, 3) about the joint centres (base
+    frame): each projected on its joint's two axes, ordered like ``q``."""
+    axis_a, axis_b = joint_axes(q, frames)
+    m = np.asarray(moment, dtype=float)
+    out = np.empty((*m.shape[:-2], 2 * m.shape[-2]))
+    out[..., 0::2] = np.einsum("...ki,...ki->...k", m, axis_a)
+    out[..., 1::2] = np.einsum("...ki,...ki->...k", m, axis_b)
+    return out
+
+
+def vertex_jacobian(q: ArrayLike, frames: ArrayLike, origins: ArrayLike) -> Array:
+    """d(backbone vertex)/dq, (n+1, 3, 2n) for one state: a joint's turn about either axis
+    moves every vertex after it by axis x lever."""
+    origins = np.asarray(origins, dtype=float)
+    n = origins.shape[0] - 1
+    axis_a, axis_b = joint_axes(q, frames)
+    lever = origins[None, :, :] - origins[:-1, None, :]          # (joint k, vertex j, 3)
+    after = (np.arange(n + 1)[None, :] > np.arange(n)[:, None])[..., None]
+    out = np.empty((n + 1, 3, 2 * n))
+    out[:, :, 0::2] = np.transpose(cross(axis_a[:, None], lever) * after, (1, 2, 0))
+    out[:, :, 1::2] = np.transpose(cross(axis_b[:, None], lever) * after, (1, 2, 0))
+    return out
 
 
 def backbone(q: ArrayLike, link_lengths: ArrayLike) -> Array:
