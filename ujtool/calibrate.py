@@ -21,7 +21,7 @@ from scipy.optimize import least_squares
 
 from .api import motion_direction
 from .description import Robot
-from .errors import InputError
+from .errors import ArgumentError, InputError
 from .model import Chain, Equilibrium, solve_fast
 from .model.effects import EffectSpec, play_operator
 from .model.kinematics import (
@@ -80,7 +80,7 @@ class Split:
 def block_split(count: int, test_fraction: float, seed: int = 0, blocks: int = 0) -> Split:
     """Split sample indices 0..count-1 into contiguous blocks, some held out (reproducible)."""
     if not 0.0 < test_fraction < 1.0:
-        raise InputError(f"--test-fraction must be between 0 and 1, got {test_fraction:g}")
+        raise ArgumentError("test_fraction", f"must be between 0 and 1, got {test_fraction:g}")
     nb = blocks or int(np.clip(count // 8, 4, 10))
     if count < 2 * nb:
         nb = max(2, count // 2)
@@ -123,7 +123,7 @@ class Calibrator:
                  effects: Sequence[EffectSpec] = (), fixed: Iterable[str] = (),
                  effect_start: dict[str, Array] | None = None) -> None:
         if loss not in LOSSES:
-            raise InputError(f"--loss must be one of {', '.join(LOSSES)}, got {loss!r}")
+            raise ArgumentError("loss", f"must be one of {', '.join(LOSSES)}, got {loss!r}")
         self.robot, self.dataset = robot, dataset
         self.fit_friction, self.loss, self.f_scale, self.progress = (
             fit_friction, loss, f_scale, progress)

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares, root
 
 from .description import Robot, tendon_way_points
-from .errors import ConvergenceError, InputError
+from .errors import ArgumentError, ConvergenceError, clip
 from .model.kinematics import euler_xyz, joint_torques, link_frames, world_way_points
 
 if TYPE_CHECKING:
@@ -95,26 +95,26 @@ def truth_with(effects: dict[str, str], base: Truth | None = None) -> Truth:
     changes: dict[str, Any] = {}
     for name, text in effects.items():
         if name not in EFFECTS:
-            raise InputError(f"--effect {name}: unknown effect; valid: {', '.join(EFFECTS)}")
+            raise ArgumentError("effects", f"unknown effect; valid: {', '.join(EFFECTS)}", name)
         fields = EFFECTS[name][0].split(",")
         try:
             values = [float(v) for v in str(text).split(",")]
         except ValueError:
-            raise InputError(f"--effect {name}: expected a number ({EFFECTS[name][1]}), "
-                             f"got {text!r}") from None
+            raise ArgumentError("effects", f"expected a number ({EFFECTS[name][1]}), "
+                                f"got {clip(repr(text))}", name) from None
         if name == "sensor_pose":
             if values == [0.0]:
                 values = [0.0] * 7
             if len(values) != 7:
-                raise InputError(f"--effect sensor_pose: expected 0 or 7 numbers "
-                                 f"({EFFECTS[name][1]}), got {len(values)}")
+                raise ArgumentError("effects", f"expected 0 or 7 numbers "
+                                    f"({EFFECTS[name][1]}), got {len(values)}", name)
             changes.update(sensor_position_mm=tuple(values[:3]),
                            sensor_rotation_deg=tuple(values[3:6]), arc_offset_mm=values[6])
             continue
         if len(values) != 1 or not math.isfinite(values[0]):
-            raise InputError(f"--effect {name}: expected one number ({EFFECTS[name][1]})")
+            raise ArgumentError("effects", f"expected one number ({EFFECTS[name][1]})", name)
         if values[0] < 0 and name not in ("stiffness_gradient", "link_length"):
-            raise InputError(f"--effect {name}: must be >= 0, got {values[0]:g}")
+            raise ArgumentError("effects", f"must be >= 0, got {values[0]:g}", name)
         changes[fields[0]] = values[0]
     return replace(truth, **changes)
 
@@ -161,8 +161,8 @@ def trajectory_preset(name: str, tendons: list[str], peak: float, steps: int = 8
             blocks.append(rise + held)
             held = held + 0.5 * peak * np.eye(m)[i]
     if not blocks:
-        raise InputError(f"--trajectory {name}: unknown preset; presets: single, combined, "
-                         "mixed, pull (or a CSV file with time and tendon columns)")
+        raise ArgumentError("trajectory", "unknown preset; presets: single, combined, mixed, "
+                            "pull (or a CSV file with time and tendon columns)", name)
     return np.vstack(blocks)
 
 

@@ -16,7 +16,7 @@ import typer
 from rich.console import Console
 from rich.text import Text
 
-from ..errors import UjtoolError
+from ..errors import ArgumentError, UjtoolError
 from ..files import (
     PICTURE_SUFFIXES,
     atomic_write_text,
@@ -36,6 +36,9 @@ app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+# Library arguments whose option is not simply --<argument with dashes>.
+FLAGS = {"effects": "--effect", "pitch_deg": "--helix-pitch"}
+
 
 def handles_errors(fn: F) -> F:
     """Map the package's own errors to one line on stderr and their exit code (2 for bad
@@ -48,6 +51,10 @@ def handles_errors(fn: F) -> F:
             warnings.showwarning = _show_warning
             try:
                 return fn(*args, **kwargs)
+            except ArgumentError as exc:
+                print_error(exc.render(FLAGS.get(exc.argument,
+                                                 "--" + exc.argument.replace("_", "-"))))
+                raise typer.Exit(exc.exit_code) from None
             except UjtoolError as exc:
                 print_error(str(exc))
                 raise typer.Exit(exc.exit_code) from None

@@ -30,7 +30,7 @@ from scipy.optimize import least_squares
 
 from ..api import FREE, Shape
 from ..description import Robot
-from ..errors import InfeasibleError, InputError
+from ..errors import ArgumentError, InfeasibleArgumentError
 from ..model.solve import Chain, Equilibrium, solve
 from .channels import helical_radius_range
 from .helix import HelixFit, fit_helix, uniform_chain_for
@@ -55,23 +55,24 @@ class Request:
     def validate(self, robot: Robot) -> None:
         """One-line InputError / InfeasibleError for requests that cannot make sense."""
         if not 0 < self.pitch_deg < 90 or not math.isfinite(self.pitch_deg):
-            raise InputError(f"--helix-pitch: must be between 0 and 90 deg (0 flat circle, "
-                             f"90 straight), got {self.pitch_deg:g}")
+            raise ArgumentError("pitch_deg", f"must be between 0 and 90 deg (0 flat circle, "
+                                f"90 straight), got {self.pitch_deg:g}")
         if not self.tube_inner_diameter > 0 or not math.isfinite(self.tube_inner_diameter):
-            raise InputError(f"--tube-inner-diameter: must be a positive diameter in mm, got "
-                             f"{self.tube_inner_diameter:g}")
+            raise ArgumentError("tube_inner_diameter", "must be a positive diameter in mm, "
+                                f"got {self.tube_inner_diameter:g}")
         if not 1 <= self.tendons <= MAX_TENDONS:
-            raise InputError(f"--tendons: must be 1..{MAX_TENDONS}, got {self.tendons}")
+            raise ArgumentError("tendons", f"must be 1..{MAX_TENDONS}, got {self.tendons}")
         if not self.min_turns > 0:
-            raise InputError(f"--min-turns: must be > 0, got {self.min_turns:g}")
+            raise ArgumentError("min_turns", f"must be > 0, got {self.min_turns:g}")
         if not self.wall_tolerance > 0:
-            raise InputError(f"--wall-tolerance: must be > 0 mm, got {self.wall_tolerance:g}")
+            raise ArgumentError("wall_tolerance", f"must be > 0 mm, got {self.wall_tolerance:g}")
         robot_d = robot.tube.outer_diameter
         if self.tube_inner_diameter <= robot_d + 2 * ENVELOPE_CLEARANCE:
-            raise InfeasibleError(
-                f"--tube-inner-diameter {self.tube_inner_diameter:g} mm: no helix fits, the "
-                f"robot itself is {robot_d:g} mm wide (tube.outer_diameter); the closest "
-                f"achievable pitch is 90 deg (straight); give a bore wider than {robot_d:g} mm")
+            raise InfeasibleArgumentError(
+                "tube_inner_diameter",
+                f"no helix fits, the robot itself is {robot_d:g} mm wide (tube.outer_diameter); "
+                "the closest achievable pitch is 90 deg (straight); give a bore wider than "
+                f"{robot_d:g} mm", f"{self.tube_inner_diameter:g} mm")
 
     def helix_radius(self, robot: Robot) -> float:
         """Centreline helix radius (mm) whose envelope just touches the bore."""
@@ -328,13 +329,14 @@ def design_routing(robot: Robot, request: Request, *,
     ev = _Evaluator(robot, names)
     if not low <= request.pitch_deg <= high:
         closest = _closest_achievable(robot, request, ev, low, high)
-        raise InfeasibleError(_infeasible_message(robot, request, target_r, low, high, closest))
+        raise InfeasibleArgumentError("pitch_deg", _infeasible_message(
+            robot, request, target_r, low, high, closest), f"{request.pitch_deg:g}")
     say(f"searching twist, radius and pull for {request.pitch_deg:g} deg")
     design = _search(ev, request, target_r)
     if design is None or not _acceptable(design, request):
         closest = _closest_achievable(robot, request, ev, low, high)
-        raise InfeasibleError(_infeasible_message(robot, request, target_r, low, high, closest,
-                                                  design))
+        raise InfeasibleArgumentError("pitch_deg", _infeasible_message(
+            robot, request, target_r, low, high, closest, design), f"{request.pitch_deg:g}")
     if design.crossing_clearance[0] < 0:
         # The crossings touch a module's bore at the helix: take the largest radius of the
         # range whose crossings clear it, if there is one, and settle the pull there.
@@ -510,7 +512,7 @@ def _infeasible_message(robot: Robot, request: Request, target_r: float, low: fl
                "manufacturing.link_inner_diameter)")
     near = (f"closest achievable pitch: {closest:g} deg" if closest is not None
             else "no pitch is achievable with this robot and tube")
-    return f"--helix-pitch {request.pitch_deg:g}: {what} {why}; {near}"
+    return f"{what} {why}; {near}"
 
 
 def _bend_needed(robot: Robot, request: Request, target_r: float) -> float:
