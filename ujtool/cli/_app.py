@@ -27,10 +27,17 @@ from ..files import (
 
 # markup=False: paths, tendon names and messages are printed as they are (a file called
 # "[bold].yaml" or a hint "[gx, gy, gz]" must not be read as rich markup).
-out = Console(highlight=False, soft_wrap=True, markup=False)
+# Off a terminal (a pipe, a file) tables render at a fixed width wide enough that no
+# header or cell is cut.
+out = Console(highlight=False, soft_wrap=True, markup=False,
+              width=None if sys.stdout.isatty() else 160)
 err = Console(stderr=True, highlight=False, soft_wrap=True, markup=False)
 
+# -h as well as --help, on every command.
+CONTEXT = {"help_option_names": ["-h", "--help"]}
+
 app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
+                  context_settings=CONTEXT,
                   help="Design, estimate, calibrate and run universal-jointed tendon-driven "
                        "continuum robots from one YAML description.")
 
@@ -131,8 +138,17 @@ def print_json(obj: Any) -> None:
     sys.stdout.flush()
 
 
+def _version(value: bool) -> None:
+    if value:
+        from .. import __version__
+
+        out.print(f"ujtool {__version__}")
+        raise typer.Exit(0)
+
+
 @app.callback()
-def _root() -> None:
+def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="Print the version and exit.")) -> None:
     """Design, estimate, calibrate and run universal-jointed tendon-driven continuum robots
     from one YAML robot description (docs/ describes every command and file format)."""
 

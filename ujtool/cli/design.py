@@ -12,22 +12,25 @@ import typer
 from ..api import estimate, load
 from ..errors import InputError
 from ..files import check_output_dir
-from ._app import app, err, handles_errors, out
+from ._app import CONTEXT, app, err, handles_errors, out, print_json
 from .estimate import parse_displacements
 
-design_app = typer.Typer(no_args_is_help=True,
+design_app = typer.Typer(no_args_is_help=True, context_settings=CONTEXT,
                          help="Design hardware from the robot description: joint modules, "
                               "links, cut patterns.")
 app.add_typer(design_app, name="design")
 
 
 def parts(
-    robot: Path = typer.Argument(..., help="Robot description (YAML)."),
+    robot: Path = typer.Argument(..., metavar="ROBOT", help="Robot description (YAML)."),
     out_dir: Path = typer.Option(..., "--out", help="Folder to write the parts into."),
     pose_from: Path | None = typer.Option(None, "--pose-from", help="Description whose "
                                           "estimate poses assembly.stl (default: ROBOT)."),
     tendon: list[str] = typer.Option([], "--tendon", "-t", metavar="NAME=MM",
                                      help="Pose the assembly at these tendon displacements."),
+    json_out: bool = typer.Option(False, "--json",
+                                  help="Print the files written and design.json's content as "
+                                       "one JSON object on stdout."),
 ) -> None:
     """Write joint.stl/.3mf/.dxf/.svg, link_NN.stl, base.stl, assembly.stl/.png and
     design.json."""
@@ -48,6 +51,12 @@ def parts(
             tendon, pose_desc.tendon_names)).joint_angles_deg)
     with err.status("building parts", spinner="dots"):
         written, notes = write_parts(desc, out_dir, source=str(robot), joint_angles=q)
+    if json_out:
+        import json
+
+        print_json({"files": [{"path": str(p), "what": w} for p, w in written],
+                    "design": json.loads((out_dir / "design.json").read_text())})
+        return
     for path, what in written:
         out.print(f"{path}  {what}")
     for text in notes:

@@ -14,7 +14,8 @@ from .design import design_app
 
 
 def routing(
-    robot: Path = typer.Argument(..., help="Robot description (YAML) to route."),
+    robot: Path = typer.Argument(..., metavar="ROBOT",
+                                 help="Robot description (YAML) to route."),
     helix_pitch: float = typer.Option(
         ..., "--helix-pitch", metavar="DEG",
         help="Pitch angle of the helix: the angle between the helix tangent and the plane "

@@ -41,17 +41,18 @@ def parse_displacements(items: list[str], names: tuple[str, ...] | list[str] | N
 
 @command()
 def estimate(
-    robot: Path = typer.Argument(..., help="Robot description (YAML)."),
+    robot: Path = typer.Argument(..., metavar="ROBOT", help="Robot description (YAML)."),
     tendon: list[str] = typer.Option([], "--tendon", "-t", metavar="NAME=MM",
                                      help="Tendon displacement in mm (>= 0 pulls). Tendons "
                                           "not named are loose."),
     release: list[str] = typer.Option([], "--release", metavar="NAME",
                                       help="Tendon being released (Capstan gamma = -1)."),
     solver: str = typer.Option("fast", help="'fast' (Newton) or 'paper' (SLSQP as published)."),
-    json_out: bool = typer.Option(False, "--json", help="Print the SPEC JSON object."),
+    json_out: bool = typer.Option(False, "--json",
+                                   help="Print one JSON object on stdout (docs/cli.md)."),
     plot: Path | None = typer.Option(None, help="Draw the shape to this PNG."),
-    input_csv: Path | None = typer.Option(None, "--input", help="SPEC actuation.csv to "
-                                          "estimate sample by sample."),
+    input_csv: Path | None = typer.Option(None, "--input", help="actuation.csv (docs/formats.md) "
+                                          "to estimate sample by sample."),
     out_csv: Path | None = typer.Option(None, "--out", help="With --input: write backbone "
                                         "points per sample here (CSV)."),
 ) -> None:

@@ -21,7 +21,7 @@ from ..simulate import (
     truth_with,
     write_dataset,
 )
-from ._app import command, err, out
+from ._app import command, err, out, print_json
 
 MAX_PEAK_MM = 100.0  # presets' largest pull; beyond it every shape is on the stops
 MAX_STEPS = 1000     # samples per ramp of a preset
@@ -40,7 +40,7 @@ def parse_effects(items: list[str]) -> dict[str, str]:
 
 @command("simulate")
 def simulate_cmd(
-    robot: Path = typer.Argument(..., help="Robot description (YAML)."),
+    robot: Path = typer.Argument(..., metavar="ROBOT", help="Robot description (YAML)."),
     out_dir: Path = typer.Option(..., "--out", help="Dataset folder to write."),
     effect: list[str] = typer.Option([], "--effect", metavar="NAME=VALUE",
                                      help="Switch an effect on or set it (see README)."),
@@ -52,6 +52,8 @@ def simulate_cmd(
     seed: int = typer.Option(0, help="Random seed (noise, stiffness scatter)."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out folder "
                                "(files of the same name are replaced)."),
+    json_out: bool = typer.Option(False, "--json",
+                                  help="Print a summary as one JSON object on stdout."),
 ) -> None:
     """Simulate a realistic dataset (actuation.csv, fbg.csv, meta.yaml, truth.yaml)."""
     inputs = [robot] + ([Path(trajectory)] if Path(trajectory).is_file() else [])
@@ -81,8 +83,16 @@ def simulate_cmd(
         sim = simulate(desc, table, truth, progress=lambda: bar.advance(task))
     write_dataset(sim, out_dir, robot)
     tip = np.abs(sim.joint_angles).max()
+    on = {k: v for k, v in truth.__dict__.items() if k != "seed"}
+    if json_out:
+        print_json({"dataset": str(out_dir), "samples": len(table), "trajectory": trajectory,
+                    "fbg_points": len(sim.fbg),
+                    "max_joint_angle_deg": float(np.degrees(tip)),
+                    "max_tension_n": float(sim.tensions_n.max()), "seed": seed,
+                    "truth": {k: list(v) if isinstance(v, tuple) else v
+                              for k, v in on.items()}})
+        return
     out.print(f"wrote {out_dir}: {len(table)} samples ({trajectory}), "
               f"{len(sim.fbg)} FBG points; largest joint angle {np.degrees(tip):.1f} deg, "
               f"largest tendon tension {sim.tensions_n.max():.2f} N")
-    on = {k: v for k, v in truth.__dict__.items() if k != "seed"}
     out.print("truth: " + ", ".join(f"{k}={v}" for k, v in on.items()))

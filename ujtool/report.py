@@ -1,0 +1,164 @@
+"""Reports of calibrate and diagnose: each table defined once, rendered for the terminal
+(rich) and for report.md (Markdown)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from rich.table import Table as RichTable
+
+    from .calibrate import CalibrationReport
+    from .diagnose import DiagnoseReport
+
+
+@dataclass
+class Table:
+    """A titled table of text cells."""
+
+    title: str
+    columns: list[str]
+    rows: list[list[str]] = field(default_factory=list)
+
+    def rich(self) -> RichTable:
+        from rich.table import Table as RichTable
+
+        table = RichTable(title=self.title, title_justify="left")
+        for col in self.columns:
+            table.add_column(col, justify="right", overflow="fold")
+        for row in self.rows:
+            table.add_row(*row)
+        return table
+
+    def markdown(self) -> list[str]:
+        def cells(values: list[str]) -> str:
+            return "| " + " | ".join(v.replace("|", "\\|") for v in values) + " |"
+
+        return [cells(self.columns), "|" + "---|" * len(self.columns),
+                *[cells(r) for r in self.rows]]
+
+
+# -- calibrate ----------------------------------------------------------------------------
+
+def _why_fixed(result: CalibrationReport, name: str) -> str:
+    """Why a parameter was not fitted."""
+    tied = result.calibrator.fibre_end is not None and name == "sensor.arc_offset"
+    return "fibre end" if tied else "fixed"
+
+
+def calibration_tables(result: CalibrationReport) -> list[Table]:
+    """The parameters (before, after, 1 sigma) and the errors on the same samples."""
+    from .calibrate import NAMES
+
+    params = Table("parameters", ["parameter", "before", "after", "± 1 sigma"])
+    for name, a, b, s, free in zip(NAMES, result.calibrator.initial, result.params, result.std,
+                                   result.free, strict=True):
+        params.rows.append([name, f"{a:.4g}", f"{b:.4g}",
+                            f"{s:.2g}" if free else _why_fixed(result, name)])
+    length = result.calibrator.length
+    errors = Table("tip error (mm, % of length) and RMS shape error along the fibre (mm), on "
+                   "the same held-out samples",
+                   ["model", "train tip", "test tip", "test tip %", "test RMS shape"])
+    rows: list[tuple[str, dict[str, Any]]] = [("before", result.before),
+                                               ("calibrated", result.after)]
+    if result.baseline:
+        rows.append(("frictionless baseline", result.baseline))
+    for name, sc in rows:
+        tr, te = sc["train"], sc["test"]
+        errors.rows.append([name, f"{tr.tip_mm.mean():.2f} ± {tr.tip_mm.std():.2f}",
+                            f"{te.tip_mm.mean():.2f} ± {te.tip_mm.std():.2f}",
+                            f"{100 * te.tip_mm.mean() / length:.2f} ± "
+                            f"{100 * te.tip_mm.std() / length:.2f}",
+                            f"{te.shape_rms_mm:.2f}"])
+    return [params, errors]
+
+
+def calibration_markdown(result: CalibrationReport, robot: Path | str, dataset: Path | str,
+                         pictures: list[Path]) -> str:
+    """report.md of `calibrate`."""
+    split = result.split.describe(result.calibrator.dataset.samples)
+    lines = [f"# Calibration of {result.robot.name}", "",
+             f"Robot `{robot}`, dataset `{dataset}`; {split}.", ""]
+    for table in calibration_tables(result):
+        lines += [f"## {table.title[0].upper()}{table.title[1:]}", "", *table.markdown(), ""]
+    warnings = result.to_json()["warnings"]
+    if warnings:
+        lines += ["## Warnings", "", *[f"- {w}" for w in warnings], ""]
+    lines += ["## Pictures", "", *[f"![{p.stem}]({p.name})" for p in pictures]]
+    return "\n".join(lines) + "\n"
+
+
+# -- diagnose -----------------------------------------------------------------------------
+
+def _fmt(value: object) -> str:
+    """A residual-summary value: numbers to 3 digits, mappings as k v."""
+    if isinstance(value, dict):
+        return ", ".join(f"{k} {_fmt(v)}" for k, v in value.items())
+    if isinstance(value, list):
+        return " ".join(_fmt(v) for v in value)
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return "-" if value is None else str(value)
+
+
+def diagnose_tables(result: DiagnoseReport, *, reasons: bool = False) -> list[Table]:
+    """One table per round: every candidate's screening score, held-out tip error, tests and
+    verdict (with ``reasons``, the verdict's full reason)."""
+    tables = []
+    for j, step in enumerate(result.steps):
+        table = Table(f"round {j + 1}: " + (f"{step.accepted.name} added" if step.accepted
+                                             else "nothing passes"),
+                      ["candidate", "screening score", "held-out tip (mm)", "paired t",
+                       "delta BIC", "signature", "verdict"])
+        for c in step.candidates:
+            verdict = c.reason if reasons else ("accepted" if c is step.accepted else
+                                                ("passes" if c.accepted else "rejected"))
+            table.rows.append([c.name, f"{c.score:.3g}",
+                               f"{c.test_before:.2f} -> {c.test_after:.2f}",
+                               f"{c.paired_t:.1f}", f"{c.delta_bic:.0f}",
+                               f"{c.signature:.2f}", verdict])
+        tables.append(table)
+    return tables
+
+
+def look_alike(step: Any) -> str | None:
+    """The sentence for effects this data does not tell apart, if any."""
+    if not step.alike:
+        return None
+    chosen = step.accepted.name if step.accepted else ""
+    return (f"{chosen} is not told apart from {', '.join(step.alike)} by this data: both "
+            "explain it about as well; more varied shapes (another base orientation, "
+            "full-fibre data) would separate them")
+
+
+def diagnose_summary(result: DiagnoseReport) -> list[str]:
+    named = ", ".join(result.named) or "nothing missing"
+    lines = [f"named: {named}; held-out tip error {result.test_before:.2f} -> "
+             f"{result.test_after:.2f} mm"]
+    lines += [f"  model.effects.{name}: {params}"
+              for name, params in result.model_effects().items()]
+    return lines
+
+
+def diagnose_markdown(result: DiagnoseReport, robot: Path | str, dataset: Path | str,
+                      pictures: list[Path]) -> str:
+    """report.md of `diagnose`."""
+    lines = [f"# Diagnosis of {result.robot.name}", "",
+             f"Robot `{robot}`, dataset `{dataset}`; "
+             f"{result.split.describe(result.final.dataset.samples)}.", "",
+             f"**Named:** {', '.join(result.named) or 'nothing missing'}. Held-out tip error "
+             f"{result.test_before:.2f} mm -> {result.test_after:.2f} mm.", ""]
+    for step, table in zip(result.steps, diagnose_tables(result, reasons=True), strict=True):
+        lines += [f"## {table.title[0].upper()}{table.title[1:]}", "",
+                  "Where the residuals were (held-out samples, mean point error in mm "
+                  "unless a correlation):", "",
+                  *[f"- {k}: {_fmt(v)}" for k, v in step.residuals.items()], "",
+                  *table.markdown()]
+        sentence = look_alike(step)
+        if sentence:
+            lines += ["", sentence[0].upper() + sentence[1:] + "."]
+        lines.append("")
+    lines += ["## Pictures", "", *[f"![{p.stem}]({p.name})" for p in pictures]]
+    return "\n".join(lines) + "\n"
