@@ -113,6 +113,9 @@ BAD = [
     (("model.friction", -0.1), "model.friction", "greater than or equal to 0"),
     (("actuators.servos.0.tendon", "q9"), "actuators.servos[0].tendon", "no tendon named"),
     (("links.count", 2.5), "links.count", "whole number"),
+    (("joint.half_gap", 0.0), "joint.half_gap", "greater than 0"),  # a singular model
+    (("actuators.baudrate", 12345), "actuators.baudrate", "one of the Dynamixel baud rates"),
+    (("model.stretch", float("nan")), "model.stretch", "finite number"),
 ]
 
 

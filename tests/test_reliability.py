@@ -74,6 +74,14 @@ def _both(*edits: Callable[[Path], None]) -> Callable[[Path], None]:
     return edit
 
 
+def _edit_robot(old: str, new: str) -> Callable[[Path], None]:
+    def edit(folder: Path) -> None:
+        text = (folder / "robot.yaml").read_text()
+        assert old in text, old
+        (folder / "robot.yaml").write_text(text.replace(old, new, 1))
+    return edit
+
+
 def _symlink(name: str, target: str) -> Callable[[Path], None]:
     return lambda f: (f / name).symlink_to(f / target)
 
@@ -112,6 +120,33 @@ CASES: dict[str, Case] = {
         _cmd("estimate", "{f}/[bold]x.yaml", "-t", "p0=1"), 2, r"\[bold\]x\.yaml"),
     "estimate --out without --input": Case(_est("-t", "p0=1", "--out", "{f}/o.csv"), 2,
                                            "--out goes with --input"),
+    # -- the robot description ----------------------------------------------------------
+    "description with a duplicate key": Case(
+        _est("-t", "p0=1"), 2, r"duplicate key.*line", _edit_robot(
+            "  friction: 0.0 ", "  friction: 0.1\n  friction: 0.0 ")),
+    "description with an alias bomb": Case(
+        _est("-t", "p0=1"), 2, r"alias|anchor", _write("robot.yaml",
+                                        "a: &a [1, 1]\nb: &b [*a, *a]\nc: [*b, *b]\n")),
+    "description with half_gap 0": Case(_est("-t", "p0=1"), 2, r"joint\.half_gap",
+                                         _edit_robot("half_gap: 1.5", "half_gap: 0")),
+    "description with a NaN effect": Case(
+        _est("-t", "p0=1"), 2, r"model\.effects",
+        _edit_robot("effects: {} ", "effects: {backlash: {width: .nan}} ")),
+    "description that is not UTF-8": Case(_est("-t", "p0=1"), 2, "UTF-8",
+                                          _write("robot.yaml", b"name: \xff\xfe\n")),
+    "description nested 10000 deep": Case(_est("-t", "p0=1"), 2, r"deep|nest",
+                                          _write("robot.yaml", "a: " + "[" * 10000 + "]" * 10000)),
+    "description of 2 MB": Case(_est("-t", "p0=1"), 2, r"MiB|large|size",
+                                _write("robot.yaml", "# " + "x" * 2_000_000 + "\n")),
+    "description with 1e8 links": Case(_est("-t", "p0=1"), 2, r"links\.count",
+                                       _edit_robot("count: 10", "count: 100000000")),
+    "description with a misspelt key": Case(_est("-t", "p0=1"), 2, r"bend_limt.*bend_limit",
+                                            _edit_robot("bend_limit:", "bend_limt:")),
+    "description with a position of 1e300": Case(
+        _est("-t", "p0=1"), 2, r"sensor\.position",
+        _edit_robot("position: [0.0, 0.0, 0.0]", "position: [1e300, 0.0, 0.0]")),
+    "description with a tendon radius of 0": Case(
+        _est("-t", "p0=1"), 2, r"tendons", _edit_robot("radius: 6.0", "radius: 0.0")),
     # -- estimate: outputs ----------------------------------------------------------------
     "estimate --out onto its --input": Case(
         _est("--input", "{f}/act.csv", "--out", "{f}/act.csv"), 2, "input of this command"),

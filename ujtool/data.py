@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from .errors import InputError, clip
+from .errors import InputError, shorten, show
 from .files import atomic_path
 
 Array = NDArray[np.float64]
@@ -46,7 +46,7 @@ def read_csv(path: Path) -> pd.DataFrame:
                          "CSV") from None
     except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise InputError(f"{path}: not a readable CSV file "
-                         f"({clip(str(exc).splitlines()[0])})") from None
+                         f"({shorten(str(exc).splitlines()[0])})") from None
     frame.columns = [str(c).strip() for c in frame.columns]
     return frame
 
@@ -67,7 +67,7 @@ def _numeric(frame: pd.DataFrame, path: Path, columns: list[str]) -> pd.DataFram
         if bad.any():
             row = int(np.flatnonzero(bad.to_numpy())[0]) + 2  # header is line 1
             raise InputError(f"{path}: column {col!r} line {row}: expected a number, "
-                             f"got {clip(frame[col].iloc[row - 2])!r}")
+                             f"got {show(frame[col].iloc[row - 2])}")
         limit = MAX_ABS.get(col, MAX_ABS_MM)
         values = converted.to_numpy(dtype=float)
         wild = ~np.isnan(values) & ~(np.abs(values) <= limit)
@@ -186,7 +186,7 @@ def read_dataset(folder: str | Path, tendons: tuple[str, ...] | list[str]) -> Da
     Samples present in one file and not the other are excluded with a warning that names
     them while they are isolated (at most a quarter of the samples); more is an error.
     """
-    import yaml
+    from .yamlio import read_yaml
 
     folder = Path(folder)
     if not folder.is_dir():
@@ -198,13 +198,8 @@ def read_dataset(folder: str | Path, tendons: tuple[str, ...] | list[str]) -> Da
         raise InputError(f"{folder}: needs fbg.csv (FBG shapes) or tip.csv (tracked tip)")
     meta: dict = {}
     if (folder / "meta.yaml").is_file():
-        try:
-            meta = yaml.safe_load((folder / "meta.yaml").read_bytes().decode("utf-8")) or {}
-        except UnicodeDecodeError as exc:
-            raise InputError(f"{folder / 'meta.yaml'}: not UTF-8 text (byte {exc.start})") \
-                from None
-        except (yaml.YAMLError, RecursionError):
-            raise InputError(f"{folder / 'meta.yaml'}: not valid YAML") from None
+        # the strict reader of descriptions: UTF-8, no duplicate keys or aliases, YAML 1.2
+        meta = read_yaml(folder / "meta.yaml") or {}
         if not isinstance(meta, dict):
             raise InputError(f"{folder / 'meta.yaml'}: expected a mapping of "
                              f"{', '.join(META_KEYS)}")
@@ -218,7 +213,7 @@ def read_dataset(folder: str | Path, tendons: tuple[str, ...] | list[str]) -> Da
                 for v in g) or np.linalg.norm(g) == 0):
             raise InputError(f"{folder / 'meta.yaml'}: gravity: expected [gx, gy, gz], a "
                              f"finite non-zero vector in the robot base frame, got "
-                             f"{clip(repr(g))}")
+                             f"{show(g)}")
         end = meta.get("fibre_ends_at_tip")
         if end is not None and not isinstance(end, bool):
             raise InputError(f"{folder / 'meta.yaml'}: fibre_ends_at_tip: expected true or false "

@@ -1,22 +1,39 @@
 """The robot description: one YAML file shared by every subcommand (SPEC section 1).
 
 Typed, frozen objects validated with pydantic (unknown keys are errors); every error
-names the file, the dotted key path and what would be valid. ``Robot.to_model()`` turns
-a description into the plain arrays the model core works on (radians inside).
+names the file, the dotted key path (and its line) and what would be valid. The file is
+read strictly (``ujtool.yamlio``: YAML 1.2, no duplicate keys, no anchors, size and depth
+limits); every number must be finite and within the range its key documents
+(docs/description.md), sizes are bounded (``MAX_LINKS``, ``MAX_TENDONS``) and geometry
+that would make the model singular is refused at load. ``Robot.to_model()`` turns a
+description into the plain arrays the model core works on (radians inside).
 """
 
 from __future__ import annotations
 
+import difflib
+import json
 import math
+import os
 import re
-from pathlib import Path
+from collections.abc import Callable
+from pathlib import Path, PurePath
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+)
+from ruamel.yaml.resolver import implicit_resolvers as _YAML12_RESOLVERS
 
-from .errors import DescriptionError
+from .errors import DescriptionError, show
+from .yamlio import YamlDocument, format_key_path, load_yaml_text, parse_yaml, read_text
 
 #: Effect names of SPEC section 5 (the discrepancy library may know more).
 SPEC_EFFECTS = (
@@ -32,25 +49,93 @@ EFFECT_KEYS: dict[str, tuple[str, ...]] = {
     "friction": ("mu",), "stretch": ("c",), "sensor_pose": (),
 }
 
+# -- limits (docs/description.md) -----------------------------------------------------------
+#: Most links a description may have (``links.count``, ``links.lengths``, way point lists).
+MAX_LINKS = 1000
+#: Most tendons (and servos) a description may have.
+MAX_TENDONS = 64
+#: Longest tendon name (characters).
+MAX_NAME = 64
+#: Every length, radius, coordinate and offset lies within +-10 m.
+MAX_MM = 10_000.0
+#: Every angle (azimuth, twist per link, sensor rotation) lies within +-360 deg.
+MAX_DEG = 360.0
+#: Consecutive way points of a tendon at least this far apart (mm), in the straight robot.
+MIN_SEGMENT_MM = 1e-3
+#: Baud rates a Dynamixel X-series servo can be set to (its Baud Rate register).
+BAUDRATES = (9600, 57600, 115200, 1000000, 2000000, 3000000, 4000000, 4500000)
+#: Range of each model.effects parameter: (low, high, unit); dead_band: per tendon.
+EFFECT_RANGES: dict[str, tuple[float, float, str]] = {
+    "gravity": (-1.0, 1.0, " rad/mm"), "payload": (-1.0, 1.0, " rad/mm"),
+    "dead_band": (0.0, 100.0, " mm"), "backlash": (0.0, 100.0, " mm"),
+    "stiffness_gradient": (-0.95, 100.0, ""), "link_length": (-0.5, 0.5, ""),
+    "friction": (0.0, 10.0, ""), "stretch": (0.0, 1e6, " mm^2"),
+}
+
 
 def _number(value: Any) -> Any:
     # YAML gives int or float for numbers; a quoted '3' or a bool is a user mistake.
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"expected a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"expected a finite number, got {value!r}")
-    return float(value)
+        raise ValueError(f"expected a number, got {show(value)}")
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond any float
+        raise ValueError("expected a finite number, got an integer too large for any "
+                         "float (beyond 1.8e308)") from None
+    if not math.isfinite(number):
+        raise ValueError(f"expected a finite number (nan and inf are not allowed), got "
+                         f"{show(value)}")
+    return number
 
 
 def _integer(value: Any) -> Any:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"expected a whole number, got {value!r}")
+        raise ValueError(f"expected a whole number, got {show(value)}")
+    return value
+
+
+def _range_text(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool,
+                unit: str) -> str:
+    parts = []
+    if lo is not None:
+        parts.append(f"greater than {lo:g}" if lo_open else f"greater than or equal to {lo:g}")
+    if hi is not None:
+        parts.append(f"less than {hi:g}" if hi_open else f"at most {hi:g}")
+    return " and ".join(parts) + unit
+
+
+def _in(lo: float | None, hi: float | None, *, lo_open: bool = False, hi_open: bool = False,
+        unit: str = "", note: str = "") -> AfterValidator:
+    """A range check whose message names the whole valid range."""
+    text = _range_text(lo, hi, lo_open, hi_open, unit) + note
+
+    def check(value: Any) -> Any:
+        below = lo is not None and (value <= lo if lo_open else value < lo)
+        above = hi is not None and (value >= hi if hi_open else value > hi)
+        if below or above:
+            got = f"{value:g}" if isinstance(value, float) else show(value)
+            raise ValueError(f"must be {text}, got {got}")
+        return value
+
+    return AfterValidator(check)
+
+
+def _baudrate(value: int) -> int:
+    if value not in BAUDRATES:
+        raise ValueError(f"must be one of the Dynamixel baud rates "
+                         f"{', '.join(map(str, BAUDRATES))}, got {show(value)}")
     return value
 
 
 Num = Annotated[float, BeforeValidator(_number)]
 Int = Annotated[int, BeforeValidator(_integer)]
-Vec3 = tuple[Num, Num, Num]
+#: A length or radius: positive, at most 10 m.
+Length = Annotated[Num, _in(0, MAX_MM, lo_open=True, unit=" mm")]
+#: A coordinate or offset: within +-10 m.
+Coord = Annotated[Num, _in(-MAX_MM, MAX_MM, unit=" mm")]
+Angle = Annotated[Num, _in(-MAX_DEG, MAX_DEG, unit=" deg")]
+LinkIndex = Annotated[Int, _in(1, MAX_LINKS, note=" (ujtool's limit on links)")]
+Vec3 = tuple[Coord, Coord, Coord]
 
 
 class _Strict(BaseModel):
@@ -60,23 +145,26 @@ class _Strict(BaseModel):
 class Tube(_Strict):
     """Stock tube the universal joints are laser-cut from (mm)."""
 
-    outer_diameter: Annotated[Num, Field(gt=0)]
-    inner_diameter: Annotated[Num, Field(gt=0)]
+    outer_diameter: Length
+    inner_diameter: Length
 
 
 class Joint(_Strict):
-    """Universal joint: per-axis bend limit (deg) and centre-to-link-face distance (mm)."""
+    """Universal joint: per-axis bend limit (deg) and centre-to-link-face distance (mm).
 
-    bend_limit: Annotated[Num, Field(gt=0, lt=90)]
-    half_gap: Annotated[Num, Field(ge=0)]
+    ``half_gap`` must be positive: at 0 the tendon's crossing segment has no length in the
+    straight robot and the model is singular."""
+
+    bend_limit: Annotated[Num, _in(0, 90, lo_open=True, hi_open=True, unit=" deg")]
+    half_gap: Length
 
 
 class Links(_Strict):
     """Either ``count`` + ``length`` or ``lengths`` (mm, joint centre to next joint centre)."""
 
-    count: Annotated[Int, Field(ge=1)] | None = None
-    length: Annotated[Num, Field(gt=0)] | None = None
-    lengths: list[Annotated[Num, Field(gt=0)]] | None = None
+    count: Annotated[Int, _in(1, MAX_LINKS, note=" (ujtool's limit)")] | None = None
+    length: Length | None = None
+    lengths: Annotated[list[Length], Field(max_length=MAX_LINKS)] | None = None
 
 
 class HelicalTendon(_Strict):
@@ -84,10 +172,10 @@ class HelicalTendon(_Strict):
 
     name: str
     routing: Literal["helical"]
-    radius: Annotated[Num, Field(gt=0)]
-    azimuth: Num = 0.0
-    twist: Num = 0.0
-    end_link: Annotated[Int, Field(ge=1)] | None = None
+    radius: Length
+    azimuth: Angle = 0.0
+    twist: Angle = 0.0
+    end_link: LinkIndex | None = None
 
 
 class WaypointTendon(_Strict):
@@ -96,8 +184,8 @@ class WaypointTendon(_Strict):
     name: str
     routing: Literal["waypoints"]
     base: Vec3
-    links: list[tuple[Vec3, Vec3]]
-    end_link: Annotated[Int, Field(ge=1)] | None = None
+    links: Annotated[list[tuple[Vec3, Vec3]], Field(max_length=MAX_LINKS)]
+    end_link: LinkIndex | None = None
 
 
 Tendon = Annotated[HelicalTendon | WaypointTendon, Field(discriminator="routing")]
@@ -106,8 +194,8 @@ Tendon = Annotated[HelicalTendon | WaypointTendon, Field(discriminator="routing"
 class ModelParams(_Strict):
     """Parameters of the shape model (SPEC 3): Capstan mu, stretch (mm^2), added effects."""
 
-    friction: Annotated[Num, Field(ge=0)] = 0.0
-    stretch: Annotated[Num, Field(ge=0)] = 0.0
+    friction: Annotated[Num, _in(0, 10)] = 0.0
+    stretch: Annotated[Num, _in(0, 1e6, unit=" mm^2")] = 0.0
     effects: dict[str, dict[str, Any]] = Field(default_factory=dict)
 
 
@@ -115,31 +203,34 @@ class Sensor(_Strict):
     """FBG registration: sensor frame -> base frame (mm, deg extrinsic x-y-z), arc offset (mm)."""
 
     position: Vec3 = (0.0, 0.0, 0.0)
-    rotation: Vec3 = (0.0, 0.0, 0.0)
-    arc_offset: Num = 0.0
+    rotation: tuple[Angle, Angle, Angle] = (0.0, 0.0, 0.0)
+    arc_offset: Coord = 0.0
+
+
+Density = Annotated[Num, _in(0, 100, lo_open=True, unit=" g/cm^3")]
 
 
 class Manufacturing(_Strict):
     """Project extension (documented in the README): laser and printing constraints for `design`."""
 
-    kerf: Annotated[Num, Field(gt=0)] = 0.03
-    min_web: Annotated[Num, Field(gt=0)] = 0.25
-    tendon_channel_diameter: Annotated[Num, Field(gt=0)] = 0.8
-    min_wall: Annotated[Num, Field(gt=0)] = 0.4
-    joint_density: Annotated[Num, Field(gt=0)] = 7.9
-    link_density: Annotated[Num, Field(gt=0)] = 1.2
+    kerf: Length = 0.03
+    min_web: Length = 0.25
+    tendon_channel_diameter: Length = 0.8
+    min_wall: Length = 0.4
+    joint_density: Density = 7.9
+    link_density: Density = 1.2
     # Joint geometry of `design parts` (docs/readme/design-parts.md): pivot lobe radius (mm),
     # lobe-to-socket and neck-to-slot clearance (mm), material left above each socket (mm),
     # width of the printed neck carrying a lobe (mm), extra swing the neck slots allow past
     # the bend limit so the relieved edges, not the pivots, are the stop (deg).
-    pivot_radius: Annotated[Num, Field(gt=0)] = 1.2
-    pivot_clearance: Annotated[Num, Field(gt=0)] = 0.05
-    socket_web: Annotated[Num, Field(gt=0)] = 1.0
-    neck_width: Annotated[Num, Field(gt=0)] = 1.8
-    stop_margin: Annotated[Num, Field(ge=0, le=10)] = 2.0
+    pivot_radius: Length = 1.2
+    pivot_clearance: Length = 0.05
+    socket_web: Length = 1.0
+    neck_width: Length = 1.8
+    stop_margin: Annotated[Num, _in(0, 10, unit=" deg")] = 2.0
     # Bore of the printed links (mm; default: the tube's inner diameter). Smaller than the
     # tube's, it gives tendons in the joint module's open centre a printed channel wall.
-    link_inner_diameter: Annotated[Num, Field(gt=0)] | None = None
+    link_inner_diameter: Length | None = None
 
 
 class Servo(_Strict):
@@ -153,34 +244,35 @@ class Servo(_Strict):
     """
 
     tendon: str
-    id: Annotated[Int, Field(ge=0, le=252)]
-    spool_radius: Annotated[Num, Field(gt=0)]
+    id: Annotated[Int, _in(0, 252)]
+    spool_radius: Length
     direction: Literal[1, -1] = 1
-    zero: Int = 0
-    current_limit: Annotated[Num, Field(gt=0)] = 600.0
-    max_displacement: Annotated[Num, Field(gt=0)] = 20.0
+    zero: Annotated[Int, _in(-2**31, 2**31 - 1, unit=" ticks")] = 0
+    current_limit: Annotated[Num, _in(0, 10_000, lo_open=True, unit=" mA")] = 600.0
+    max_displacement: Length = 20.0
 
 
 class Actuators(_Strict):
     """Servo bus for `actuate` (SPEC 1), with project extensions documented in the README.
 
     ``mode``: servo operating mode; ``profile_velocity``: the servo's own speed cap (0.229
-    rpm units, 0 = none); ``zero_file``: YAML file (relative to the description) holding
-    ``{tendon: zero ticks}`` instead of ``servos[].zero``; ``max_axes_at_stop``: joint axes
-    a planned shape may rest on their mechanical stop; ``approach_speed``: mm/s of the move
-    from where the tendons are to the first target; ``retries``: extra tries of a cycle's
-    bus exchange before a communication timeout stops the run.
+    rpm units, 0 = none); ``zero_file``: YAML file (relative to the description, inside its
+    folder) holding ``{tendon: zero ticks}`` instead of ``servos[].zero``;
+    ``max_axes_at_stop``: joint axes a planned shape may rest on their mechanical stop;
+    ``approach_speed``: mm/s of the move from where the tendons are to the first target;
+    ``retries``: extra tries of a cycle's bus exchange before a communication timeout stops
+    the run.
     """
 
     port: str = "/dev/ttyUSB0"
-    baudrate: Annotated[Int, Field(gt=0)] = 57600
+    baudrate: Annotated[Int, AfterValidator(_baudrate)] = 57600
     mode: Literal["extended_position", "current_based_position"] = "current_based_position"
-    profile_velocity: Annotated[Int, Field(ge=0, le=32767)] = 0
+    profile_velocity: Annotated[Int, _in(0, 32767)] = 0
     zero_file: str | None = None
-    max_axes_at_stop: Annotated[Int, Field(ge=0)] = 0
-    approach_speed: Annotated[Num, Field(gt=0)] = 5.0
-    retries: Annotated[Int, Field(ge=0, le=10)] = 2
-    servos: list[Servo] = Field(default_factory=list)
+    max_axes_at_stop: Annotated[Int, _in(0, 2 * MAX_LINKS)] = 0
+    approach_speed: Annotated[Num, _in(0, 1000, lo_open=True, unit=" mm/s")] = 5.0
+    retries: Annotated[Int, _in(0, 10)] = 2
+    servos: Annotated[list[Servo], Field(max_length=MAX_TENDONS)] = Field(default_factory=list)
 
 
 class Robot(_Strict):
@@ -190,7 +282,7 @@ class Robot(_Strict):
     tube: Tube
     joint: Joint
     links: Links
-    tendons: list[Tendon] = Field(min_length=1)
+    tendons: Annotated[list[Tendon], Field(min_length=1, max_length=MAX_TENDONS)]
     model: ModelParams = Field(default_factory=ModelParams)
     sensor: Sensor = Field(default_factory=Sensor)
     manufacturing: Manufacturing = Field(default_factory=Manufacturing)
@@ -302,47 +394,86 @@ def tendon_way_points(robot: Robot) -> np.ndarray:
 # -- loading and validation ---------------------------------------------------------------
 
 def load_description(path: str | Path) -> Robot:
-    """Read and validate a robot description YAML file."""
+    """Read and validate a robot description YAML file (read strictly: ``ujtool.yamlio``).
+
+    Errors name the file, the key path, the line where the key stands and what is valid;
+    ``actuators.zero_file`` must resolve to a file inside the description's folder.
+    """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise DescriptionError(str(path), "", f"cannot read file ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark else "YAML"
-        raise DescriptionError(str(path), where, "not valid YAML") from None
-    return parse_description(data, source=str(path))
+    doc = parse_yaml(read_text(path), str(path))
+    return _validate(doc, str(path), path)
 
 
 def parse_description(data: Any, source: str = "<description>") -> Robot:
     """Validate a mapping (as read from YAML) into a ``Robot``."""
-    if not isinstance(data, dict):
-        raise DescriptionError(source, "", "expected a mapping of keys (name, tube, joint, ...)")
+    return _validate(YamlDocument(data), source, None)
+
+
+def _validate(doc: YamlDocument, source: str, path: Path | None) -> Robot:
+    data = doc.data
     try:
-        robot = Robot.model_validate(data)
-    except ValidationError as exc:
-        raise _describe(source, exc) from None
-    _check(robot, source)
+        if not isinstance(data, dict):
+            raise DescriptionError(source, "", "expected a mapping of keys (name, tube, joint, "
+                                   "...)")
+        _check_keys(doc, source)
+        try:
+            robot = Robot.model_validate(data)
+        except ValidationError as exc:
+            raise _describe(source, exc) from None
+        _check(robot, source)
+        if path is not None:
+            _check_zero_file(robot, source, path)
+    except DescriptionError as exc:
+        if exc.line is not None or not doc.lines:
+            raise
+        line = doc.line_of(_key_path(exc.key))
+        raise DescriptionError(exc.source, exc.key, exc.message, line=line) from None
     return robot
 
 
+_KEY_PART = re.compile(r"\[(\d+)\]|\.?([^.\[\]]+)")
+
+
+def _key_path(key: str) -> tuple[Any, ...]:
+    """``"tendons[0].radius"`` -> ``("tendons", 0, "radius")`` (best effort)."""
+    return tuple(int(i) if i else name for i, name in _KEY_PART.findall(key))
+
+
+def _check_keys(doc: YamlDocument, source: str) -> None:
+    """Every key of a description is a name (text): ``1:`` or ``true:`` is a mistake."""
+    todo: list[tuple[tuple[Any, ...], Any]] = [((), doc.data)]
+    while todo:
+        path, node = todo.pop()
+        if isinstance(node, dict):
+            for key, value in node.items():
+                if not isinstance(key, str):
+                    raise DescriptionError(source, format_key_path((*path, key)), "a key must "
+                                           "be a name (text), not a number, true/false or "
+                                           "null", line=doc.line_of((*path, key)))
+                todo.append(((*path, key), value))
+        elif isinstance(node, list):
+            todo.extend(((*path, i), v) for i, v in enumerate(node))
+
+
 def _describe(source: str, exc: ValidationError) -> DescriptionError:
-    err = exc.errors()[0]
-    loc = list(err["loc"])
+    errors = exc.errors()
+    # A misspelt key explains the "missing" error of the key it meant: report it first.
+    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+    raw = list(err["loc"])
     # Discriminated unions put the tag into the path: tendons.1.helical.radius
-    loc = [p for i, p in enumerate(loc) if not (i and isinstance(loc[i - 1], int)
+    loc = [p for i, p in enumerate(raw) if not (i and isinstance(raw[i - 1], int)
                                                  and p in ("helical", "waypoints"))]
-    key = ""
-    for part in loc:
-        key += f"[{part}]" if isinstance(part, int) else (f".{part}" if key else str(part))
+    key = format_key_path(tuple(loc))
     kind, msg = err["type"], err["msg"]
+    ctx = err.get("ctx") or {}
     if kind == "extra_forbidden":
-        parent = _model_at(loc[:-1])
-        valid = ", ".join(parent.model_fields) if parent else ""
-        msg = f"unknown key{'; valid keys here: ' + valid if valid else ''}"
+        parent = _model_at(raw[:-1])
+        valid = list(parent.model_fields) if parent else []
+        close = difflib.get_close_matches(str(loc[-1]), valid, n=1, cutoff=0.6)
+        msg = "unknown key" + (f" (did you mean {close[0]!r}?)" if close else "") + (
+            f"; valid keys here: {', '.join(valid)}" if valid else "")
+    elif kind == "missing" and loc and isinstance(loc[-1], int):
+        msg = f"missing entry: expected at least {loc[-1] + 1} values here"
     elif kind == "missing":
         msg = "missing required key"
     elif kind == "union_tag_invalid" or kind == "union_tag_not_found":
@@ -350,33 +481,49 @@ def _describe(source: str, exc: ValidationError) -> DescriptionError:
     elif kind == "value_error":
         msg = msg.removeprefix("Value error, ")
     elif kind == "literal_error":
-        msg = msg.replace("Input should be", "must be")
+        msg = msg.replace("Input should be", "must be") + f", got {show(err.get('input'))}"
+    elif kind == "too_long":
+        what = " (ujtool's limit)" if ctx.get("max_length") in (MAX_LINKS, MAX_TENDONS) else ""
+        msg = (f"too many entries: at most {ctx.get('max_length')}{what}, got "
+               f"{ctx.get('actual_length')}")
+    elif kind == "too_short":
+        msg = f"too few entries: at least {ctx.get('min_length')}, got {ctx.get('actual_length')}"
     else:
         got = err.get("input")
         msg = msg.replace("Input should be", "must be") + (
-            f", got {got!r}" if not isinstance(got, dict | list) else "")
+            f", got {show(got)}" if not isinstance(got, dict | list) else "")
     return DescriptionError(source, key, msg)
 
 
+def _models_in(annotation: Any) -> list[type[BaseModel]]:
+    """The pydantic models an annotation holds (through Annotated, list, Union, ...)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    out: list[type[BaseModel]] = []
+    for arg in getattr(annotation, "__args__", ()) or ():
+        out += [m for m in _models_in(arg) if m not in out]
+    return out
+
+
+_ROUTINGS: dict[str, type[BaseModel]] = {"helical": HelicalTendon, "waypoints": WaypointTendon}
+
+
 def _model_at(loc: list[Any]) -> type[BaseModel] | None:
-    model: Any = Robot
+    """The model at a raw pydantic location (with the union tag: tendons.0.waypoints)."""
+    candidates: list[type[BaseModel]] = [Robot]
     for part in loc:
         if isinstance(part, int):
             continue
-        field = model.model_fields.get(part) if hasattr(model, "model_fields") else None
+        if len(candidates) > 1:  # a tagged union: this part is the tag
+            candidates = [_ROUTINGS[part]] if part in _ROUTINGS else []
+            continue
+        if not candidates:
+            return None
+        field = candidates[0].model_fields.get(part)
         if field is None:
             return None
-        ann = field.annotation
-        for cand in (Tube, Joint, Links, HelicalTendon, ModelParams, Sensor, Manufacturing,
-                     Actuators, Servo):
-            if cand is ann or cand in getattr(ann, "__args__", ()) or (
-                    getattr(ann, "__args__", None) and any(
-                        cand in getattr(a, "__args__", ()) for a in ann.__args__)):
-                model = cand
-                break
-        else:
-            return None
-    return model
+        candidates = _models_in(field.annotation)
+    return candidates[0] if len(candidates) == 1 else None
 
 
 def _check(robot: Robot, source: str) -> None:
@@ -397,16 +544,18 @@ def _check(robot: Robot, source: str) -> None:
     if lk.lengths is not None and not lk.lengths:
         fail("links.lengths", "must list at least one link length")
     lengths, n = robot.link_lengths, robot.n_joints
-    if 2 * robot.joint.half_gap >= lengths.min():
+    hg = robot.joint.half_gap
+    if 2 * hg >= lengths.min():
         fail("joint.half_gap", f"2 x half_gap must be shorter than the shortest link "
-             f"({lengths.min():g} mm), got {robot.joint.half_gap:g}")
+             f"({lengths.min():g} mm), got {hg:g}")
     seen: set[str] = set()
     for i, t in enumerate(robot.tendons):
         key = f"tendons[{i}]"
-        if not TENDON_NAME.match(t.name):
-            fail(f"{key}.name", f"must match [A-Za-z][A-Za-z0-9_]*, got {t.name!r}")
+        if not TENDON_NAME.match(t.name) or len(t.name) > MAX_NAME:
+            fail(f"{key}.name", f"must match [A-Za-z][A-Za-z0-9_]* (at most {MAX_NAME} "
+                 f"characters), got {show(t.name)}")
         if t.name in seen:
-            fail(f"{key}.name", f"duplicate tendon name {t.name!r}")
+            fail(f"{key}.name", f"duplicate tendon name {show(t.name)}")
         seen.add(t.name)
         if t.end_link is not None and t.end_link > n:
             fail(f"{key}.end_link", f"must be 1..{n} (the robot has {n} links), got {t.end_link}")
@@ -417,43 +566,140 @@ def _check(robot: Robot, source: str) -> None:
                 fail(f"{key}.radius", f"must lie within the tube (0 < radius <= {ro:g} mm, "
                      f"the outer radius), got {t.radius:g}")
         else:
-            e = t.end_link or len(t.links)
-            if len(t.links) not in (n, e) or len(t.links) < e:
-                fail(f"{key}.links", f"must give {n} [proximal, distal] pairs (or end_link of "
-                     f"them), got {len(t.links)}")
-            pts = [("base", t.base)] + [
-                (f"links[{k}][{j}]", p) for k, pair in enumerate(t.links[:e])
-                for j, p in enumerate(pair)]
-            for sub, p in pts:
-                r = math.hypot(p[0], p[1])
-                if not r <= ro:
-                    fail(f"{key}.{sub}", f"way point must lie within the tube (radius <= "
-                         f"{ro:g} mm, the outer radius), got radius {r:.3g}")
-    for name, params in robot.model.effects.items():
-        if name not in SPEC_EFFECTS:
-            fail(f"model.effects.{name}", f"unknown effect; valid: {', '.join(SPEC_EFFECTS)}")
-        valid = EFFECT_KEYS.get(name, ()) or tuple(robot.tendon_names)
-        for key, value in (params or {}).items():
-            if key not in valid:
-                fail(f"model.effects.{name}.{key}", f"unknown parameter; valid: "
-                     f"{', '.join(valid)}")
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                fail(f"model.effects.{name}.{key}", f"expected a number, got {value!r}")
+            _check_way_points(t, key, lengths, ro, fail)
+    _check_effects(robot, source, lengths)
     if robot.actuators is not None:
-        ids: set[int] = set()
+        ids: dict[int, int] = {}
+        pulled: dict[str, int] = {}
         for j, s in enumerate(robot.actuators.servos):
             if s.tendon not in seen:
-                fail(f"actuators.servos[{j}].tendon", f"no tendon named {s.tendon!r}; "
+                fail(f"actuators.servos[{j}].tendon", f"no tendon named {show(s.tendon)}; "
                      f"tendons: {', '.join(robot.tendon_names)}")
+            if s.tendon in pulled:
+                fail(f"actuators.servos[{j}].tendon", f"tendon {s.tendon!r} already has a servo "
+                     f"(actuators.servos[{pulled[s.tendon]}]); one servo per tendon")
+            pulled[s.tendon] = j
             if s.id in ids:
-                fail(f"actuators.servos[{j}].id", f"duplicate servo id {s.id}")
-            ids.add(s.id)
+                fail(f"actuators.servos[{j}].id", f"duplicate servo id {s.id} (also "
+                     f"actuators.servos[{ids[s.id]}]); each servo needs its own id")
+            ids[s.id] = j
+        zf = robot.actuators.zero_file
+        if zf is not None:
+            pure = PurePath(zf)
+            escapes = os.path.normpath(zf).split(os.sep)[0] == ".." if zf else False
+            if not zf.strip() or pure.name in ("", ".", "..") or escapes:
+                fail("actuators.zero_file", f"must name a file inside the description's "
+                     f"folder (e.g. zeros.yaml), got {show(zf)}")
+
+
+def _check_way_points(t: WaypointTendon, key: str, lengths: np.ndarray, ro: float,
+                      fail: Callable[[str, str], None]) -> None:
+    n = len(lengths)
+    e = t.end_link or len(t.links)
+    if len(t.links) not in (n, e) or len(t.links) < e:
+        fail(f"{key}.links", f"must give {n} [proximal, distal] pairs (or end_link of "
+             f"them), got {len(t.links)}")
+    pts = [("base", t.base)] + [
+        (f"links[{k}][{j}]", p) for k, pair in enumerate(t.links[:e])
+        for j, p in enumerate(pair)]
+    for sub, p in pts:
+        r = math.hypot(p[0], p[1])
+        if not r <= ro:
+            fail(f"{key}.{sub}", f"way point must lie within the tube (radius <= "
+                 f"{ro:g} mm, the outer radius), got radius {r:.3g}")
+    # Consecutive way points, all in the frame of the link before each joint (the straight
+    # robot): a segment of no length, or crossings that never pass beside a joint centre,
+    # make the model singular.
+    previous: np.ndarray = np.asarray(t.base, dtype=float)
+    prev_name = "base"
+    lever = 0.0
+    for k, (prox, dist) in enumerate(t.links[:e]):
+        before, q, d = previous, np.asarray(prox, dtype=float), np.asarray(dist, dtype=float)
+        for a, b, name_a, name_b in ((before, q, prev_name, f"links[{k}][0]"),
+                                     (q, d, f"links[{k}][0]", f"links[{k}][1]")):
+            gap = float(np.linalg.norm(b - a))
+            if gap < MIN_SEGMENT_MM:
+                fail(f"{key}.{name_b}", f"way point coincides with {key}.{name_a} ({gap:.3g} mm "
+                     f"apart in the straight robot); consecutive way points must be at least "
+                     f"{MIN_SEGMENT_MM:g} mm apart")
+        # distance of the crossing segment's line from the joint centre (the origin)
+        lever = max(lever, float(np.linalg.norm(np.cross(before, q)) / np.linalg.norm(q - before)))
+        previous = d - np.array([0.0, 0.0, lengths[k]])
+        prev_name = f"links[{k}][1]"
+    if lever < MIN_SEGMENT_MM:
+        fail(f"{key}", "crosses every joint through the joint's centre (no lever arm): "
+             "pulling it cannot bend the robot; move its way points off the backbone axis")
+
+
+def _check_effects(robot: Robot, source: str, lengths: np.ndarray) -> None:
+    for name, params in robot.model.effects.items():
+        where = f"model.effects.{name}"
+        if name not in SPEC_EFFECTS:
+            close = difflib.get_close_matches(name, SPEC_EFFECTS, n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            raise DescriptionError(source, where, f"unknown effect; {hint}valid: "
+                                   f"{', '.join(SPEC_EFFECTS)}")
+        valid = EFFECT_KEYS.get(name, ()) or tuple(robot.tendon_names)
+        lo, hi, unit = EFFECT_RANGES.get(name, (-1e6, 1e6, ""))
+        for key, value in (params or {}).items():
+            if key not in valid:
+                close = difflib.get_close_matches(str(key), valid, n=1)
+                hint = f"did you mean {close[0]!r}? " if close else ""
+                raise DescriptionError(source, f"{where}.{key}", f"unknown parameter; {hint}"
+                                       f"valid: {', '.join(valid)}")
+            try:
+                number = _number(value)
+            except ValueError as exc:
+                raise DescriptionError(source, f"{where}.{key}", str(exc)) from None
+            if not lo <= number <= hi:
+                raise DescriptionError(source, f"{where}.{key}", f"must be "
+                                       f"{_range_text(lo, hi, False, False, unit)}, got "
+                                       f"{number:g}")
+    e = float(robot.model.effects.get("link_length", {}).get("e", 0.0))
+    shortest = (1.0 + e) * float(lengths.min())
+    if 2 * robot.joint.half_gap >= shortest:
+        raise DescriptionError(source, "model.effects.link_length.e", f"makes the shortest "
+                               f"link {shortest:g} mm, not longer than 2 x joint.half_gap "
+                               f"({2 * robot.joint.half_gap:g} mm)")
+
+
+def _check_zero_file(robot: Robot, source: str, path: Path) -> None:
+    """``actuators.zero_file`` resolves (symlinks followed) to a file inside the folder of
+    the description at ``path``, and is not the description itself."""
+    zf = robot.actuators.zero_file if robot.actuators is not None else None
+    if zf is None:
+        return
+    folder = path.resolve().parent
+    target = (folder / zf).resolve()
+    if target == path.resolve() or target == folder:
+        raise DescriptionError(source, "actuators.zero_file", f"must name a file of its own "
+                               f"inside the description's folder (e.g. zeros.yaml), got "
+                               f"{show(zf)}")
+    try:
+        target.relative_to(folder)
+    except ValueError:
+        raise DescriptionError(source, "actuators.zero_file", f"must name a file inside the "
+                               f"description's folder {show(str(folder))} (e.g. zeros.yaml); "
+                               f"{show(zf)} resolves to {show(str(target))}") from None
+    if target.is_dir():
+        raise DescriptionError(source, "actuators.zero_file", f"{show(zf)} is a folder; "
+                               "expected a YAML file (e.g. zeros.yaml)")
+
+
+class _Dumper(yaml.SafeDumper):
+    """PyYAML's safe dumper, quoting text that YAML 1.2 would read as something else
+    (``1e5``, ``0o17``: plain in YAML 1.1, numbers in 1.2)."""
+
+
+for _versions, _tag, _regexp, _first in _YAML12_RESOLVERS:
+    if (1, 2) in _versions and _tag.rsplit(":", 1)[-1] in ("int", "float", "bool", "null"):
+        _Dumper.add_implicit_resolver(_tag, _regexp, _first)
 
 
 def dump_description(robot: Robot) -> str:
     """YAML text of a description (keys in SPEC order, defaults kept explicit)."""
     data = robot.model_dump(mode="python", exclude_none=True)
-    return yaml.safe_dump(_plain(data), sort_keys=False, default_flow_style=None)
+    return yaml.dump(_plain(data), Dumper=_Dumper, sort_keys=False, default_flow_style=None)
 
 
 def _plain(obj: Any) -> Any:
@@ -468,14 +714,30 @@ def _plain(obj: Any) -> Any:
 
 # -- writing values back into a description file, keeping its comments and layout -------------
 
+_PLAIN_TEXT = re.compile(r"[A-Za-z_/][A-Za-z0-9_./+-]*")
+
+
 def _yaml_flow(value: Any) -> str:
+    """``value`` as YAML flow text that reads back (YAML 1.2) as the same value."""
     if isinstance(value, dict):
-        return "{" + ", ".join(f"{k}: {_yaml_flow(v)}" for k, v in value.items()) + "}"
+        return "{" + ", ".join(f"{_yaml_flow(str(k))}: {_yaml_flow(v)}"
+                               for k, v in value.items()) + "}"
     if isinstance(value, list | tuple):
         return "[" + ", ".join(_yaml_flow(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if value is None:
+        return "null"
     if isinstance(value, float):
+        if not math.isfinite(value):
+            return ".nan" if math.isnan(value) else (".inf" if value > 0 else "-.inf")
         return f"{value:.6g}" if abs(value) >= 1e-4 or value == 0 else f"{value:.6e}"
-    return yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+    if isinstance(value, int):
+        return str(value)
+    text = str(value)
+    if _PLAIN_TEXT.fullmatch(text) and load_yaml_text(text, "<value>") == text:
+        return text
+    return json.dumps(text, ensure_ascii=False)  # a JSON string is a YAML 1.2 one
 
 
 def update_description_text(text: str, updates: dict[str, Any], source: str = "<text>") -> str:
@@ -484,11 +746,14 @@ def update_description_text(text: str, updates: dict[str, Any], source: str = "<
 
     Existing values are replaced where they stand; missing keys are added to their parent
     mapping (or as a new top-level block). Everything else, comments included, is kept byte
-    for byte. The result is validated.
+    for byte, and the text's line endings (CRLF stays CRLF). Text the strict reader refuses
+    (duplicate keys, anchors, ...) is not edited. The result is validated.
     """
+    parse_yaml(text, source)  # duplicate keys, aliases, depth: refused before any edit
+    newline = "\r\n" if "\r\n" in text else "\n"
     for key, value in updates.items():
-        text = _set_key(text, key.split("."), value)
-    parse_description(yaml.safe_load(text), source=source)
+        text = _set_key(text, key.split("."), value, newline, source)
+    _validate(parse_yaml(text, source), source, None)
     return text
 
 
@@ -503,7 +768,25 @@ def _node_child(node: Any, key: str) -> Any:
     return None
 
 
-def _set_key(text: str, path: list[str], value: Any) -> str:
+def _value_end(node: Any) -> int:
+    """Where a value's text ends: a block mapping or list ends with its last value (its
+    own end mark is where the next key starts, past the line break)."""
+    while isinstance(node, yaml.MappingNode | yaml.SequenceNode) and not node.flow_style \
+            and node.value:
+        node = node.value[-1][1] if isinstance(node, yaml.MappingNode) else node.value[-1]
+    return int(node.end_mark.index)
+
+
+def _line_end(text: str, index: int) -> int:
+    """Index of the line break ending the line that holds ``index`` (or the text's end)."""
+    eol = text.find("\n", index)
+    if eol < 0:
+        return len(text)
+    return eol - 1 if eol > 0 and text[eol - 1] == "\r" else eol
+
+
+def _set_key(text: str, path: list[str], value: Any, newline: str = "\n",
+             source: str = "description") -> str:
     root = yaml.compose(text)
     parent, node = None, root
     depth = 0
@@ -512,24 +795,31 @@ def _set_key(text: str, path: list[str], value: Any) -> str:
         if node is None:
             break
     if node is not None:  # replace the value where it stands
-        start, end = node.start_mark.index, node.end_mark.index
-        return text[:start] + _yaml_flow(value) + text[end:]
+        start, end = node.start_mark.index, _value_end(node)
+        new = _yaml_flow(value)
+        if start == end and text[start - 1 : start] == ":":  # `key:` with no value
+            new = " " + new
+        return text[:start] + new + text[end:]
     rest = path[depth:]
     nested: Any = value
     for part in reversed(rest[1:]):
         nested = {part: nested}
+    if isinstance(parent, yaml.MappingNode) and parent.flow_style and not parent.value:
+        end = parent.end_mark.index - 1  # into `{}`
+        return text[:end] + f"{_yaml_flow(rest[0])}: {_yaml_flow(nested)}" + text[end:]
     if parent is root and depth == 0 or not isinstance(parent, yaml.MappingNode) \
             or not parent.value:
         if depth != 0:
-            raise DescriptionError("description", ".".join(path[:depth]),
+            raise DescriptionError(source, ".".join(path[:depth]),
                                    "cannot add a key to an empty or non-mapping value")
-        block = yaml.safe_dump({rest[0]: nested}, sort_keys=False, default_flow_style=None)
-        return text.rstrip("\n") + "\n" + block
+        block = yaml.dump({rest[0]: nested}, Dumper=_Dumper, sort_keys=False,
+                          default_flow_style=None)
+        return text.rstrip("\r\n") + newline + block.replace("\n", newline)
     if parent.flow_style:
         end = parent.end_mark.index - 1
-        return text[:end].rstrip() + f", {rest[0]}: {_yaml_flow(nested)}" + text[end:]
+        return text[:end].rstrip() + f", {_yaml_flow(rest[0])}: {_yaml_flow(nested)}" + \
+            text[end:]
     first_key, last_value = parent.value[0][0], parent.value[-1][1]
-    eol = text.find("\n", last_value.end_mark.index)
-    eol = len(text) if eol < 0 else eol
-    line = " " * first_key.start_mark.column + f"{rest[0]}: {_yaml_flow(nested)}"
-    return text[:eol] + "\n" + line + text[eol:]
+    eol = _line_end(text, _value_end(last_value))
+    line = " " * first_key.start_mark.column + f"{_yaml_flow(rest[0])}: {_yaml_flow(nested)}"
+    return text[:eol] + newline + line + text[eol:]

@@ -95,9 +95,3 @@ class OutputError(UjtoolError):
     """An output that cannot be written where asked (an input's path, a file where a folder
     is needed, a read-only place, a full disk); nothing is left half-written."""
 
-
-def clip(value: object, limit: int = 200) -> str:
-    """``value`` as text of at most ``limit`` characters (an ellipsis marks the cut), for
-    messages that echo what a user gave: a message never carries a whole huge value."""
-    text = str(value)
-    return text if len(text) <= limit else text[: limit - 1] + "…"

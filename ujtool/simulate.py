@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares, root
 
 from .description import Robot, tendon_way_points
-from .errors import ArgumentError, ConvergenceError, clip
+from .errors import ArgumentError, ConvergenceError, show
 from .model.kinematics import euler_xyz, joint_torques, link_frames, world_way_points
 
 if TYPE_CHECKING:
@@ -101,7 +101,7 @@ def truth_with(effects: dict[str, str], base: Truth | None = None) -> Truth:
             values = [float(v) for v in str(text).split(",")]
         except ValueError:
             raise ArgumentError("effects", f"expected a number ({EFFECTS[name][1]}), "
-                                f"got {clip(repr(text))}", name) from None
+                                f"got {show(text)}", name) from None
         if name == "sensor_pose":
             if values == [0.0]:
                 values = [0.0] * 7
