@@ -42,6 +42,9 @@ Array = NDArray[np.float64]
 NAMES = ("model.friction", "model.stretch", "sensor.position.x", "sensor.position.y",
          "sensor.position.z", "sensor.rotation.x", "sensor.rotation.y", "sensor.rotation.z",
          "sensor.arc_offset")
+# Where each base parameter sits in a parameter vector (effect parameters follow, from 9).
+FRICTION, STRETCH, POSITION, ROTATION, ARC_OFFSET = 0, 1, slice(2, 5), slice(5, 8), 8
+N_BASE = 9
 LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
 #: Base parameter groups (indices into the first 9 parameters).
 BASE_GROUPS = {"friction": (0,), "stretch": (1,), "sensor_pose": (2, 3, 4, 5, 6, 7, 8)}
@@ -49,6 +52,60 @@ BASE_LOWER = np.array([0.0, 0.0, -100, -100, -100, -180, -180, -180, -50])
 BASE_UPPER = np.array([2.0, 1e5, 100, 100, 100, 180, 180, 180, 50])
 END_MARGIN_MM = 2.0   # FBG points this close to the backbone's base are not compared
 BEYOND_TIP_MM = 15.0  # fibre compared this far past the described tip
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Named view of a parameter vector: the base parameters (NAMES order, mm and deg),
+    then each effect's parameters in the order of ``effects``."""
+
+    vector: Array
+    effects: tuple[EffectSpec, ...] = ()
+
+    @property
+    def friction(self) -> float:
+        return float(self.vector[FRICTION])
+
+    @property
+    def stretch(self) -> float:
+        return float(self.vector[STRETCH])
+
+    @property
+    def sensor_position(self) -> Array:
+        return self.vector[POSITION]
+
+    @property
+    def sensor_rotation_deg(self) -> Array:
+        return self.vector[ROTATION]
+
+    @property
+    def arc_offset(self) -> float:
+        return float(self.vector[ARC_OFFSET])
+
+    @property
+    def effect_values(self) -> dict[str, Array]:
+        out, i = {}, N_BASE
+        for e in self.effects:
+            out[e.name] = self.vector[i:i + e.size]
+            i += e.size
+        return out
+
+    def updates(self) -> dict[str, object]:
+        """The description keys these parameters set (rounded as written back)."""
+        return {"model.friction": round(self.friction, 6),
+                "model.stretch": round(self.stretch, 4),
+                "sensor.position": [round(float(v), 4) for v in self.sensor_position],
+                "sensor.rotation": [round(float(v), 4) for v in self.sensor_rotation_deg],
+                "sensor.arc_offset": round(self.arc_offset, 4)}
+
+
+@dataclass(frozen=True)
+class Model:
+    """The model at one parameter vector: the chain (effects applied) and the commands
+    (N, m) that reach the robot after the command-side effects."""
+
+    chain: Chain
+    commands: Array
 
 
 class CalibrationWarning(UserWarning):
@@ -139,10 +196,11 @@ class Calibrator:
             self.fibre_end = float(np.median([s[-1] for s, _ in dataset.fbg.values()]))
         act = dataset.actuation
         self.commanded = act.displacement
-        self.table = self.commanded
         self.gamma = motion_direction(act.displacement)
         g = dataset.meta.get("gravity")
         self.gravity = None if g is None else np.asarray(g, float) / np.linalg.norm(g)
+        # Warm starts: the last equilibrium of every sample (results agree to the solver's
+        # tolerance whatever the start; the cache only saves Newton iterations).
         self._cache: dict[int, Equilibrium] = {}
         self._scaled: dict[float, Chain] = {}
         s = robot.sensor
@@ -155,6 +213,10 @@ class Calibrator:
                                    for p in e.params)
         self.initial = self.tied(self.initial)
 
+    def view(self, theta: Array) -> Parameters:
+        """Named view of a parameter vector of this calibrator."""
+        return Parameters(np.asarray(theta, dtype=float), tuple(self.effects))
+
     def model_length(self, theta: Array) -> float:
         """The backbone's length at parameters theta (a link-length effect scales it)."""
         e = self.effect_values(theta).get("link_length")
@@ -165,19 +227,16 @@ class Calibrator:
         if self.fibre_end is None:
             return theta
         out = np.array(theta, dtype=float)
-        out[8] = self.model_length(out) - self.fibre_end
+        out[ARC_OFFSET] = self.model_length(out) - self.fibre_end
         return out
 
     def effect_values(self, theta: Array) -> dict[str, Array]:
-        out, i = {}, 9
-        for e in self.effects:
-            out[e.name] = theta[i:i + e.size]
-            i += e.size
-        return out
+        return self.view(theta).effect_values
 
     # -- the model of one sample ----------------------------------------------------------
-    def _chain(self, theta: Array) -> Chain:
-        """The model chain at parameters theta, effects applied; sets the effective commands."""
+    def model_at(self, theta: Array) -> Model:
+        """The model chain at parameters theta with effects applied, and the commands that
+        reach the robot. Depends on theta alone."""
         eff = self.effect_values(theta)
         chain = self.chain
         if "link_length" in eff:
@@ -187,36 +246,50 @@ class Calibrator:
                 self._scaled[e] = self.robot.with_updates(
                     {"links": {"lengths": lengths}}).to_model()
             chain = self._scaled[e]
-        changes: dict[str, object] = {"friction": float(max(theta[0], 0.0)),
-                                      "stretch": float(max(theta[1], 0.0))}
+        changes: dict[str, object] = {"friction": float(max(theta[FRICTION], 0.0)),
+                                      "stretch": float(max(theta[STRETCH], 0.0))}
         if "stiffness_gradient" in eff:
             x = np.linspace(0.0, 1.0, chain.n_joints) if chain.n_joints > 1 else np.zeros(1)
             changes["joint_stiffness"] = np.maximum(1.0 + eff["stiffness_gradient"][0] * x, 0.05)
         for name, key in (("gravity", "link_weight"), ("payload", "tip_force")):
             if name in eff:
                 v = eff[name]
-                changes[key] = v[0] * self._down() if len(v) == 1 else np.asarray(v, float)
+                changes[key] = (v[0] * self.gravity_direction() if len(v) == 1
+                                else np.asarray(v, float))
         table = self.commanded
         if "backlash" in eff:
             table = play_operator(table, float(eff["backlash"][0]))
         if "dead_band" in eff:
             table = table - eff["dead_band"][None, :]
-        self.table = table
-        return chain.replace(**changes)
+        return Model(chain.replace(**changes), table)
 
-    def _down(self) -> Array:
+    def gravity_direction(self) -> Array:
+        """Unit gravity vector in the base frame (meta.yaml), for one-number load effects."""
         if self.gravity is None:
             raise InputError(f"{self.dataset.path}: meta.yaml has no gravity direction")
         return self.gravity
 
-    def _estimate(self, chain: Chain, k: int, previous: Equilibrium | None) -> Equilibrium:
+    def _estimate(self, model: Model, k: int, previous: Equilibrium | None) -> Equilibrium:
         warm = self._cache.get(k, previous)
         kw = {} if warm is None else {"q0": warm.joint_angles, "t0": warm.tension_scale}
-        eq = solve_fast(chain, self.table[k], self.gamma[k], **kw)
+        eq = solve_fast(model.chain, model.commands[k], self.gamma[k], **kw)
         if not eq.converged and kw:
-            eq = solve_fast(chain, self.table[k], self.gamma[k])
+            eq = solve_fast(model.chain, model.commands[k], self.gamma[k])
         self._cache[k] = eq
         return eq
+
+    def shapes(self, theta: Array, idx: Array) -> list[Equilibrium]:
+        """The model's equilibria of samples idx (indices into the dataset) at theta."""
+        model = self.model_at(self.tied(theta))
+        out: list[Equilibrium] = []
+        for k in idx:
+            out.append(self._estimate(model, int(k), out[-1] if out else None))
+        return out
+
+    def warm_start_from(self, other: Calibrator) -> Calibrator:
+        """Start this calibrator's solves from another's last equilibria (same dataset)."""
+        self._cache = dict(other._cache)
+        return self
 
     def _points(self, k: int, arc_offset: float) -> tuple[Array, Array]:
         """Measured points of sample k kept for residuals, and their fibre arc lengths."""
@@ -228,23 +301,25 @@ class Calibrator:
         keep = (arc >= END_MARGIN_MM) & (arc <= self.length + BEYOND_TIP_MM)
         return s[keep], pts[keep]
 
-    def _masks(self, idx: Array, arc_offset: float) -> dict[int, tuple[Array, Array]]:
+    def measured_points(self, idx: Array, arc_offset: float) -> dict[int, tuple[Array, Array]]:
+        """Per sample of idx, the fibre's arc lengths and points (sensor frame) compared with
+        the model at this arc offset (none for tip-only data)."""
         return {int(k): self._points(int(k), arc_offset) for k in idx} if not self.tip_only else {}
 
     def residuals(self, theta: Array, idx: Array, masks: dict[int, tuple[Array, Array]],
                   jacobian: bool = False) -> tuple[Array, Array | None]:
         """Stacked residuals (mm) of samples idx, base frame; and their Jacobian."""
         theta = self.tied(theta)
-        chain = self._chain(theta)
-        rot = euler_xyz(np.radians(theta[5:8]))
-        pos, arc_off = theta[2:5], theta[8]
-        lengths = chain.link_lengths
+        model = self.model_at(theta)
+        rot = euler_xyz(np.radians(theta[ROTATION]))
+        pos, arc_off = theta[POSITION], theta[ARC_OFFSET]
+        lengths = model.chain.link_lengths
         knots = arc_lengths(lengths)
         res, jac = [], []
         previous = None
-        d_rot = _euler_derivatives(np.radians(theta[5:8])) if jacobian else None
+        d_rot = _euler_derivatives(np.radians(theta[ROTATION])) if jacobian else None
         for k in idx:
-            eq = self._estimate(chain, int(k), previous)
+            eq = self._estimate(model, int(k), previous)
             previous = eq
             frames, origins = link_frames(eq.joint_angles, lengths)
             if self.tip_only:
@@ -256,26 +331,25 @@ class Calibrator:
                 arc = np.maximum(s + arc_off, 0.0)  # past the tip: w > 1 on the last link
                 seg = np.clip(np.searchsorted(knots, arc, side="right") - 1, 0, len(lengths) - 1)
                 w = (arc - knots[seg]) / lengths[seg]
-            model = origins[seg] * (1 - w)[:, None] + origins[seg + 1] * w[:, None]
-            r = meas @ rot.T + pos - model
+            on_model = origins[seg] * (1 - w)[:, None] + origins[seg + 1] * w[:, None]
+            r = meas @ rot.T + pos - on_model
             res.append(r.reshape(-1))
             if not jacobian:
                 continue
-            J = np.zeros((len(r), 3, 9))
-            if True:
-                dv = vertex_jacobian(eq.joint_angles, frames, origins)  # (n+1, 3, 2n)
-                dpt = dv[seg] * (1 - w)[:, None, None] + dv[seg + 1] * w[:, None, None]
-                dq_mu, dq_c = sensitivities(eq)
-                J[:, :, 0] = -dpt @ dq_mu
-                J[:, :, 1] = -dpt @ dq_c
-            J[:, :, 2:5] = np.eye(3)[None]
+            J = np.zeros((len(r), 3, N_BASE))
+            dv = vertex_jacobian(eq.joint_angles, frames, origins)  # (n+1, 3, 2n)
+            dpt = dv[seg] * (1 - w)[:, None, None] + dv[seg + 1] * w[:, None, None]
+            dq_mu, dq_c = sensitivities(eq)
+            J[:, :, FRICTION] = -dpt @ dq_mu
+            J[:, :, STRETCH] = -dpt @ dq_c
+            J[:, :, POSITION] = np.eye(3)[None]
             assert d_rot is not None
             for j in range(3):
-                J[:, :, 5 + j] = (meas @ d_rot[j].T) * (math.pi / 180.0)
+                J[:, :, ROTATION.start + j] = (meas @ d_rot[j].T) * (math.pi / 180.0)
             if not self.tip_only:
                 tangent = (origins[seg + 1] - origins[seg]) / lengths[seg][:, None]
-                J[:, :, 8] = -tangent * (s + arc_off > 0)[:, None]
-            jac.append(J.reshape(-1, 9))
+                J[:, :, ARC_OFFSET] = -tangent * (s + arc_off > 0)[:, None]
+            jac.append(J.reshape(-1, N_BASE))
         out = np.concatenate(res)
         return out, (np.vstack(jac) if jacobian else None)
 
@@ -285,7 +359,7 @@ class Calibrator:
         for group in self.fixed:
             free[list(BASE_GROUPS[group])] = False
         if self.tip_only or self.fibre_end is not None:
-            free[8] = False  # no effect on the tip, or tied to the fibre's end
+            free[ARC_OFFSET] = False  # no effect on the tip, or tied to the fibre's end
         return free
 
     def bounds(self) -> tuple[Array, Array]:
@@ -306,7 +380,6 @@ class Calibrator:
                     step[i] = theta[i] - h
                 cols.append((self.residuals(step, idx, masks)[0] - r0) / (step[i] - theta[i]))
                 i += 1
-        self._chain(theta)  # restore the effective commands of theta
         return np.stack(cols, axis=1) if cols else np.zeros((len(r0), 0))
 
     def jacobian(self, theta: Array, idx: Array, masks: dict) -> Array:
@@ -314,14 +387,15 @@ class Calibrator:
         (warm-started sweeps) for the effect parameters."""
         r0, base = self.residuals(theta, idx, masks, jacobian=True)
         assert base is not None
-        return np.hstack([base, self.effect_columns(theta, idx, masks, r0, self.effects, 9)])
+        return np.hstack([base, self.effect_columns(theta, idx, masks, r0, self.effects,
+                                                    N_BASE)])
 
     def fit(self, idx: Array, start: Array | None = None, max_nfev: int = 200) -> Calibrator:
         theta0 = self.tied((self.initial if start is None else start).copy())
         if "friction" in self.fixed:
-            theta0[0] = 0.0
+            theta0[FRICTION] = 0.0
         free = self.free_mask()
-        masks = self._masks(idx, theta0[8])
+        masks = self.measured_points(idx, theta0[ARC_OFFSET])
         n_res = sum(3 * len(p[0]) for p in masks.values()) if not self.tip_only else 3 * len(idx)
         # Each shape is one observation of the actuation-to-shape map: friction and stretch
         # need several, so ask for at least as many training shapes as parameters.
@@ -362,7 +436,7 @@ class Calibrator:
         """Initial sensor pose: rigid alignment of measured to modelled points."""
         res_pts, model_pts = [], []
         zero = theta.copy()
-        zero[2:8] = 0.0
+        zero[POSITION], zero[ROTATION] = 0.0, 0.0
         for k in idx:
             r = self.residuals(zero, np.array([k]), masks)[0].reshape(-1, 3)
             meas = (self.dataset.tip[int(self.dataset.samples[k])][None, :] if self.tip_only
@@ -378,8 +452,8 @@ class Calibrator:
         turn, _ = Rotation.align_vectors(b - cb, a - ca)  # Kabsch: turn (a - ca) onto b - cb
         rot = turn.as_matrix()
         out = theta.copy()
-        out[5:8] = turn.as_euler("xyz", degrees=True)
-        out[2:5] = cb - rot @ ca
+        out[ROTATION] = turn.as_euler("xyz", degrees=True)
+        out[POSITION] = cb - rot @ ca
         self._cache.clear()
         return out
 
@@ -404,16 +478,17 @@ class Calibrator:
         """Tip error per sample (SPEC 4: the FBG point at the backbone's length) and the RMS
         error along the fibre, with the given parameters."""
         theta = self.tied(theta)
-        chain = self._chain(theta)
-        rot = euler_xyz(np.radians(theta[5:8]))
-        pos, arc_off = theta[2:5], theta[8]
+        model = self.model_at(theta)
+        chain = model.chain
+        rot = euler_xyz(np.radians(theta[ROTATION]))
+        pos, arc_off = theta[POSITION], theta[ARC_OFFSET]
         tips, sq, count = [], 0.0, 0
         bins = np.linspace(0, self.length, 11)
         bin_sum, bin_n = np.zeros(10), np.zeros(10)
         previous = None
-        masks = self._masks(idx, arc_off)
+        masks = self.measured_points(idx, arc_off)
         for k in idx:
-            eq = self._estimate(chain, int(k), previous)
+            eq = self._estimate(model, int(k), previous)
             previous = eq
             tip = eq.tip
             if self.tip_only:
@@ -468,11 +543,7 @@ class CalibrationReport:
     calibrator: Calibrator
 
     def updates(self) -> dict[str, object]:
-        p = self.params
-        return {"model.friction": round(float(p[0]), 6), "model.stretch": round(float(p[1]), 4),
-                "sensor.position": [round(float(v), 4) for v in p[2:5]],
-                "sensor.rotation": [round(float(v), 4) for v in p[5:8]],
-                "sensor.arc_offset": round(float(p[8]), 4)}
+        return self.calibrator.view(self.params).updates()
 
     def to_json(self) -> dict[str, object]:
         length = self.calibrator.length
@@ -487,7 +558,8 @@ class CalibrationReport:
             "before": {k: v.summary(length) for k, v in self.before.items()},
             "frictionless_baseline": {
                 "parameters": {"model.friction": 0.0,
-                               "model.stretch": round(float(self.baseline_params[1]), 4)},
+                               "model.stretch": round(float(self.baseline_params[STRETCH]),
+                                                      4)},
                 **{k: v.summary(length) for k, v in self.baseline.items()}},
             "split": {"blocks": len(self.split.blocks),
                       "test_blocks": [i + 1 for i in self.split.test_blocks],
@@ -518,9 +590,10 @@ def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, see
         notes.append("the training data has no reversals (no tendon released while pulled): "
                      "friction and tendon stretch cannot be told apart; record pulls and "
                      "releases")
-    elif abs(cal.corr_[0, 1]) > 0.95:
+    elif abs(cal.corr_[FRICTION, STRETCH]) > 0.95:
         notes.append(f"friction and stretch are strongly correlated in this data "
-                     f"(r = {cal.corr_[0, 1]:.2f}); treat them as poorly separated")
+                     f"(r = {cal.corr_[FRICTION, STRETCH]:.2f}); treat them as poorly "
+                     "separated")
     if dataset.fbg is not None and dataset.tip is not None:
         notes.append("tip.csv is not used: the fit is on fbg.csv, and the tracker's frame "
                      "would need a registration of its own; calibrate on tip.csv alone by "

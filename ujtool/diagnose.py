@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from .calibrate import BASE_GROUPS, Calibrator, Scores, Split, block_split
 from .description import Robot
+from .errors import UjtoolError
 from .model.effects import EffectSpec, library
 from .model.kinematics import arc_lengths
 
@@ -111,7 +112,7 @@ class DiagnoseReport:
             v = values[e.name]
             if e.name in ("gravity", "payload"):  # stored as a base-frame vector
                 prefix = "w" if e.name == "gravity" else "p"
-                vec = v[0] * self.final._down() if len(v) == 1 else v
+                vec = v[0] * self.final.gravity_direction() if len(v) == 1 else v
                 out[e.name] = {f"{prefix}{a}": float(f"{x:.6g}") for a, x in zip("xyz", vec,
                                                                                  strict=True)}
             else:
@@ -119,12 +120,7 @@ class DiagnoseReport:
         return out
 
     def updates(self) -> dict[str, object]:
-        p = self.final.params_
-        updates: dict[str, object] = {
-            "model.friction": round(float(p[0]), 6), "model.stretch": round(float(p[1]), 4),
-            "sensor.position": [round(float(v), 4) for v in p[2:5]],
-            "sensor.rotation": [round(float(v), 4) for v in p[5:8]],
-            "sensor.arc_offset": round(float(p[8]), 4)}
+        updates = self.final.view(self.final.params_).updates()
         effects = {k: v for k, v in self.model_effects().items()
                    if k not in BASE_GROUPS}
         updates["model.effects"] = effects
@@ -156,16 +152,16 @@ def _residual_summary(cal: Calibrator, theta: Array, idx: Array) -> dict[str, ob
     """Where the residuals are: along the arc, per link, pulling vs releasing, along
     gravity, per most-pulled tendon, against tension and against how far the robot bends."""
     theta = cal.tied(theta)
-    masks = cal._masks(idx, theta[8])
-    chain = cal._chain(theta)
+    arc_offset = cal.view(theta).arc_offset
+    masks = cal.measured_points(idx, arc_offset)
+    chain = cal.model_at(theta).chain
     knots = arc_lengths(chain.link_lengths)
     n = chain.n_joints
     link_sum, link_n = np.zeros(n), np.zeros(n)
     rows: list[dict[str, float]] = []
-    for k in idx:
+    for k, eq in zip(idx, cal.shapes(theta, idx), strict=True):
         r = cal.residuals(theta, np.array([k]), masks)[0].reshape(-1, 3)
-        eq = cal._cache[int(k)]
-        arc = masks[int(k)][0] + theta[8] if not cal.tip_only else np.array([knots[-1]])
+        arc = masks[int(k)][0] + arc_offset if not cal.tip_only else np.array([knots[-1]])
         link = np.clip(np.searchsorted(knots, arc, side="right") - 1, 0, n - 1)
         np.add.at(link_sum, link, np.linalg.norm(r, axis=1))
         np.add.at(link_n, link, 1)
@@ -212,7 +208,7 @@ def _screen(cal: Calibrator, theta: Array, train: Array, candidates: dict[str, E
             fixed: set[str]) -> dict[str, float]:
     """Score test per candidate: its residual sensitivity projected off the fitted
     parameters' columns, normalized by the residual variance (chi-square-like)."""
-    masks = cal._masks(train, theta[8])
+    masks = cal.measured_points(train, cal.view(theta).arc_offset)
     free = cal.free_mask()
     J = cal.jacobian(theta, train, masks)
     r = cal.residuals(theta, train, masks)[0]
@@ -226,8 +222,7 @@ def _screen(cal: Calibrator, theta: Array, train: Array, candidates: dict[str, E
             one_sided = [i == 0 or i == 1 for i in BASE_GROUPS[name]]
         else:
             trial = Calibrator(cal.robot, cal.dataset, effects=cal.effects + [spec],
-                               fixed=fixed)
-            trial._cache = cal._cache
+                               fixed=fixed).warm_start_from(cal)
             t = np.concatenate([theta, np.zeros(spec.size)])
             cols = trial.effect_columns(t, train, masks, r, [spec], len(theta))
             one_sided = [lo == 0.0 for lo in spec.lower]
@@ -242,7 +237,6 @@ def _screen(cal: Calibrator, theta: Array, train: Array, candidates: dict[str, E
         except np.linalg.LinAlgError:
             stat = 0.0
         scores[name] = stat / sigma2
-    cal._chain(theta)
     return scores
 
 
@@ -296,11 +290,12 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
         top = max(scores.values(), default=0.0)
         ranked = [k for k in sorted(scores, key=lambda k: -scores[k])[:SCREEN_KEEP]
                   if scores[k] > SCREEN_FLOOR * top and scores[k] > 0]
-        masks = cal._masks(train, theta[8])
+        arc_offset = cal.view(theta).arc_offset
+        masks = cal.measured_points(train, arc_offset)
         r0 = cal.residuals(theta, train, masks)[0]
         rss0, count = float(r0 @ r0), len(r0)
         p0 = int(cal.free_mask().sum())
-        test_masks = cal._masks(test, theta[8])
+        test_masks = cal.measured_points(test, arc_offset)
         r_test0 = cal.residuals(theta, test, test_masks)[0]
         results: list[tuple[Candidate, Calibrator]] = []
         for name in ranked:
@@ -316,15 +311,16 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
                                    fixed=fixed)
                 start = np.concatenate([theta, np.array(spec.typical)])
                 start[len(theta):] = np.clip(start[len(theta):], spec.lower, spec.upper)
-            trial._cache = dict(cal._cache)
+            trial.warm_start_from(cal)
             try:
                 trial.fit(train, start=start, max_nfev=30)
-            except Exception as exc:  # noqa: BLE001 (a candidate that cannot be fitted)
+            except (UjtoolError, ValueError, np.linalg.LinAlgError) as exc:  # cannot be fitted
                 cand.reason = f"refit failed: {exc}"
                 results.append((cand, trial))
                 continue
             after = trial.score(trial.params_, test)
-            r1 = trial.residuals(trial.params_, train, trial._masks(train, trial.params_[8]))[0]
+            r1 = trial.residuals(trial.params_, train, trial.measured_points(
+                train, trial.view(trial.params_).arc_offset))[0]
             gain = before.tip_mm - after.tip_mm
             cand.test_before, cand.test_after = float(before.tip_mm.mean()), float(
                 after.tip_mm.mean())

@@ -151,18 +151,17 @@ def plot_calibration(folder: str | Path, report: object) -> list[Path]:
     test = split.test
     pick = test[np.linspace(0, len(test) - 1, min(4, len(test))).astype(int)]
     fig, axes = plt.subplots(1, 2, figsize=(10, 5.5))
-    rot = euler_xyz(np.radians(params[5:8]))
-    chain = cal._chain(params)
-    for j, k in enumerate(pick):
+    view = cal.view(params)
+    rot = euler_xyz(np.radians(view.sensor_rotation_deg))
+    for j, (k, eq) in enumerate(zip(pick, cal.shapes(params, pick), strict=True)):
         colour = TENDON_COLOURS[j % len(TENDON_COLOURS)]
-        eq = cal._estimate(chain, int(k), None)
         model = eq.backbone
         sample = int(cal.dataset.samples[k])
         if cal.dataset.fbg is not None:
             s, pts = cal.dataset.fbg[sample]
-            meas = pts @ rot.T + params[2:5]
+            meas = pts @ rot.T + view.sensor_position
         else:
-            meas = (rot @ cal.dataset.tip[sample] + params[2:5])[None, :]
+            meas = (rot @ cal.dataset.tip[sample] + view.sensor_position)[None, :]
         for ax, (a, b, la, lb) in zip(axes, [(0, 2, "x", "z"), (1, 2, "y", "z")], strict=True):
             ax.plot(model[:, a], model[:, b], "-o", color=colour, ms=3, lw=1.8,
                     label=f"model, sample {sample}")
