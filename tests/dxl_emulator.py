@@ -8,7 +8,10 @@ e-Manual, written out here independently of ``ujtool``), indirect addressing, a 
 position response and a current that grows with the tendon load once the tendon is taut.
 
 Faults for tests: ``Servo.hardware_fault(bits)``, ``Servo.forced_current``, ``Servo.silent``
-and ``Emulator.at_sync_read(n, fn)`` to trigger any of them after n cycles.
+and ``Emulator.at_sync_read(n, fn)`` to trigger any of them after n cycles;
+``Emulator(models={id: number})`` puts a servo of another model on the bus (its Model
+Number register and ping answer), and ``Emulator.at_torque_write(fn)`` calls ``fn(id,
+value)`` on every Torque Enable write.
 
 Run ``python -m tests.dxl_emulator`` to get a bus to point ``ujtool actuate --port`` at.
 """
@@ -114,12 +117,14 @@ class Servo:
     idle_current: float = 12.0
     silent: bool = False
     forced_current: float | None = None
+    model_number: int = INITIAL["model_number"]
     ram: bytearray = field(default_factory=lambda: bytearray(256))
 
     def __post_init__(self) -> None:
         for name, value in INITIAL.items():
             self.set(name, value)
         self.set("id", self.dxl_id)
+        self.set("model_number", self.model_number)  # EEPROM: a reboot keeps it
         self._reset_ram()
 
     # -- registers -------------------------------------------------------------------------
@@ -240,8 +245,12 @@ class Emulator:
     (id, instruction) of every valid instruction packet; ``bytes_received`` counts raw bytes.
     """
 
-    def __init__(self, ids: list[int] | tuple[int, ...] = (1, 2, 3), **servo_kw: float) -> None:
-        self.servos = {i: Servo(i, **servo_kw) for i in ids}  # type: ignore[arg-type]
+    def __init__(self, ids: list[int] | tuple[int, ...] = (1, 2, 3), *,
+                 models: dict[int, int] | None = None, **servo_kw: float) -> None:
+        models = models or {}
+        self.servos = {i: Servo(i, model_number=models.get(i, INITIAL["model_number"]),
+                                **servo_kw)  # type: ignore[arg-type]
+                       for i in ids}
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
         self.port = os.ttyname(self._slave)
@@ -250,6 +259,7 @@ class Emulator:
         self.sync_reads = 0
         self.torque_log: list[tuple[int, int]] = []  # (id, value) of every torque write
         self._hooks: list[tuple[int, Callable[[], None]]] = []
+        self._torque_hooks: list[Callable[[int, int], None]] = []
         self._buffer = bytearray()
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -276,6 +286,11 @@ class Emulator:
     def at_sync_read(self, n: int, action: Callable[[], None]) -> None:
         """Run ``action`` (in the bus thread) just before answering the n-th sync read."""
         self._hooks.append((n, action))
+
+    def at_torque_write(self, action: Callable[[int, int], None]) -> None:
+        """Call ``action(id, value)`` (in the bus thread) on every accepted Torque Enable
+        write, before it is answered."""
+        self._torque_hooks.append(action)
 
     def instructions(self, instruction: int) -> int:
         return sum(1 for _, inst in self.received if inst == instruction)
@@ -371,6 +386,8 @@ class Emulator:
         torque_addr = TABLE["torque_enable"][0]
         if not error and addr <= torque_addr < addr + len(data):
             self.torque_log.append((servo.dxl_id, data[torque_addr - addr]))
+            for action in self._torque_hooks:
+                action(servo.dxl_id, data[torque_addr - addr])
         servo.step(0.0)
         return error
 
@@ -393,8 +410,11 @@ class Emulator:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ids", type=int, nargs="+", default=[1, 2, 3])
+    parser.add_argument("--model", action="append", default=[], metavar="ID=NUMBER",
+                        help="a servo of another model number (e.g. 2=1200)")
     args = parser.parse_args()
-    with Emulator(args.ids) as emu:
+    models = {int(i): int(n) for i, n in (m.split("=", 1) for m in args.model)}
+    with Emulator(args.ids, models=models) as emu:
         print(emu.port, flush=True)
         try:
             while True:

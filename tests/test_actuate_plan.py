@@ -131,3 +131,58 @@ def test_dry_run_prints_the_plan_and_writes_the_plot(tmp_path: Path) -> None:
     assert code == 0, out
     assert "dry run: every check passed; no port opened" in out
     assert png.stat().st_size > 10_000
+
+
+# -- sizes that cannot fit, and values that are not numbers, refused before anything ---------
+
+GAIT = ("--gait", "helical-roll", "--amplitude", "1")
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    ((*GAIT, "--cycles", "1e9"), "--cycles must be at most 10,000, got 1e+09"),
+    ((*GAIT, "--cycles", "inf"), "--cycles must be > 0, got inf"),
+    ((*GAIT, "--frequency", "1e-9"), "runs 2e+09 s: a run may last at most 86400 s (24 h)"),
+    ((*GAIT, "--frequency", "nan"), "--frequency must be > 0, got nan"),
+    ((*GAIT, "--frequency", "20"), "a gait needs at least 10 cycles per period"),
+    ((*GAIT, "--offset", "nan"), "--offset must be a finite number of mm, got nan"),
+    ((*GAIT, "--rate", "nan"), "--rate must be in (0, 1000] Hz, got nan"),
+    ((*GAIT, "--rate", "1000", "--frequency", "0.001", "--cycles", "5"),
+     "6,000,001 cycles at 1000 Hz: a run may have at most 5,000,000 cycles"),
+    (("--gait", "helical-roll", "--amplitude", "inf"), "--amplitude must be >= 0 mm, got inf"),
+])
+def test_sizes_and_numbers_out_of_range_are_refused_at_once(args, message) -> None:
+    code, out = run_cli("actuate", PROTOTYPE, *args, "--dry-run")
+    assert code == 2, out
+    assert message in " ".join(out.split())
+    assert len(out.strip().splitlines()) == 1 and "Traceback" not in out
+
+
+def test_a_sequence_lasting_too_long_is_refused_naming_the_file(tmp_path: Path) -> None:
+    seq = sequence_file(tmp_path, [(0, 0, 0, 0), (1e7, 1, 0, 0)])
+    code, out = run_cli("actuate", PROTOTYPE, seq, "--dry-run")
+    assert code == 2
+    assert f"{seq}: column 'time' runs from 0 to 1e+07 s: a run may last at most 86400 s" in out
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "1e999"])
+def test_non_finite_values_in_a_sequence_are_refused(tmp_path: Path, value: str) -> None:
+    seq = tmp_path / "seq.csv"
+    seq.write_text(f"time,p0,h1,h2\n0,0,0,0\n1,0,{value},0\n")
+    code, out = run_cli("actuate", PROTOTYPE, seq, "--dry-run")
+    assert code == 2
+    assert f"{seq}: column 'h1' line 3: expected a number" in out
+    assert "(nan and inf are not allowed)" in out
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "0", "2000"])
+def test_take_up_slack_outside_the_servo_range_is_refused_before_the_port(tmp_path: Path,
+                                                                         value: str) -> None:
+    robot = robot_file(tmp_path, port=str(tmp_path / "no-such-port"), zero_file="zeros.yaml")
+    code, out = run_cli("actuate", robot, "--zero", "--take-up-slack", value)
+    assert code == 2, out
+    assert "--take-up-slack must be in (0, 910] mA" in out and "servo port" not in out
+
+
+def test_the_gait_generator_refuses_more_samples_than_a_run_may_have() -> None:
+    with pytest.raises(ValueError, match="more than 5,000,000 samples"):
+        helical_roll(frequency_hz=1e-9, amplitude_mm=1.0)

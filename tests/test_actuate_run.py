@@ -7,15 +7,18 @@ timeout and the plan's length.
 from __future__ import annotations
 
 import _thread
+import errno
 import math
+import os
+import signal
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from actuate_support import PROTOTYPE, RATE, robot_file, sequence_file
+from actuate_support import PROTOTYPE, RATE, error_lines, robot_file, sequence_file, ujtool_streams
 from actuate_support import ujtool as run_cli
-from dxl_emulator import SYNC_WRITE, Emulator
+from dxl_emulator import SYNC_WRITE, WRITE, Emulator
 
 import ujtool
 from ujtool.actuate import check_plan, execute, gait_plan
@@ -188,7 +191,7 @@ def test_a_servo_missing_at_start_stops_before_anything_moves(seq, tmp_path) -> 
         assert "servo 3 (h2) does not answer on" in out and "before anything moved" in out
         assert all(value == 0 for _, value in emu.torque_log)  # torque never went on
         assert emu.instructions(SYNC_WRITE) == 0
-    assert (log / "actuation.csv").read_text().startswith("sample,time,p0,h1,h2,")
+    assert not log.exists()  # the run never started: no log folder
 
 
 def test_limit_violation_sends_nothing(emu, tmp_path) -> None:
@@ -284,3 +287,184 @@ def test_take_up_slack_without_a_tendon_is_a_fault(tmp_path) -> None:
         assert code == 3 and "is the tendon attached?" in out
         assert _torque_off_everywhere(emu)
         assert not (tmp_path / "zeros.yaml").exists()
+
+
+# -- what a run checks at start, and where its log goes -------------------------------------
+
+def test_a_servo_of_another_model_is_refused_and_nothing_is_written(seq, tmp_path) -> None:
+    with Emulator([1, 2, 3], models={2: 1200}) as emu:
+        robot = robot_file(tmp_path, emu.port)
+        log = tmp_path / "log"
+        code, _, err = ujtool_streams("actuate", robot, seq, "--rate", RATE, "--log", log)
+        assert code == 3
+        (line,) = error_lines(err)
+        assert "servo 2 (h1) is model number 1200, expected 1220 (XC330-T288-T" in line
+        assert "nothing was written to any servo" in line
+        assert emu.torque_log == [] and emu.instructions(WRITE) == 0  # torque never enabled
+        assert emu.instructions(SYNC_WRITE) == 0
+        assert all(not s.torque for s in emu.servos.values())
+    assert not log.exists()
+
+
+def test_a_port_that_does_not_open_leaves_no_log_folder(seq, tmp_path) -> None:
+    robot = robot_file(tmp_path, str(tmp_path / "no-such-port"))
+    log = tmp_path / "log"
+    code, _, err = ujtool_streams("actuate", robot, seq, "--rate", RATE, "--log", log)
+    assert code == 3
+    (line,) = error_lines(err)
+    assert "cannot open servo port" in line and "no-such-port" in line
+    assert "nothing was written to any servo" in line
+    assert not log.exists()
+
+
+def test_a_log_folder_that_is_not_empty_is_refused_unless_forced(emu, seq, tmp_path) -> None:
+    robot = robot_file(tmp_path, emu.port)
+    log = tmp_path / "log"
+    log.mkdir()
+    (log / "notes.txt").write_text("yesterday's run\n")
+    code, _, err = ujtool_streams("actuate", robot, seq, "--rate", RATE, "--log", log)
+    assert code == 2
+    (line,) = error_lines(err)
+    assert f"--log {log}: the folder is not empty" in line and "--force" in line
+    assert emu.bytes_received == 0  # refused before the port was opened
+    assert sorted(p.name for p in log.iterdir()) == ["notes.txt"]
+    code, out, err = ujtool_streams("actuate", robot, seq, "--rate", RATE, "--log", log, "--force")
+    assert code == 0, err
+    assert sorted(p.name for p in log.iterdir()) == ["actuation.csv", "meta.yaml", "notes.txt"]
+    assert len(read_actuation(log / "actuation.csv", NAMES).samples) == 121
+    assert _torque_off_everywhere(emu)
+
+
+def test_a_log_path_that_is_a_file_is_refused(emu, seq, tmp_path) -> None:
+    robot = robot_file(tmp_path, emu.port)
+    log = tmp_path / "log.csv"
+    log.write_text("not a folder\n")
+    code, _, err = ujtool_streams("actuate", robot, seq, "--rate", RATE, "--log", log, "--force")
+    assert code == 2
+    (line,) = error_lines(err)
+    assert f"--log {log}: is a file; expected a folder" in line
+    assert emu.bytes_received == 0 and log.read_text() == "not a folder\n"
+
+
+def test_a_log_folder_holding_the_sequence_is_refused_even_with_force(emu, tmp_path) -> None:
+    robot = robot_file(tmp_path, emu.port)
+    old = tmp_path / "old"
+    old.mkdir()
+    replay = sequence_file(old, [(0, 0, 0, 0), (0.4, *FINAL)], name="actuation.csv")
+    before = replay.read_text()
+    code, _, err = ujtool_streams("actuate", robot, replay, "--rate", RATE, "--log", old,
+                                  "--force")
+    assert code == 2 and "input of this command" in err
+    assert replay.read_text() == before and emu.bytes_received == 0
+
+
+def test_an_approach_too_slow_to_fit_is_refused_before_torque_goes_on(emu, seq, tmp_path) -> None:
+    emu.servos[1].position = float(mm_to_ticks(1.0, 5.0, 1, 0))  # 1 mm from the first target
+    robot = robot_file(tmp_path, emu.port, approach_speed=1e-9)
+    log = tmp_path / "log"
+    code, _, err = ujtool_streams("actuate", robot, seq, "--rate", RATE, "--log", log)
+    assert code == 2
+    (line,) = error_lines(err)
+    assert "actuators.approach_speed" in line and "at most 86400 s (24 h)" in line
+    assert all(value == 0 for _, value in emu.torque_log) and emu.instructions(SYNC_WRITE) == 0
+    assert not log.exists()
+
+
+# -- a log that cannot be written ------------------------------------------------------------
+
+def _fd_path(fd: int) -> str:
+    try:
+        return os.readlink(f"/proc/self/fd/{fd}")
+    except OSError:
+        return ""
+
+
+needs_proc = pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="needs /proc")
+
+
+@needs_proc
+def test_a_full_disk_while_logging_stops_like_a_fault(emu, seq, tmp_path, monkeypatch) -> None:
+    """The disk fills up at the 41st row of actuation.csv: the row is half written, then the
+    next write fails with ENOSPC, as a real full disk does."""
+    real_write, calls = os.write, []
+
+    def write(fd: int, data: bytes) -> int:
+        if _fd_path(fd).endswith("actuation.csv"):
+            calls.append(len(data))
+            if len(calls) == 42:  # header + 40 rows went through; this one only in part
+                return real_write(fd, bytes(data)[:7])
+            if len(calls) > 42:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real_write(fd, data)
+
+    monkeypatch.setattr(os, "write", write)
+    robot = robot_file(tmp_path, emu.port)
+    log = tmp_path / "log"
+    code, _, err = ujtool_streams("actuate", robot, seq, "--rate", RATE, "--log", log)
+    assert code == 3
+    (line,) = error_lines(err)
+    assert f"cannot write {log / 'actuation.csv'}: no space left on device" in line
+    assert "log kept up to sample 39" in line and "torque is off on every servo" in line
+    assert _torque_off_everywhere(emu)
+    # every whole row before the failure is kept, and the half row is gone
+    table = read_actuation(log / "actuation.csv", NAMES)
+    assert list(table.samples) == list(range(40))
+    assert (log / "actuation.csv").read_text().endswith("\n")
+    notes = yaml.safe_load((log / "meta.yaml").read_text())["notes"]
+    assert "outcome: cannot write" in notes and "no space left on device" in notes
+
+
+def test_meta_yaml_that_cannot_be_written_at_the_end_is_reported(emu, seq, tmp_path,
+                                                                 monkeypatch) -> None:
+    """meta.yaml is replaced atomically: when the disk is full at the end of the run, the
+    'running' version stays whole and the run says so (exit 3)."""
+    real_write_bytes, calls = Path.write_bytes, []
+
+    def write_bytes(self: Path, data: bytes) -> int:
+        if self.name.startswith(".meta.yaml."):
+            calls.append(self)
+            if len(calls) > 1:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real_write_bytes(self, data)
+
+    monkeypatch.setattr(Path, "write_bytes", write_bytes)
+    robot = robot_file(tmp_path, emu.port)
+    log = tmp_path / "log"
+    code, _, err = ujtool_streams("actuate", robot, seq, "--rate", RATE, "--log", log)
+    assert code == 3
+    (line,) = error_lines(err)
+    assert line.startswith("error: the run completed; torque is off on every servo")
+    assert f"cannot write {log / 'meta.yaml'}: no space left on device" in line
+    assert _torque_off_everywhere(emu)
+    assert yaml.safe_load((log / "meta.yaml").read_text())["notes"].endswith("outcome: running")
+    assert sorted(p.name for p in log.iterdir()) == ["actuation.csv", "meta.yaml"]  # no temp
+    assert len(read_actuation(log / "actuation.csv", NAMES).samples) == 121
+
+
+# -- signals, in process (the real process is in test_actuate_signals.py) ---------------------
+
+def test_sigterm_stops_an_api_run_and_the_callers_handler_comes_back(emu, tmp_path) -> None:
+    robot = ujtool.load(robot_file(tmp_path, emu.port))
+    plan = gait_plan(robot, "helical-roll", frequency_hz=2.0, amplitude_mm=1.0, cycles=1,
+                     rate_hz=200)
+    caught: list[int] = []
+
+    def mine(signum: int, frame: object) -> None:
+        caught.append(signum)
+
+    previous = {sig: signal.signal(sig, mine) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        emu.at_sync_read(40, lambda: os.kill(os.getpid(), signal.SIGTERM))
+        with pytest.raises(HardwareError, match=r"interrupted \(SIGTERM\) \(at cycle \d+"):
+            execute(robot, plan, dict.fromkeys(NAMES, 0), robot_path="robot.yaml",
+                    log_dir=tmp_path / "log")
+        assert _torque_off_everywhere(emu)
+        assert caught == []  # the run handled it
+        assert signal.getsignal(signal.SIGTERM) is mine and signal.getsignal(signal.SIGHUP) is mine
+        signal.raise_signal(signal.SIGHUP)  # and it is the caller's again
+        assert caught == [signal.SIGHUP]
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    notes = yaml.safe_load((tmp_path / "log" / "meta.yaml").read_text())["notes"]
+    assert "outcome: interrupted (SIGTERM)" in notes

@@ -5,6 +5,10 @@ status packet's error byte; a failure becomes a ``HardwareError`` naming the ser
 tendon) and what went wrong. Each cycle is one sync write of Goal Position and one sync read
 of an indirect-address block (Hardware Error Status, Present Current, Present Position), so
 hardware errors are seen every cycle at no extra cost.
+
+Before each exchange the bus checks for a recorded stop signal (``stopping.check``), so a
+Ctrl-C, SIGTERM or SIGHUP stops the run between two packets; ``torque_off_all`` never checks.
+At start every servo must answer a ping with the XC330-T288-T's model number.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import HardwareError
+from . import stopping
 from .units import signed, unsigned
 
 # XC330-T288-T control table (Protocol 2.0), from the ROBOTIS e-Manual: (address, bytes).
@@ -52,6 +57,10 @@ def hardware_error_text(bits: int) -> str:
     """Names of the set Hardware Error Status bits."""
     names = [name for bit, name in HARDWARE_ERRORS.items() if bits & (1 << bit)]
     return ", ".join(names) or f"hardware error status 0x{bits:02x}"
+
+
+class WrongModel(HardwareError):
+    """A servo that answers with another model number: nothing is written to the bus."""
 
 
 @dataclass(frozen=True)
@@ -138,6 +147,15 @@ class ServoBus:
     def ping_all(self) -> dict[int, int]:
         return {dxl_id: self.ping(dxl_id) for dxl_id in self.ids}
 
+    def check_models(self) -> None:
+        """Every servo answers a ping with the XC330-T288-T's model number (its Model Number
+        register); ``WrongModel`` names the first that does not. Writes nothing."""
+        for dxl_id, model in self.ping_all().items():
+            if model != XC330_T288_MODEL:
+                raise WrongModel(f"{self.who(dxl_id)} is model number {model}, expected "
+                                 f"{XC330_T288_MODEL} (XC330-T288-T, the only servo `actuate` "
+                                 "drives); check the servo ids in actuators.servos")
+
     def write(self, dxl_id: int, register: tuple[int, int], value: int, what: str) -> None:
         """Write one register and check the answer (bounded retry on no answer)."""
         addr, size = register
@@ -165,6 +183,7 @@ class ServoBus:
         """An SDK exchange, repeated up to ``retries`` more times while no answer comes: its
         last answer (``(..., comm result, error byte)``) and whether it was answered."""
         for _ in range(self.retries + 1):
+            stopping.check()
             answer = call()
             if answer[-2] == self._sdk.COMM_SUCCESS:
                 return answer, True
@@ -213,18 +232,27 @@ class ServoBus:
 
     def torque_off_all(self) -> list[str]:
         """Torque off on every servo, best effort: a broadcast first (reaches every servo at
-        once, no answer), then one checked write each. Returns the servos it could not confirm."""
+        once, no answer), then a checked write each (tried ``retries`` more times while it
+        is not answered). Returns the servos it could not confirm."""
         if not self.is_open:
             return []
         self.port.is_using = False  # an interrupted exchange may have left the flag set
-        self.packets.write1ByteTxOnly(self.port, self._sdk.BROADCAST_ID, TORQUE_ENABLE[0], 0)
+        try:
+            self.packets.write1ByteTxOnly(self.port, self._sdk.BROADCAST_ID, TORQUE_ENABLE[0], 0)
+        except Exception:  # noqa: BLE001, S110 - shutting down: the checked writes follow
+            pass
         failed = []
         for dxl_id in self.ids:
-            try:
-                result, _ = self.packets.write1ByteTxRx(self.port, dxl_id, TORQUE_ENABLE[0], 0)
-            except Exception:  # noqa: BLE001 - shutting down: try every servo regardless
-                result = -1
-            if result != self._sdk.COMM_SUCCESS:
+            for _ in range(self.retries + 1):
+                self.port.is_using = False
+                try:
+                    result, _ = self.packets.write1ByteTxRx(self.port, dxl_id,
+                                                            TORQUE_ENABLE[0], 0)
+                except Exception:  # noqa: BLE001 - shutting down: try every servo regardless
+                    result = -1
+                if result == self._sdk.COMM_SUCCESS:
+                    break
+            else:
                 failed.append(self.who(dxl_id))
         return failed
 
@@ -234,6 +262,7 @@ class ServoBus:
         for dxl_id, value in zip(self.ids, ticks, strict=True):
             self._goals.changeParam(dxl_id, list(unsigned(int(value), 32).to_bytes(4, "little")))
         for _ in range(self.retries + 1):
+            stopping.check()
             result = self._goals.txPacket()
             if result == self._sdk.COMM_SUCCESS:
                 return
@@ -244,6 +273,7 @@ class ServoBus:
     def read_state(self) -> BusState:
         """Sync read position, current and hardware error status of every servo."""
         for _ in range(self.retries + 1):
+            stopping.check()
             result = self._reader.txRxPacket()
             if result == self._sdk.COMM_SUCCESS:
                 break

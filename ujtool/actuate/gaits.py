@@ -37,6 +37,11 @@ def helical_roll(time_s: NDArray[np.float64] | None = None, *, frequency_hz: flo
     period = 1.0 / frequency_hz
     ramp, total = ramp_cycles * period, (cycles + 2 * ramp_cycles) * period
     if time_s is None:
+        from .plan import MAX_SAMPLES
+
+        if not rate_hz > 0 or not total * rate_hz + 1 <= MAX_SAMPLES:
+            raise ValueError(f"{total:g} s at {rate_hz:g} Hz is more than {MAX_SAMPLES:,} "
+                             "samples; pass time_s, or fewer cycles or a lower rate")
         time_s = np.arange(int(np.floor(total * rate_hz + 1e-9)) + 1) / rate_hz
     t = np.asarray(time_s, dtype=float)
     envelope = np.ones_like(t)

@@ -5,6 +5,12 @@ holds it against the servo limits (displacement range, goal-position range, spee
 limit) and against the model: the estimated shape for the commanded displacements must be
 reachable (``Shape.feasible``) with no more joint axes on their stops than
 ``actuators.max_axes_at_stop``. A violation raises with a message naming where and what.
+
+Sizes are checked before anything is allocated: a run lasts at most ``MAX_DURATION_S``
+(24 h, the approach to the first target included) and holds at most ``MAX_SAMPLES`` control
+cycles (5 million: 24 h at the default 50 Hz fits, 1000 Hz allows 83 min); a gait runs at
+most ``MAX_CYCLES`` (10,000) cycles and needs at least ``MIN_SAMPLES_PER_PERIOD`` (10)
+control cycles per period.
 """
 
 from __future__ import annotations
@@ -28,6 +34,10 @@ from .units import POSITION_RANGE, VELOCITY_UNIT_RPM, mm_to_ticks, rpm_to_mm_s
 Array = NDArray[np.float64]
 MAX_RATE_HZ = 1000.0
 MAX_MODEL_CHECKS = 240
+MAX_DURATION_S = 24 * 3600.0
+MAX_SAMPLES = 5_000_000
+MAX_CYCLES = 10_000
+MIN_SAMPLES_PER_PERIOD = 10
 _LOGGED = re.compile(r"^(?P<tendon>[A-Za-z][A-Za-z0-9_]*)\.(current|position)$")
 
 
@@ -95,21 +105,35 @@ def read_sequence(path: str | Path, robot: Robot, rate_hz: float) -> Plan:
         bad = ~np.isfinite(values.to_numpy(dtype=float))
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
+            cell = frame[col].iloc[row]
+            why = " (nan and inf are not allowed)" if _non_finite(cell) else ""
             raise InputError(f"{path}: column {col!r} line {row + 2}: expected a number, got "
-                             f"{frame[col].iloc[row]!r}")
+                             f"{cell!r}{why}")
         frame[col] = values
     t = frame["time"].to_numpy(float)
     if np.any(np.diff(t) <= 0):
         row = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 3
         raise InputError(f"{path}: column 'time' line {row}: times must increase")
+    check_rate(rate_hz)
+    check_size(float(t[-1] - t[0]), rate_hz,
+               f"{path}: column 'time' runs from {t[0]:g} to {t[-1]:g} s")
     return interpolate(t - t[0], frame[names].to_numpy(float), tuple(names),
                        rate_hz, source=str(path))
+
+
+def _non_finite(cell: object) -> bool:
+    """A cell that reads as a number but not a finite one (nan, inf, 1e999)."""
+    try:
+        return not math.isfinite(float(str(cell).strip()))
+    except ValueError:
+        return False
 
 
 def interpolate(time_s: Array, displacement: Array, tendons: tuple[str, ...], rate_hz: float,
                 source: str) -> Plan:
     """Resample breakpoints (time from 0) at the control rate, end point included."""
     check_rate(rate_hz)
+    check_size(float(time_s[-1]), rate_hz, f"{source}: the times run to {time_s[-1]:g} s")
     steps = int(math.floor(float(time_s[-1]) * rate_hz + 1e-9))
     t = np.arange(steps + 1) / rate_hz
     if t[-1] < time_s[-1] - 1e-9:
@@ -122,6 +146,18 @@ def interpolate(time_s: Array, displacement: Array, tendons: tuple[str, ...], ra
 def check_rate(rate_hz: float) -> None:
     if not (0 < rate_hz <= MAX_RATE_HZ) or not math.isfinite(rate_hz):
         raise InputError(f"--rate must be in (0, {MAX_RATE_HZ:g}] Hz, got {rate_hz:g}")
+
+
+def check_size(duration_s: float, rate_hz: float, what: str) -> None:
+    """Refuse a run longer than ``MAX_DURATION_S`` or of more than ``MAX_SAMPLES`` cycles at
+    ``rate_hz``, before anything is allocated; ``what`` says where the duration comes from."""
+    if not math.isfinite(duration_s) or duration_s > MAX_DURATION_S:
+        raise InputError(f"{what}: a run may last at most {MAX_DURATION_S:.0f} s (24 h)")
+    cycles = duration_s * rate_hz + 1
+    if cycles > MAX_SAMPLES:
+        raise InputError(f"{what}, {cycles:,.0f} cycles at {rate_hz:g} Hz: a run may have at "
+                         f"most {MAX_SAMPLES:,} cycles ({MAX_SAMPLES / rate_hz / 3600:.2g} h at "
+                         "this rate); lower --rate or shorten the run")
 
 
 def gait_plan(robot: Robot, gait: str, *, frequency_hz: float, amplitude_mm: float,
@@ -139,8 +175,19 @@ def gait_plan(robot: Robot, gait: str, *, frequency_hz: float, amplitude_mm: flo
     for name, value, low in (("--frequency", frequency_hz, 0.0), ("--cycles", cycles, 0.0)):
         if not value > low or not math.isfinite(value):
             raise InputError(f"{name} must be > 0, got {value:g}")
+    if cycles > MAX_CYCLES:
+        raise InputError(f"--cycles must be at most {MAX_CYCLES:,}, got {cycles:g}")
+    if frequency_hz * MIN_SAMPLES_PER_PERIOD > rate_hz:
+        raise InputError(f"--frequency {frequency_hz:g} Hz is too fast for --rate {rate_hz:g} "
+                         f"Hz: a gait needs at least {MIN_SAMPLES_PER_PERIOD} cycles per period "
+                         f"(--frequency at most {rate_hz / MIN_SAMPLES_PER_PERIOD:g} Hz)")
     if not math.isfinite(amplitude_mm) or amplitude_mm < 0:
         raise InputError(f"--amplitude must be >= 0 mm, got {amplitude_mm:g}")
+    if not math.isfinite(offset_mm):
+        raise InputError(f"--offset must be a finite number of mm, got {offset_mm:g}")
+    check_size((cycles + 1.0) / frequency_hz, rate_hz,
+               f"--gait {gait} at --frequency {frequency_hz:g} Hz for --cycles {cycles:g} (plus "
+               f"half a cycle of ramp in and out) runs {(cycles + 1.0) / frequency_hz:.4g} s")
     t, d = helical_roll(frequency_hz=frequency_hz, amplitude_mm=amplitude_mm, cycles=cycles,
                         offset_mm=offset_mm, rate_hz=rate_hz)
     source = (f"{gait} gait, {frequency_hz:g} Hz, amplitude {amplitude_mm:g} mm, "
@@ -154,7 +201,17 @@ def with_approach(plan: Plan, start_mm: Array, speed_mm_s: float) -> Plan:
     gap = float(np.max(np.abs(plan.displacement[0] - start_mm)))
     if gap < 0.01:
         return plan
-    steps = max(2, int(math.ceil(gap / speed_mm_s * plan.rate_hz)))
+    lead_s = gap / speed_mm_s
+    if not math.isfinite(lead_s) or lead_s > MAX_DURATION_S:
+        raise DescriptionError("description", "actuators.approach_speed",
+                               f"{speed_mm_s:g} mm/s would take {lead_s:.3g} s to approach the "
+                               f"first target {gap:.2f} mm away; a run may last at most "
+                               f"{MAX_DURATION_S:.0f} s (24 h)")
+    total = lead_s + plan.duration_s
+    check_size(total, plan.rate_hz,
+               f"{plan.source}: with the {lead_s:.4g} s approach to its first target (actuators."
+               f"approach_speed {speed_mm_s:g} mm/s) the run lasts {total:.4g} s")
+    steps = max(2, int(math.ceil(lead_s * plan.rate_hz)))
     s = np.arange(steps)[:, None] / steps
     lead = start_mm[None, :] + s * (plan.displacement[0] - start_mm)[None, :]
     t = np.concatenate([np.arange(steps) / plan.rate_hz, plan.time + steps / plan.rate_hz])

@@ -8,6 +8,7 @@ keeping its comments and layout.
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
@@ -15,8 +16,9 @@ import numpy as np
 import yaml
 
 from ..description import Robot, parse_description, update_description_text
-from ..errors import DescriptionError, HardwareError
-from .bus import ServoBus
+from ..errors import DescriptionError, HardwareError, InputError
+from ..files import atomic_write_text
+from .bus import MAX_CURRENT_LIMIT_MA, ServoBus
 from .plan import actuators_of
 from .run import check_state, safe_bus
 from .units import mm_to_ticks
@@ -61,11 +63,12 @@ def load_zeros(robot: Robot, description_path: str | Path) -> dict[str, int]:
 
 
 def store_zeros(robot: Robot, description_path: str | Path, zeros: dict[str, int]) -> Path:
-    """Write zeros where the description says; returns the file written."""
+    """Write zeros where the description says (atomically); returns the file written."""
     path = zero_file(robot, description_path)
     if path is not None:
         body = yaml.safe_dump({n: int(v) for n, v in zeros.items()}, sort_keys=False)
-        path.write_text(f"# tendon zeros (servo ticks) recorded by `ujtool actuate --zero`\n{body}")
+        atomic_write_text(path, "# tendon zeros (servo ticks) recorded by `ujtool actuate "
+                          f"--zero`\n{body}")
         return path
     path = Path(description_path)
     servos = actuators_of(robot).servos
@@ -77,7 +80,7 @@ def store_zeros(robot: Robot, description_path: str | Path, zeros: dict[str, int
                                                         actuators_of(robot).servos]:
         raise DescriptionError(str(path), "actuators.servos", "could not write zero: into the "
                                "file; set actuators.zero_file to keep zeros in a file of their own")
-    path.write_text(text)
+    atomic_write_text(path, text)
     return path
 
 
@@ -96,6 +99,10 @@ def record_zero(robot: Robot, *, port: str | None = None, take_up_ma: float | No
     """
     act = actuators_of(robot)
     servos = act.servos
+    if take_up_ma is not None and not (0 < take_up_ma <= MAX_CURRENT_LIMIT_MA
+                                       and math.isfinite(take_up_ma)):
+        raise InputError(f"--take-up-slack must be in (0, {MAX_CURRENT_LIMIT_MA}] mA (the "
+                         f"XC330-T288-T's Current Limit range), got {take_up_ma:g}")
     with safe_bus(robot, port, lambda: "while recording zeros") as bus:
         bus.configure("current_based_position", [take_up_ma or s.current_limit for s in servos])
         state = bus.read_state()

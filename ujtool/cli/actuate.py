@@ -1,8 +1,13 @@
-"""``ujtool actuate``: run a sequence or a gait on the servos, safely, and log it."""
+"""``ujtool actuate``: run a sequence or a gait on the servos, safely, and log it.
+
+How every way a run can end is handled is written up in docs/actuate.md.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
@@ -10,6 +15,7 @@ import numpy as np
 import typer
 from rich.progress import BarColumn, Progress, TextColumn
 from rich.table import Table
+from rich.text import Text
 
 from ..actuate import (
     check_plan,
@@ -21,9 +27,11 @@ from ..actuate import (
     store_zeros,
 )
 from ..actuate.plan import Plan, PlanCheck, actuators_of
+from ..actuate.run import check_log_folder
+from ..actuate.stopping import ignore_until_exit, stop_signals
 from ..actuate.units import mm_to_ticks
 from ..api import load
-from ..errors import InputError
+from ..errors import InputError, UjtoolError
 from ._app import command, err, out
 
 
@@ -35,8 +43,11 @@ def actuate(
     port: Annotated[str | None, typer.Option(help="Serial port (default: actuators.port).")] = None,
     rate: Annotated[float, typer.Option(help="Control rate, Hz.")] = 50.0,
     log: Annotated[Path | None, typer.Option(
-        help="Dataset folder to write (actuation.csv, meta.yaml); default "
-             "runs/actuate-<date-time>.")] = None,
+        help="Dataset folder to write (actuation.csv, meta.yaml); new or empty (see "
+             "--force), created when the run starts; default runs/actuate-<date-time>.")] = None,
+    force: Annotated[bool, typer.Option(
+        "--force", help="Write into a --log folder that is not empty (its actuation.csv and "
+                        "meta.yaml are replaced).")] = False,
     dry_run: Annotated[bool, typer.Option(
         "--dry-run", help="Check and print the plan; open no port.")] = False,
     gait: Annotated[str | None, typer.Option(
@@ -68,6 +79,10 @@ def actuate(
         return
     if take_up_slack is not None:
         raise InputError("--take-up-slack goes with --zero")
+    folder = log or Path("runs") / time.strftime("actuate-%Y%m%d-%H%M%S")
+    if log is not None or not dry_run:  # refused before anything is computed or opened
+        check_log_folder(folder, force=force,
+                         inputs=[robot, *([sequence] if sequence is not None else [])])
     if gait is not None:
         if amplitude_from is not None:
             if amplitude is not None:
@@ -92,34 +107,53 @@ def actuate(
     if dry_run:
         out.print("dry run: every check passed; no port opened, nothing sent")
         return
-    folder = log or Path("runs") / time.strftime("actuate-%Y%m%d-%H%M%S")
     zero_text = ", ".join(f"{k}={v}" for k, v in zeros.items())
     notes = (f"ujtool actuate: {plan.source}; {plan.rate_hz:g} Hz; mode {act.mode}; port "
              f"{port or act.port}; zeros (ticks) {zero_text}")
-    with Progress(TextColumn("{task.description}"), BarColumn(), console=err,
-                  transient=True) as bar:
-        task = bar.add_task("starting", total=1)
+    with _on_the_servos():
+        with Progress(TextColumn("{task.description}"), BarColumn(), console=err,
+                      transient=True) as bar:
+            task = bar.add_task("starting", total=1)
 
-        def show(k: int, n: int, t: float, pos: np.ndarray, cur: np.ndarray) -> None:
-            parts = "  ".join(f"{name} {p:6.2f} mm {c:4.0f} mA"
-                              for name, p, c in zip(plan.tendons, pos, cur, strict=True))
-            bar.update(task, completed=(k + 1) / n, description=f"t={t:6.2f} s  {parts}")
+            def show(k: int, n: int, t: float, pos: np.ndarray, cur: np.ndarray) -> None:
+                parts = "  ".join(f"{name} {p:6.2f} mm {c:4.0f} mA"
+                                  for name, p, c in zip(plan.tendons, pos, cur, strict=True))
+                bar.update(task, completed=(k + 1) / n, description=f"t={t:6.2f} s  {parts}")
 
-        result = execute(desc, plan, zeros, robot_path=robot, port=port, log_dir=folder,
-                         notes=notes, progress=show)
-    peaks = ", ".join(f"{k} {v:.0f} mA" for k, v in result.max_current_ma.items())
-    out.print(f"done: {result.cycles} cycles in {result.duration_s:.2f} s ({result.rate_hz:.1f} "
-              f"Hz achieved, {result.late_cycles} late); peak current {peaks}; torque off")
-    out.print(f"log: {result.log_dir}/actuation.csv, meta.yaml")
+            result = execute(desc, plan, zeros, robot_path=robot, port=port, log_dir=folder,
+                             notes=notes, progress=show, force=force)
+        peaks = ", ".join(f"{k} {v:.0f} mA" for k, v in result.max_current_ma.items())
+        out.print(f"done: {result.cycles} cycles in {result.duration_s:.2f} s "
+                  f"({result.rate_hz:.1f} Hz achieved, {result.late_cycles} late); peak current "
+                  f"{peaks}; torque off")
+        out.print(f"log: {result.log_dir}/actuation.csv, meta.yaml")
+
+
+@contextlib.contextmanager
+def _on_the_servos() -> Iterator[None]:
+    """Ctrl-C, SIGTERM and SIGHUP are recorded from here until the outcome is printed: the
+    run stops on the first (at its next bus exchange), and none can cut short the torque-off,
+    the log or the one-line message. So the error is printed here, not by the command
+    wrapper, which would print it after the signal handlers are restored; and after a
+    stopped run they stay ignored until the process has exited, so its exit code holds."""
+    with stop_signals():
+        try:
+            yield
+        except UjtoolError as exc:
+            ignore_until_exit()
+            with contextlib.suppress(OSError):  # stderr may be gone (SIGHUP: terminal closed)
+                err.print(Text.assemble(("error: ", "bold red"), " ".join(str(exc).split())))
+            raise typer.Exit(exc.exit_code) from None
 
 
 def _zero(desc, robot: Path, port: str | None, take_up: float | None, dry_run: bool) -> None:  # noqa: ANN001
     if dry_run:
         raise InputError("--zero reads the servos; it has no --dry-run")
-    zeros = record_zero(desc, port=port, take_up_ma=take_up)
-    written = store_zeros(desc, robot, zeros)
-    out.print("zero recorded (ticks): " + ", ".join(f"{k}={v}" for k, v in zeros.items()))
-    out.print(f"stored in {written}")
+    with _on_the_servos():
+        zeros = record_zero(desc, port=port, take_up_ma=take_up)
+        written = store_zeros(desc, robot, zeros)
+        out.print("zero recorded (ticks): " + ", ".join(f"{k}={v}" for k, v in zeros.items()))
+        out.print(f"stored in {written}")
 
 
 def _print_plan(plan: Plan, report: PlanCheck, desc, zeros: dict[str, int]) -> None:  # noqa: ANN001
