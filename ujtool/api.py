@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from .description import Robot, load_description
 from .errors import InputError
 from .model import Chain, Equilibrium, solve
+from .model.effects import CommandEffects
 from .model.kinematics import arc_lengths
 from .model.solve import SOLVERS, Solver
 
@@ -112,12 +113,12 @@ class Estimator:
                  names: Iterable[str] | None = None) -> None:
         if solver not in SOLVERS:
             raise InputError(f"solver: expected 'fast' or 'paper', got {solver!r}")
-        self.chain = robot.to_model() if isinstance(robot, Robot) else robot
+        if isinstance(robot, Robot):
+            self.chain, self.commands = robot.model_and_commands()
+        else:
+            self.chain = robot
+            self.commands = CommandEffects(np.zeros(robot.n_tendons), 0.0)
         self.names = tuple(names) if names is not None else self.chain.tendon_names
-        fx = robot.model.effects if isinstance(robot, Robot) else {}
-        self.dead_band = np.array([float(fx.get("dead_band", {}).get(n, 0.0))
-                                   for n in self.names])
-        self.backlash = float(fx.get("backlash", {}).get("width", 0.0))
         self.solver: Solver = solver
         self._last: Equilibrium | None = None
         self._sequence = False
@@ -154,10 +155,8 @@ class Estimator:
         """Shape for commanded displacements (mm, >= 0 pulls)."""
         d = self.displacement_vector(displacements)
         g = self.gamma_vector(releasing) if gamma is None else np.asarray(gamma, dtype=float)
-        if self.backlash > 0 and not self._sequence:
-            # A single command: the play is taken up in the direction of motion.
-            d = d - 0.5 * self.backlash * g
-        d = d - self.dead_band
+        if not self._sequence:  # a sequence's commands are transformed as a whole
+            d = self.commands.single(d, g)
         kwargs: dict[str, Any] = {}
         if warm and self._last is not None and self.solver == "fast":
             kwargs = {"previous": self._last}
@@ -173,12 +172,10 @@ class Estimator:
                           progress: Any = None) -> Iterator[Shape]:
         """Shapes along a sequence (N, m) of displacements: friction direction from the
         sequence (see ``motion_direction``), each warm-started from the previous one."""
-        from .model.effects import play_operator
-
         table = np.asarray(displacements, dtype=float)
         gammas = motion_direction(table)
         ids = np.arange(len(table)) if samples is None else np.asarray(samples)
-        through = play_operator(table, self.backlash)
+        through = self.commands.sequence(table)
         self._last = None
         self._sequence = True
         try:

@@ -23,7 +23,7 @@ from .api import motion_direction
 from .description import Robot
 from .errors import ArgumentError, InputError
 from .model import Chain, Equilibrium, solve_fast
-from .model.effects import EffectSpec, play_operator
+from .model.effects import EffectSpec, apply
 from .model.kinematics import (
     arc_lengths,
     euler_xyz,
@@ -237,31 +237,20 @@ class Calibrator:
     def model_at(self, theta: Array) -> Model:
         """The model chain at parameters theta with effects applied, and the commands that
         reach the robot. Depends on theta alone."""
-        eff = self.effect_values(theta)
-        chain = self.chain
-        if "link_length" in eff:
-            e = round(float(eff["link_length"][0]), 12)
-            if e not in self._scaled:
-                lengths = [float(v) for v in self.chain.link_lengths * (1.0 + e)]
-                self._scaled[e] = self.robot.with_updates(
-                    {"links": {"lengths": lengths}}).to_model()
-            chain = self._scaled[e]
-        changes: dict[str, object] = {"friction": float(max(theta[FRICTION], 0.0)),
-                                      "stretch": float(max(theta[STRETCH], 0.0))}
-        if "stiffness_gradient" in eff:
-            x = np.linspace(0.0, 1.0, chain.n_joints) if chain.n_joints > 1 else np.zeros(1)
-            changes["joint_stiffness"] = np.maximum(1.0 + eff["stiffness_gradient"][0] * x, 0.05)
-        for name, key in (("gravity", "link_weight"), ("payload", "tip_force")):
-            if name in eff:
-                v = eff[name]
-                changes[key] = (v[0] * self.gravity_direction() if len(v) == 1
-                                else np.asarray(v, float))
-        table = self.commanded
-        if "backlash" in eff:
-            table = play_operator(table, float(eff["backlash"][0]))
-        if "dead_band" in eff:
-            table = table - eff["dead_band"][None, :]
-        return Model(chain.replace(**changes), table)
+        chain, commands = apply(self.chain, self.effect_values(theta), gravity=self.gravity,
+                                rescale=self._rescaled)
+        chain = chain.replace(friction=float(max(theta[FRICTION], 0.0)),
+                              stretch=float(max(theta[STRETCH], 0.0)))
+        return Model(chain, commands.sequence(self.commanded))
+
+    def _rescaled(self, factor: float) -> Chain:
+        """The base chain with links ``factor`` times as long (memoized: a fit asks for the
+        same few lengths many times)."""
+        key = round(factor, 12)
+        if key not in self._scaled:  # the description's own effects kept, its length one set
+            effects = {**self.robot.model.effects, "link_length": {"e": key - 1.0}}
+            self._scaled[key] = self.robot.with_updates({"model.effects": effects}).to_model()
+        return self._scaled[key]
 
     def gravity_direction(self) -> Array:
         """Unit gravity vector in the base frame (meta.yaml), for one-number load effects."""

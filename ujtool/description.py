@@ -18,7 +18,7 @@ import os
 import re
 from collections.abc import Callable
 from pathlib import Path, PurePath
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import yaml
@@ -34,6 +34,10 @@ from ruamel.yaml.resolver import implicit_resolvers as _YAML12_RESOLVERS
 
 from .errors import DescriptionError, show
 from .yamlio import YamlDocument, format_key_path, load_yaml_text, parse_yaml, read_text
+
+if TYPE_CHECKING:
+    from .model.effects import CommandEffects
+    from .model.solve import Chain
 
 #: Effect names of SPEC section 5 (the discrepancy library may know more).
 SPEC_EFFECTS = (
@@ -309,28 +313,30 @@ class Robot(_Strict):
         """Backbone length of the straight robot (mm)."""
         return float(self.link_lengths.sum())
 
-    def to_model(self) -> Any:
+    def to_model(self) -> Chain:
         """The plain-array model (``ujtool.model.Chain``) this description defines, with the
-        geometric and load effects of ``model.effects`` applied (actuator-side effects,
-        dead_band and backlash, act on the commands: see ``ujtool.api.Estimator``)."""
+        geometric and load effects of ``model.effects`` applied (the actuator-side ones act
+        on the commands: ``model_and_commands``)."""
+        return self.model_and_commands()[0]
+
+    def model_and_commands(self) -> tuple[Chain, CommandEffects]:
+        """The model with ``model.effects`` applied (``ujtool.model.effects.apply``) and the
+        command-side effects (dead band, backlash)."""
+        from .model.effects import apply, from_description
+
+        values = from_description(self.model.effects, self.tendon_names)
+        return apply(self.base_model(), values, rescale=self.base_model)
+
+    def base_model(self, link_scale: float = 1.0) -> Chain:
+        """The model without ``model.effects``; every link ``link_scale`` times as long
+        (the tendons' way points follow their links)."""
         from .model.solve import Chain
 
-        robot, fx = self, self.model.effects
-        if "link_length" in fx:
-            scale = 1.0 + float(fx["link_length"].get("e", 0.0))
+        robot = self
+        if link_scale != 1.0:
             robot = self.with_updates({"links": {"lengths": [
-                float(v) * scale for v in self.link_lengths]}, "model.effects": {}})
+                float(v) * link_scale for v in self.link_lengths]}, "model.effects": {}})
         n = robot.n_joints
-        stiffness = None
-        if "stiffness_gradient" in fx:
-            x = np.linspace(0.0, 1.0, n) if n > 1 else np.zeros(1)
-            stiffness = np.maximum(1.0 + float(fx["stiffness_gradient"].get("g", 0.0)) * x, 0.05)
-
-        def vector(name: str, prefix: str) -> np.ndarray | None:
-            if name not in fx:
-                return None
-            return np.array([float(fx[name].get(f"{prefix}{a}", 0.0)) for a in "xyz"])
-
         return Chain(
             link_lengths=robot.link_lengths,
             way_points=tendon_way_points(robot),
@@ -339,9 +345,6 @@ class Robot(_Strict):
             friction=self.model.friction,
             stretch=self.model.stretch,
             tendon_names=tuple(self.tendon_names),
-            joint_stiffness=stiffness,
-            link_weight=vector("gravity", "w"),
-            tip_force=vector("payload", "p"),
         )
 
     def with_updates(self, updates: dict[str, Any]) -> Robot:

@@ -66,6 +66,87 @@ def external_torque(chain: object, q: Array) -> tuple[Array, Callable[[], Array]
     return _load_torques(chain, q[None, :])[0], jacobian
 
 
+# Softest a joint may become under a stiffness gradient (relative to the uniform 1).
+MIN_RELATIVE_STIFFNESS = 0.05
+
+
+def stiffness_profile(gradient: float, n: int) -> Array:
+    """Relative joint stiffness ``1 + g x`` (x = 0 at joint 1, 1 at joint n), kept above
+    MIN_RELATIVE_STIFFNESS; shape (n,)."""
+    x = np.linspace(0.0, 1.0, n) if n > 1 else np.zeros(1)
+    return np.maximum(1.0 + gradient * x, MIN_RELATIVE_STIFFNESS)
+
+
+@dataclass(frozen=True)
+class CommandEffects:
+    """The actuator-side effects: what of a commanded displacement reaches the tendons."""
+
+    dead_band: Array  # (m,) mm taken up before each tendon engages
+    backlash: float   # mm of play, taken up on every reversal
+
+    def sequence(self, commanded: Array) -> Array:
+        """Commands (N, m) in time order -> what reaches the robot (the play in memory)."""
+        return play_operator(commanded, self.backlash) - self.dead_band
+
+    def single(self, commanded: Array, gamma: Array) -> Array:
+        """One command (m,) reached in the direction ``gamma`` (+1 pulling, -1 releasing):
+        the play is taken up in that direction."""
+        return commanded - 0.5 * self.backlash * gamma - self.dead_band
+
+
+def apply(chain: Any, values: dict[str, Array], *, gravity: Array | None = None,
+          rescale: Callable[[float], Any] | None = None) -> tuple[Any, CommandEffects]:
+    """The one place effects enter the model: ``chain`` (a ``Chain`` without effects) with
+    the effects ``values`` applied, and the command-side effects.
+
+    ``values[name]`` holds the effect's parameters in the order of ``EFFECT_PARAMS`` (per
+    tendon for ``dead_band``); ``gravity`` and ``payload`` take a base-frame vector (3,) or
+    one number along the unit ``gravity`` direction. ``rescale(factor)`` returns the chain
+    with every link ``factor`` times as long (the way points follow the links, which only
+    the description knows), for ``link_length``.
+    """
+    changes: dict[str, object] = {}
+    if "link_length" in values:
+        if rescale is None:
+            raise ValueError("link_length needs rescale")
+        chain = rescale(1.0 + float(values["link_length"][0]))
+    if "stiffness_gradient" in values:
+        changes["joint_stiffness"] = stiffness_profile(float(values["stiffness_gradient"][0]),
+                                                       chain.n_joints)
+    for name, key in (("gravity", "link_weight"), ("payload", "tip_force")):
+        if name in values:
+            v = np.asarray(values[name], dtype=float)
+            if v.size == 1:
+                if gravity is None:
+                    raise ValueError(f"{name} as one number needs the gravity direction")
+                v = float(v[0]) * np.asarray(gravity, dtype=float)
+            changes[key] = v
+    m = len(chain.tendon_names)
+    dead = np.asarray(values.get("dead_band", np.zeros(m)), dtype=float)
+    backlash = float(values["backlash"][0]) if "backlash" in values else 0.0
+    return (chain.replace(**changes) if changes else chain), CommandEffects(dead, backlash)
+
+
+#: Parameters of each effect as a description stores them under ``model.effects``
+#: (dead_band: one per tendon, named by the tendon).
+EFFECT_PARAMS: dict[str, tuple[str, ...]] = {
+    "gravity": ("wx", "wy", "wz"), "payload": ("px", "py", "pz"), "dead_band": (),
+    "backlash": ("width",), "stiffness_gradient": ("g",), "link_length": ("e",),
+}
+
+
+def from_description(effects: dict[str, dict[str, float]], tendons: tuple[str, ...] | list[str]
+                     ) -> dict[str, Array]:
+    """``model.effects`` of a description -> parameter vectors for ``apply``."""
+    out: dict[str, Array] = {}
+    for name, params in effects.items():
+        if name not in EFFECT_PARAMS:
+            continue  # base parameters (friction, stretch, sensor_pose) live elsewhere
+        keys = EFFECT_PARAMS[name] or tuple(tendons)
+        out[name] = np.array([float(params.get(k, 0.0)) for k in keys])
+    return out
+
+
 def play_operator(commanded: Array, width: float) -> Array:
     """Actuator output through play of ``width`` (mm): lags width/2 behind while moving,
     holds on reversal until the play is taken up. (N, m) -> (N, m)."""
