@@ -249,6 +249,19 @@ def test_zero_is_written_into_the_description_keeping_its_comments(emu, tmp_path
     assert robot.read_text().count("zero:") == 3
 
 
+def test_zero_keeps_a_crlf_description_crlf(emu, tmp_path) -> None:
+    """A description saved on Windows (CRLF) keeps its line endings through --zero."""
+    robot = tmp_path / "robot.yaml"
+    text = PROTOTYPE.read_text().replace("/dev/ttyUSB0", emu.port)
+    robot.write_bytes(text.replace("\n", "\r\n").encode())
+    emu.servos[1].position = 321.0
+    code, out = run_cli("actuate", robot, "--zero")
+    assert code == 0, out
+    data = robot.read_bytes()
+    assert data.count(b"\r\n") == data.count(b"\n")  # every line still ends in CRLF
+    assert ujtool.load(robot).actuators.servos[0].zero == 321
+
+
 def test_zero_file_keeps_zeros_out_of_the_description(emu, tmp_path, seq) -> None:
     robot = robot_file(tmp_path, emu.port, zero_file="zeros.yaml")
     before = robot.read_text()

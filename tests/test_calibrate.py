@@ -231,3 +231,16 @@ def test_cli_bad_dataset_exit_2(tmp_path):
                                       str(tmp_path / "o.yaml")])
     assert result.exit_code == 2 and "not a dataset folder" in result.stderr
     assert not (tmp_path / "o.yaml").exists()
+
+
+def test_cli_keeps_a_crlf_description_crlf(tmp_path):
+    """The calibrated description of a CRLF file (saved on Windows) is CRLF throughout."""
+    robot = tmp_path / "robot.yaml"
+    robot.write_bytes(Path(ROBOT).read_text().replace("\n", "\r\n").encode())
+    out = tmp_path / "cal.yaml"
+    result = CliRunner().invoke(app, ["calibrate", str(robot), "calibration/example",
+                                      "--out", str(out), "--no-baseline"])
+    assert result.exit_code == 0, result.output
+    data = out.read_bytes()
+    assert data.count(b"\r\n") == data.count(b"\n") > 20
+    assert ujtool.load(out).model.friction > 0

@@ -74,6 +74,10 @@ def _both(*edits: Callable[[Path], None]) -> Callable[[Path], None]:
     return edit
 
 
+def _seq(text: str = "time,p0,h1,h2\n0,0,0,0\n1,1,0,0\n") -> Callable[[Path], None]:
+    return _write("seq.csv", text)
+
+
 def _edit_robot(old: str, new: str) -> Callable[[Path], None]:
     def edit(folder: Path) -> None:
         text = (folder / "robot.yaml").read_text()
@@ -147,6 +151,38 @@ CASES: dict[str, Case] = {
         _edit_robot("position: [0.0, 0.0, 0.0]", "position: [1e300, 0.0, 0.0]")),
     "description with a tendon radius of 0": Case(
         _est("-t", "p0=1"), 2, r"tendons", _edit_robot("radius: 6.0", "radius: 0.0")),
+    # -- actuate (checked before any port opens) --------------------------------------------
+    "actuate a baud rate no servo has": Case(
+        _cmd("actuate", "{f}/robot.yaml", "{f}/seq.csv", "--dry-run"), 2, "baudrate",
+        _both(_seq(), _edit_robot("baudrate: 57600", "baudrate: 12345"))),
+    "actuate two servos on one tendon": Case(
+        _cmd("actuate", "{f}/robot.yaml", "{f}/seq.csv", "--dry-run"), 2, "servos",
+        _both(_seq(), _edit_robot("{tendon: h1, id: 2", "{tendon: p0, id: 2"))),
+    "actuate a zero_file outside the description's folder": Case(
+        _cmd("actuate", "{f}/robot.yaml", "{f}/seq.csv", "--dry-run"), 2, "zero_file",
+        _both(_seq(), _edit_robot("  baudrate: 57600",
+                                  "  baudrate: 57600\n  zero_file: ../../x.yaml"))),
+    "actuate --cycles 1e9": Case(
+        _cmd("actuate", "{f}/robot.yaml", "--gait", "helical-roll", "--amplitude", "1",
+             "--cycles", "1e9", "--dry-run"), 2, "cycles"),
+    "actuate --frequency 1e-9": Case(
+        _cmd("actuate", "{f}/robot.yaml", "--gait", "helical-roll", "--amplitude", "1",
+             "--frequency", "1e-9", "--dry-run"), 2, "24 h|frequency"),
+    "actuate a sequence that ends at 1e7 s": Case(
+        _cmd("actuate", "{f}/robot.yaml", "{f}/seq.csv", "--dry-run"), 2, "seq.csv",
+        _seq("time,p0,h1,h2\n0,0,0,0\n10000000,1,0,0\n")),
+    "actuate a sequence with inf": Case(
+        _cmd("actuate", "{f}/robot.yaml", "{f}/seq.csv", "--dry-run"), 2, "inf",
+        _seq("time,p0,h1,h2\n0,0,0,0\n1,inf,0,0\n")),
+    "actuate --log a file": Case(
+        _cmd("actuate", "{f}/robot.yaml", "{f}/seq.csv", "--log", "{f}/act.csv"), 2,
+        "is a file|not a folder", _seq()),
+    "actuate --log a folder that is not empty": Case(
+        _cmd("actuate", "{f}/robot.yaml", "{f}/seq.csv", "--log", "{f}/ds"), 2,
+        "not empty.*--force", _seq()),
+    "actuate --json without --dry-run": Case(
+        _cmd("actuate", "{f}/robot.yaml", "{f}/seq.csv", "--json"), 2, "--json goes with",
+        _seq()),
     # -- estimate: outputs ----------------------------------------------------------------
     "estimate --out onto its --input": Case(
         _est("--input", "{f}/act.csv", "--out", "{f}/act.csv"), 2, "input of this command"),
@@ -319,9 +355,7 @@ def test_bad_input_is_one_line_and_changes_nothing(tmp_path, dataset, name):
 
 
 def test_the_table_covers_at_least_sixty_cases():
-    from test_reliability_hardware import HARDWARE_CASES
-
-    assert len(CASES) + len(HARDWARE_CASES) >= 60
+    assert len(CASES) >= 60
 
 
 def _ujtool(*args: str, env: dict[str, str] | None = None, **kw) -> subprocess.CompletedProcess:

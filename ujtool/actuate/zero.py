@@ -18,6 +18,7 @@ import yaml
 from ..description import Robot, parse_description, update_description_text
 from ..errors import DescriptionError, HardwareError, InputError
 from ..files import atomic_write_text
+from ..yamlio import load_yaml_text, read_text, read_yaml
 from .bus import MAX_CURRENT_LIMIT_MA, ServoBus
 from .plan import actuators_of
 from .run import check_state, safe_bus
@@ -42,10 +43,7 @@ def load_zeros(robot: Robot, description_path: str | Path) -> dict[str, int]:
         raise DescriptionError(str(description_path), "actuators.zero_file",
                                f"{path} not found; record zeros with `ujtool actuate "
                                f"{description_path} --zero`")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError:
-        raise DescriptionError(str(path), "", "not valid YAML") from None
+    data = read_yaml(path)  # strict: UTF-8, no duplicate keys, YAML 1.2
     if not isinstance(data, dict):
         raise DescriptionError(str(path), "", "expected {tendon: zero ticks, ...}")
     names = [s.tendon for s in servos]
@@ -73,7 +71,7 @@ def store_zeros(robot: Robot, description_path: str | Path, zeros: dict[str, int
     path = Path(description_path)
     servos = actuators_of(robot).servos
     text = update_description_text(
-        path.read_text(), {f"actuators.servos.{i}.zero": zeros[s.tendon]
+        read_text(path), {f"actuators.servos.{i}.zero": zeros[s.tendon]
                            for i, s in enumerate(servos)}, source=str(path))
     check = load_description_text(text, str(path))
     if [s.zero for s in actuators_of(check).servos] != [zeros[s.tendon] for s in
@@ -85,7 +83,7 @@ def store_zeros(robot: Robot, description_path: str | Path, zeros: dict[str, int
 
 
 def load_description_text(text: str, source: str) -> Robot:
-    return parse_description(yaml.safe_load(text), source=source)
+    return parse_description(load_yaml_text(text, source), source=source)
 
 
 def record_zero(robot: Robot, *, port: str | None = None, take_up_ma: float | None = None,

@@ -9,35 +9,24 @@ import contextlib
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
-from rich.progress import BarColumn, Progress, TextColumn
-from rich.table import Table
 from rich.text import Text
 
-from ..actuate import (
-    check_plan,
-    execute,
-    gait_plan,
-    load_zeros,
-    read_sequence,
-    record_zero,
-    store_zeros,
-)
-from ..actuate.plan import Plan, PlanCheck, actuators_of
-from ..actuate.run import check_log_folder
-from ..actuate.stopping import ignore_until_exit, stop_signals
-from ..actuate.units import mm_to_ticks
-from ..api import load
 from ..errors import InputError, UjtoolError
-from ._app import command, err, out
+from ._app import command, err, out, print_json
+
+if TYPE_CHECKING:  # the servo stack is imported by the command, not by every ujtool call
+    import numpy as np
+
+    from ..actuate.plan import Plan, PlanCheck
 
 
 @command()
 def actuate(
-    robot: Annotated[Path, typer.Argument(help="Robot description (YAML) with actuators.")],
+    robot: Annotated[Path, typer.Argument(metavar="ROBOT",
+                                          help="Robot description (YAML) with actuators.")],
     sequence: Annotated[Path | None, typer.Argument(
         help="CSV: time (s) and one displacement column (mm) per servo tendon.")] = None,
     port: Annotated[str | None, typer.Option(help="Serial port (default: actuators.port).")] = None,
@@ -68,8 +57,18 @@ def actuate(
     take_up_slack: Annotated[float | None, typer.Option(
         metavar="MA", help="With --zero: first reel each tendon in at this current limit "
                            "(mA).")] = None,
+    json_out: Annotated[bool, typer.Option(
+        "--json", help="With --dry-run: print the plan and its checks as one JSON object.")
+    ] = False,
 ) -> None:
     """Drive the tendons with Dynamixel servos: a sequence, a gait, or recording the zero."""
+    from ..actuate import check_plan, execute, gait_plan, load_zeros, read_sequence
+    from ..actuate.plan import actuators_of
+    from ..actuate.run import check_log_folder
+    from ..api import load
+
+    if json_out and not dry_run:
+        raise InputError("--json goes with --dry-run (a run prints its progress and summary)")
     desc = load(robot)
     act = actuators_of(desc, str(robot))
     if sum([sequence is not None, gait is not None, zero]) != 1:
@@ -103,6 +102,9 @@ def actuate(
                   limits_mm=[s.max_displacement for s in act.servos])
         err.print(f"wrote {plot}")
     report = check_plan(desc, plan, zeros)
+    if json_out:
+        print_json(_plan_json(plan, report, desc))
+        return
     _print_plan(plan, report, desc, zeros)
     if dry_run:
         out.print("dry run: every check passed; no port opened, nothing sent")
@@ -110,6 +112,8 @@ def actuate(
     zero_text = ", ".join(f"{k}={v}" for k, v in zeros.items())
     notes = (f"ujtool actuate: {plan.source}; {plan.rate_hz:g} Hz; mode {act.mode}; port "
              f"{port or act.port}; zeros (ticks) {zero_text}")
+    from rich.progress import BarColumn, Progress, TextColumn
+
     with _on_the_servos():
         with Progress(TextColumn("{task.description}"), BarColumn(), console=err,
                       transient=True) as bar:
@@ -136,6 +140,8 @@ def _on_the_servos() -> Iterator[None]:
     the log or the one-line message. So the error is printed here, not by the command
     wrapper, which would print it after the signal handlers are restored; and after a
     stopped run they stay ignored until the process has exited, so its exit code holds."""
+    from ..actuate.stopping import ignore_until_exit, stop_signals
+
     with stop_signals():
         try:
             yield
@@ -147,6 +153,8 @@ def _on_the_servos() -> Iterator[None]:
 
 
 def _zero(desc, robot: Path, port: str | None, take_up: float | None, dry_run: bool) -> None:  # noqa: ANN001
+    from ..actuate import record_zero, store_zeros
+
     if dry_run:
         raise InputError("--zero reads the servos; it has no --dry-run")
     with _on_the_servos():
@@ -156,7 +164,30 @@ def _zero(desc, robot: Path, port: str | None, take_up: float | None, dry_run: b
         out.print(f"stored in {written}")
 
 
+def _plan_json(plan: Plan, report: PlanCheck, desc) -> dict:  # noqa: ANN001
+    from ..actuate.plan import actuators_of
+
+    servos = actuators_of(desc).servos
+    return {"source": plan.source, "rate_hz": plan.rate_hz, "cycles": len(plan.time),
+            "duration_s": plan.duration_s,
+            "tendons": {s.tendon: {"id": s.id, "min_mm": report.min_mm[s.tendon],
+                                   "max_mm": report.max_mm[s.tendon],
+                                   "limit_mm": s.max_displacement,
+                                   "max_speed_mm_s": report.max_speed_mm_s[s.tendon],
+                                   "speed_limit_mm_s": report.speed_limit_mm_s[s.tendon]}
+                        for s in servos},
+            "model": {"samples_checked": report.model_checks,
+                      "max_joint_angle_deg": report.max_joint_angle_deg,
+                      "max_axes_at_stop": report.max_axes_at_stop},
+            "checks_passed": True}
+
+
 def _print_plan(plan: Plan, report: PlanCheck, desc, zeros: dict[str, int]) -> None:  # noqa: ANN001
+    from rich.table import Table
+
+    from ..actuate.plan import actuators_of
+    from ..actuate.units import mm_to_ticks
+
     servos = actuators_of(desc).servos
     table = Table(title=f"plan: {plan.source}", title_justify="left")
     for col in ("tendon", "id", "min mm", "max mm", "limit", "mm/s", "max mm/s", "goal ticks"):

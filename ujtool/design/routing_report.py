@@ -7,10 +7,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ..description import dump_description, parse_description
 from ..files import atomic_write_text
+from ..yamlio import load_yaml_text
 from .routing import RoutingDesign, friction_sensitivity
 
 NOT_A_HELIX_MM = 2.0  # fit rms (mm) beyond which a pitch says nothing about the shape
@@ -33,7 +33,8 @@ def description_text(design: RoutingDesign, source: str) -> str:
         f"{design.gait_amplitude_mm:.4f}",
     ]
     text = "\n".join(head) + "\n" + dump_description(design.robot)
-    parse_description(yaml.safe_load(text), source="<design routing>")  # round-trips
+    parse_description(load_yaml_text(text, "<design routing>"),
+                      source="<design routing>")  # round-trips
     return text
 
 
