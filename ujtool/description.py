@@ -33,6 +33,7 @@ from pydantic import (
 from ruamel.yaml.resolver import implicit_resolvers as _YAML12_RESOLVERS
 
 from .errors import DescriptionError, show
+from .model.effects import EFFECT_PARAMS
 from .yamlio import YamlDocument, format_key_path, load_yaml_text, parse_yaml, read_text
 
 if TYPE_CHECKING:
@@ -45,12 +46,10 @@ SPEC_EFFECTS = (
     "dead_band", "backlash", "stiffness_gradient", "link_length",
 )
 TENDON_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
-#: Parameters of each model.effects entry (README "The discrepancy library"); dead_band
+#: Parameters of each model.effects entry (docs/diagnose.md, the effect library); dead_band
 #: takes one value per tendon name; the base ones live in model/sensor keys.
 EFFECT_KEYS: dict[str, tuple[str, ...]] = {
-    "gravity": ("wx", "wy", "wz"), "payload": ("px", "py", "pz"), "dead_band": (),
-    "backlash": ("width",), "stiffness_gradient": ("g",), "link_length": ("e",),
-    "friction": ("mu",), "stretch": ("c",), "sensor_pose": (),
+    **EFFECT_PARAMS, "friction": ("mu",), "stretch": ("c",), "sensor_pose": (),
 }
 
 # -- limits (docs/description.md) -----------------------------------------------------------
@@ -215,7 +214,7 @@ Density = Annotated[Num, _in(0, 100, lo_open=True, unit=" g/cm^3")]
 
 
 class Manufacturing(_Strict):
-    """Project extension (documented in the README): laser and printing constraints for `design`."""
+    """Project extension (docs/design.md): laser and printing constraints for `design`."""
 
     kerf: Length = 0.03
     min_web: Length = 0.25
@@ -257,7 +256,7 @@ class Servo(_Strict):
 
 
 class Actuators(_Strict):
-    """Servo bus for `actuate` (SPEC 1), with project extensions documented in the README.
+    """Servo bus for `actuate`, with the project extensions documented in docs/actuate.md.
 
     ``mode``: servo operating mode; ``profile_velocity``: the servo's own speed cap (0.229
     rpm units, 0 = none); ``zero_file``: YAML file (relative to the description, inside its

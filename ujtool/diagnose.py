@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 
 Array = NDArray[np.float64]
 
-# Acceptance thresholds (documented in the README).
+# Acceptance thresholds (documented in docs/diagnose.md).
 MIN_TEST_GAIN = 0.10       # held-out mean tip error must drop by at least 10 %
 MIN_PAIRED_T = 3.0         # ... and the per-sample improvement must be 3 standard errors
 MAX_DELTA_BIC = -10.0      # BIC must fall by at least 10

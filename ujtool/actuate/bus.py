@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..description import BAUDRATES  # the rates an X-series servo can be set to
 from ..errors import HardwareError
 from . import stopping
 from .units import signed, unsigned
@@ -44,8 +45,6 @@ DEFAULT_VELOCITY_LIMIT = 320  # Velocity Limit initial value, 0.229 rpm units
 MODES = {"extended_position": 4, "current_based_position": 5}
 HARDWARE_ERRORS = {0: "input voltage error", 2: "overheating", 3: "motor encoder error",
                    4: "electrical shock error", 5: "overload error"}
-BAUDRATES = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600,
-             1000000, 1152000, 2000000, 2500000, 3000000, 3500000, 4000000)
 ERRBIT_ALERT = 0x80
 
 # Indirect block read every cycle: error status (1 byte), current (2), position (4).

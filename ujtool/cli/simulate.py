@@ -43,7 +43,7 @@ def simulate_cmd(
     robot: Path = typer.Argument(..., metavar="ROBOT", help="Robot description (YAML)."),
     out_dir: Path = typer.Option(..., "--out", help="Dataset folder to write."),
     effect: list[str] = typer.Option([], "--effect", metavar="NAME=VALUE",
-                                     help="Switch an effect on or set it (see README)."),
+                                     help="Switch an effect on or set it (docs/simulate.md)."),
     trajectory: str = typer.Option("mixed", help=f"Preset ({', '.join(PRESETS)}) or an "
                                    "actuation CSV (sample, time, one column per tendon)."),
     peak: float = typer.Option(4.0, help="Largest pull of the presets, mm."),
