@@ -24,10 +24,11 @@ test: setup
 
 lint: setup
 	$(BIN)/ruff check ujtool tests benchmarks
-	$(BIN)/mypy ujtool/model
+	$(BIN)/mypy ujtool
 
+# Every benchmark, written into docs/performance.md (machine, versions, date, commit).
 bench: setup
-	$(BIN)/python benchmarks/bench_estimate.py
+	$(BIN)/python benchmarks/report.py
 
 # Resolve pyproject.toml's ranges (runtime, the test extra and the build backend) to exact
 # versions for this Python, keeping the present pins where they still fit; `make lock

@@ -28,7 +28,7 @@ def main() -> None:
     t2 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         t3 = time.perf_counter()
-        files = write_parts(robot, Path(tmp), str(path))
+        files, _ = write_parts(robot, Path(tmp), str(path))
         t4 = time.perf_counter()
     print(f"{robot.name}: {robot.n_joints} links, {len(design.links)} distinct")
     print(f"  build (checks + joint + base + links): {t1 - t0:6.2f} s")

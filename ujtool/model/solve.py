@@ -150,10 +150,11 @@ class Equilibrium:
 
     @property
     def tip(self) -> Array:
-        return self.chain.tip(self.joint_angles)
+        return self.backbone[-1]
 
-    @property
+    @cached_property
     def backbone(self) -> Array:
+        """Backbone vertices (n+1, 3), mm; computed once (joint_angles never change)."""
         return self.chain.backbone(self.joint_angles)
 
     @property
