@@ -57,8 +57,13 @@ def joint_rotations(q: ArrayLike) -> Array:
     """Relative rotations ``Rx(alpha_k) Ry(beta_k)`` of every joint, shape (..., n, 3, 3)
     for states (..., 2n)."""
     q = np.asarray(q, dtype=float)
-    pairs = q.reshape(*q.shape[:-1], -1, 2) if q.ndim > 1 else q.reshape(-1, 2)
-    return rot_x(pairs[..., 0]) @ rot_y(pairs[..., 1])
+    alpha, beta = q[..., 0::2], q[..., 1::2]
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    rel = np.empty((*alpha.shape, 3, 3))  # Rx(alpha) @ Ry(beta), written out
+    rel[..., 0, 0], rel[..., 0, 1], rel[..., 0, 2] = cb, 0.0, sb
+    rel[..., 1, 0], rel[..., 1, 1], rel[..., 1, 2] = sa * sb, ca, -sa * cb
+    rel[..., 2, 0], rel[..., 2, 1], rel[..., 2, 2] = -ca * sb, sa, ca * cb
+    return rel
 
 
 def link_frames(q: ArrayLike, link_lengths: ArrayLike) -> tuple[Array, Array]:
@@ -72,13 +77,20 @@ def link_frames(q: ArrayLike, link_lengths: ArrayLike) -> tuple[Array, Array]:
     q = np.asarray(q, dtype=float)
     rel = joint_rotations(q)
     n, batch = len(lengths), q.shape[:-1]
+    if not batch:  # one state: the common case inside the solvers, kept lean
+        frames = np.empty((n, 3, 3))
+        current = np.eye(3)
+        for k in range(n):
+            current = frames[k] = current @ rel[k]
+        steps = frames[:, :, 2] * lengths[:, None]
+        return frames, np.concatenate([np.zeros((1, 3)), np.cumsum(steps, axis=0)])
     frames = np.empty((*batch, n, 3, 3))
-    origins = np.zeros((*batch, n + 1, 3))
     current = np.broadcast_to(np.eye(3), (*batch, 3, 3))
     for k in range(n):
         current = current @ rel[..., k, :, :]
         frames[..., k, :, :] = current
-        origins[..., k + 1, :] = origins[..., k, :] + current[..., :, 2] * lengths[k]
+    steps = frames[..., :, :, 2] * lengths[:, None]
+    origins = np.concatenate([np.zeros((*batch, 1, 3)), np.cumsum(steps, axis=-2)], axis=-2)
     return frames, origins
 
 
