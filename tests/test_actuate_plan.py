@@ -139,16 +139,16 @@ GAIT = ("--gait", "helical-roll", "--amplitude", "1")
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    ((*GAIT, "--cycles", "1e9"), "--cycles must be at most 10,000, got 1e+09"),
-    ((*GAIT, "--cycles", "inf"), "--cycles must be > 0, got inf"),
+    ((*GAIT, "--cycles", "1e9"), "--cycles: must be at most 10,000, got 1e+09"),
+    ((*GAIT, "--cycles", "inf"), "--cycles: must be > 0, got inf"),
     ((*GAIT, "--frequency", "1e-9"), "runs 2e+09 s: a run may last at most 86400 s (24 h)"),
-    ((*GAIT, "--frequency", "nan"), "--frequency must be > 0, got nan"),
+    ((*GAIT, "--frequency", "nan"), "--frequency: must be > 0, got nan"),
     ((*GAIT, "--frequency", "20"), "a gait needs at least 10 cycles per period"),
-    ((*GAIT, "--offset", "nan"), "--offset must be a finite number of mm, got nan"),
-    ((*GAIT, "--rate", "nan"), "--rate must be in (0, 1000] Hz, got nan"),
+    ((*GAIT, "--offset", "nan"), "--offset: must be a finite number of mm, got nan"),
+    ((*GAIT, "--rate", "nan"), "--rate: must be in (0, 1000] Hz, got nan"),
     ((*GAIT, "--rate", "1000", "--frequency", "0.001", "--cycles", "5"),
      "6,000,001 cycles at 1000 Hz: a run may have at most 5,000,000 cycles"),
-    (("--gait", "helical-roll", "--amplitude", "inf"), "--amplitude must be >= 0 mm, got inf"),
+    (("--gait", "helical-roll", "--amplitude", "inf"), "--amplitude: must be >= 0 mm, got inf"),
 ])
 def test_sizes_and_numbers_out_of_range_are_refused_at_once(args, message) -> None:
     code, out = run_cli("actuate", PROTOTYPE, *args, "--dry-run")
@@ -180,7 +180,7 @@ def test_take_up_slack_outside_the_servo_range_is_refused_before_the_port(tmp_pa
     robot = robot_file(tmp_path, port=str(tmp_path / "no-such-port"), zero_file="zeros.yaml")
     code, out = run_cli("actuate", robot, "--zero", "--take-up-slack", value)
     assert code == 2, out
-    assert "--take-up-slack must be in (0, 910] mA" in out and "servo port" not in out
+    assert "--take-up-slack: must be in (0, 910] mA" in out and "servo port" not in out
 
 
 def test_the_gait_generator_refuses_more_samples_than_a_run_may_have() -> None:

@@ -245,12 +245,19 @@ def _check(path):
 
     robot = ujtool.load(path)
     g = JointGeometry.from_robot(robot)
-    check_design(robot, g, link_specs(robot, g), str(path))
+    return robot, check_design(robot, g, link_specs(robot, g), str(path))
 
 
 @pytest.mark.parametrize("name", ["ujtdcr-170-fab", "locomotion-helix"])
 def test_the_bundled_fabrication_designs_build(name):
-    _check(PROTOTYPE.parent / f"{name}.yaml")
+    """They pass every check, with the margins the checks promise: the stop where the
+    description puts it, webs, walls and tendon crossings no thinner than allowed."""
+    robot, found = _check(PROTOTYPE.parent / f"{name}.yaml")
+    man = robot.manufacturing
+    assert math.degrees(found.bend_limit) == pytest.approx(robot.joint.bend_limit, abs=0.05)
+    assert found.min_web >= man.min_web - 1e-9
+    assert found.min_wall >= man.min_wall - 1e-9
+    assert found.passage_clearance > 0  # straight, every crossing clears the module's bore
 
 
 @pytest.mark.parametrize("name,words", [

@@ -222,7 +222,7 @@ class Manufacturing(_Strict):
     min_wall: Length = 0.4
     joint_density: Density = 7.9
     link_density: Density = 1.2
-    # Joint geometry of `design parts` (docs/readme/design-parts.md): pivot lobe radius (mm),
+    # Joint geometry of `design parts` (docs/design.md): pivot lobe radius (mm),
     # lobe-to-socket and neck-to-slot clearance (mm), material left above each socket (mm),
     # width of the printed neck carrying a lobe (mm), extra swing the neck slots allow past
     # the bend limit so the relieved edges, not the pivots, are the stop (deg).

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from ..api import FREE, Estimator, motion_direction
 from ..data import read_csv
 from ..description import Actuators, Robot, Servo
-from ..errors import DescriptionError, InfeasibleError, InputError
+from ..errors import ArgumentError, DescriptionError, InfeasibleError, InputError
 from .bus import DEFAULT_VELOCITY_LIMIT, MAX_CURRENT_LIMIT_MA
 from .units import POSITION_RANGE, VELOCITY_UNIT_RPM, mm_to_ticks, rpm_to_mm_s
 
@@ -145,7 +145,7 @@ def interpolate(time_s: Array, displacement: Array, tendons: tuple[str, ...], ra
 
 def check_rate(rate_hz: float) -> None:
     if not (0 < rate_hz <= MAX_RATE_HZ) or not math.isfinite(rate_hz):
-        raise InputError(f"--rate must be in (0, {MAX_RATE_HZ:g}] Hz, got {rate_hz:g}")
+        raise ArgumentError("rate_hz", f"must be in (0, {MAX_RATE_HZ:g}] Hz, got {rate_hz:g}")
 
 
 def check_size(duration_s: float, rate_hz: float, what: str) -> None:
@@ -157,7 +157,7 @@ def check_size(duration_s: float, rate_hz: float, what: str) -> None:
     if cycles > MAX_SAMPLES:
         raise InputError(f"{what}, {cycles:,.0f} cycles at {rate_hz:g} Hz: a run may have at "
                          f"most {MAX_SAMPLES:,} cycles ({MAX_SAMPLES / rate_hz / 3600:.2g} h at "
-                         "this rate); lower --rate or shorten the run")
+                         "this rate); lower the control rate or shorten the run")
 
 
 def gait_plan(robot: Robot, gait: str, *, frequency_hz: float, amplitude_mm: float,
@@ -167,27 +167,28 @@ def gait_plan(robot: Robot, gait: str, *, frequency_hz: float, amplitude_mm: flo
 
     check_rate(rate_hz)
     if gait not in GAITS:
-        raise InputError(f"--gait must be one of {', '.join(GAITS)}, got {gait!r}")
+        raise ArgumentError("gait", f"must be one of {', '.join(GAITS)}, got {gait!r}")
     servos = actuators_of(robot).servos
     if len(servos) != 3:
-        raise InputError(f"--gait {gait} drives three tendons; actuators.servos lists "
-                         f"{len(servos)}")
-    for name, value, low in (("--frequency", frequency_hz, 0.0), ("--cycles", cycles, 0.0)):
+        raise ArgumentError("gait", f"drives three tendons; actuators.servos lists "
+                            f"{len(servos)}", gait)
+    for name, value, low in (("frequency_hz", frequency_hz, 0.0), ("cycles", cycles, 0.0)):
         if not value > low or not math.isfinite(value):
-            raise InputError(f"{name} must be > 0, got {value:g}")
+            raise ArgumentError(name, f"must be > 0, got {value:g}")
     if cycles > MAX_CYCLES:
-        raise InputError(f"--cycles must be at most {MAX_CYCLES:,}, got {cycles:g}")
+        raise ArgumentError("cycles", f"must be at most {MAX_CYCLES:,}, got {cycles:g}")
     if frequency_hz * MIN_SAMPLES_PER_PERIOD > rate_hz:
-        raise InputError(f"--frequency {frequency_hz:g} Hz is too fast for --rate {rate_hz:g} "
-                         f"Hz: a gait needs at least {MIN_SAMPLES_PER_PERIOD} cycles per period "
-                         f"(--frequency at most {rate_hz / MIN_SAMPLES_PER_PERIOD:g} Hz)")
+        raise ArgumentError("frequency_hz", f"is too fast for a control rate of {rate_hz:g} "
+                            f"Hz: a gait needs at least {MIN_SAMPLES_PER_PERIOD} cycles per "
+                            f"period (at most {rate_hz / MIN_SAMPLES_PER_PERIOD:g} Hz)",
+                            f"{frequency_hz:g} Hz")
     if not math.isfinite(amplitude_mm) or amplitude_mm < 0:
-        raise InputError(f"--amplitude must be >= 0 mm, got {amplitude_mm:g}")
+        raise ArgumentError("amplitude_mm", f"must be >= 0 mm, got {amplitude_mm:g}")
     if not math.isfinite(offset_mm):
-        raise InputError(f"--offset must be a finite number of mm, got {offset_mm:g}")
+        raise ArgumentError("offset_mm", f"must be a finite number of mm, got {offset_mm:g}")
     check_size((cycles + 1.0) / frequency_hz, rate_hz,
-               f"--gait {gait} at --frequency {frequency_hz:g} Hz for --cycles {cycles:g} (plus "
-               f"half a cycle of ramp in and out) runs {(cycles + 1.0) / frequency_hz:.4g} s")
+               f"gait {gait} at {frequency_hz:g} Hz for {cycles:g} cycles (plus half a cycle "
+               f"of ramp in and out) runs {(cycles + 1.0) / frequency_hz:.4g} s")
     t, d = helical_roll(frequency_hz=frequency_hz, amplitude_mm=amplitude_mm, cycles=cycles,
                         offset_mm=offset_mm, rate_hz=rate_hz)
     source = (f"{gait} gait, {frequency_hz:g} Hz, amplitude {amplitude_mm:g} mm, "

@@ -60,12 +60,12 @@ class LogError(HardwareError):
     """The run's log could not be written (full disk, I/O error): the run stops like a fault."""
 
 
-def check_log_folder(folder: str | Path, *, force: bool = False, label: str = "--log",
-                     inputs: Iterable[str | Path] = ()) -> Path:
+def check_log_folder(folder: str | Path, *, force: bool = False, label: str = "log_dir",
+                     inputs: Iterable[str | Path] = (), force_flag: str = "force=True") -> Path:
     """A log folder must not be a file, nor hold or be one of ``inputs``, and must be new
     or empty unless ``force`` (then its actuation.csv and meta.yaml are replaced).
     ``OutputError`` (exit 2) otherwise; creates nothing."""
-    return check_output_dir(folder, label, inputs, force=force, force_flag="--force")
+    return check_output_dir(folder, label, inputs, force=force, force_flag=force_flag)
 
 
 class RunLog:
@@ -84,7 +84,6 @@ class RunLog:
         self.csv_path, self.meta_path = self.folder / "actuation.csv", self.folder / "meta.yaml"
         self.tendons, self.robot_path, self.notes = tendons, str(robot_path), notes
         self.rows = 0
-        self.last_time = 0.0
         self._fd: int | None = None
         self._size = 0
         created = not self.folder.exists()
@@ -112,7 +111,6 @@ class RunLog:
                  [f"{v:.0f}" for v in current_ma]
         self._append(f"{sample},{t:.4f}," + ",".join(values) + "\n")
         self.rows += 1
-        self.last_time = t
 
     def close(self, outcome: str) -> None:
         """Close actuation.csv (synced to disk) and write the outcome into meta.yaml; the

@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 
 from ..description import Robot, parse_description, update_description_text
-from ..errors import DescriptionError, HardwareError, InputError
+from ..errors import ArgumentError, DescriptionError, HardwareError
 from ..files import atomic_write_text
 from ..yamlio import load_yaml_text, read_text, read_yaml
 from .bus import MAX_CURRENT_LIMIT_MA, ServoBus
@@ -99,8 +99,8 @@ def record_zero(robot: Robot, *, port: str | None = None, take_up_ma: float | No
     servos = act.servos
     if take_up_ma is not None and not (0 < take_up_ma <= MAX_CURRENT_LIMIT_MA
                                        and math.isfinite(take_up_ma)):
-        raise InputError(f"--take-up-slack must be in (0, {MAX_CURRENT_LIMIT_MA}] mA (the "
-                         f"XC330-T288-T's Current Limit range), got {take_up_ma:g}")
+        raise ArgumentError("take_up_ma", f"must be in (0, {MAX_CURRENT_LIMIT_MA}] mA (the "
+                            f"XC330-T288-T's Current Limit range), got {take_up_ma:g}")
     with safe_bus(robot, port, lambda: "while recording zeros") as bus:
         bus.configure("current_based_position", [take_up_ma or s.current_limit for s in servos])
         state = bus.read_state()

@@ -44,7 +44,9 @@ app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_
 F = TypeVar("F", bound=Callable[..., Any])
 
 # Library arguments whose option is not simply --<argument with dashes>.
-FLAGS = {"effects": "--effect", "pitch_deg": "--helix-pitch"}
+FLAGS = {"effects": "--effect", "pitch_deg": "--helix-pitch", "rate_hz": "--rate",
+         "frequency_hz": "--frequency", "amplitude_mm": "--amplitude", "offset_mm": "--offset",
+         "take_up_ma": "--take-up-slack"}
 
 
 def handles_errors(fn: F) -> F:
@@ -58,12 +60,8 @@ def handles_errors(fn: F) -> F:
             warnings.showwarning = _show_warning
             try:
                 return fn(*args, **kwargs)
-            except ArgumentError as exc:
-                print_error(exc.render(FLAGS.get(exc.argument,
-                                                 "--" + exc.argument.replace("_", "-"))))
-                raise typer.Exit(exc.exit_code) from None
             except UjtoolError as exc:
-                print_error(str(exc))
+                print_error(user_message(exc))
                 raise typer.Exit(exc.exit_code) from None
             except KeyboardInterrupt as exc:
                 name = exc.signal_name if isinstance(exc, Interrupted) else "Ctrl-C"
@@ -92,6 +90,14 @@ def install_signal_handlers() -> None:
     """SIGTERM and SIGHUP end a command like Ctrl-C (see ``Interrupted``)."""
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _raise_interrupted)
+
+
+def user_message(exc: UjtoolError) -> str:
+    """The message of a package error as the CLI shows it: a library argument is named by
+    its option's flag."""
+    if isinstance(exc, ArgumentError):
+        return exc.render(FLAGS.get(exc.argument, "--" + exc.argument.replace("_", "-")))
+    return str(exc)
 
 
 def print_error(message: str) -> None:

@@ -15,7 +15,7 @@ import typer
 from rich.text import Text
 
 from ..errors import InputError, UjtoolError
-from ._app import command, err, out, print_json
+from ._app import command, err, out, print_json, user_message
 
 if TYPE_CHECKING:  # the servo stack is imported by the command, not by every ujtool call
     import numpy as np
@@ -80,7 +80,7 @@ def actuate(
         raise InputError("--take-up-slack goes with --zero")
     folder = log or Path("runs") / time.strftime("actuate-%Y%m%d-%H%M%S")
     if log is not None or not dry_run:  # refused before anything is computed or opened
-        check_log_folder(folder, force=force,
+        check_log_folder(folder, force=force, label="--log", force_flag="--force",
                          inputs=[robot, *([sequence] if sequence is not None else [])])
     if gait is not None:
         if amplitude_from is not None:
@@ -148,7 +148,8 @@ def _on_the_servos() -> Iterator[None]:
         except UjtoolError as exc:
             ignore_until_exit()
             with contextlib.suppress(OSError):  # stderr may be gone (SIGHUP: terminal closed)
-                err.print(Text.assemble(("error: ", "bold red"), " ".join(str(exc).split())))
+                err.print(Text.assemble(("error: ", "bold red"),
+                                        " ".join(user_message(exc).split())))
             raise typer.Exit(exc.exit_code) from None
 
 
