@@ -13,7 +13,7 @@ import math
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,7 +38,7 @@ from .model.solve import sensitivities
 if TYPE_CHECKING:
     from .data import Dataset
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays; index arrays share the alias (dtypes are not the point)
 NAMES = ("model.friction", "model.stretch", "sensor.position.x", "sensor.position.y",
          "sensor.position.z", "sensor.rotation.x", "sensor.rotation.y", "sensor.rotation.z",
          "sensor.arc_offset")
@@ -260,9 +260,10 @@ class Calibrator:
 
     def _estimate(self, model: Model, k: int, previous: Equilibrium | None) -> Equilibrium:
         warm = self._cache.get(k, previous)
-        kw = {} if warm is None else {"q0": warm.joint_angles, "t0": warm.tension_scale}
-        eq = solve_fast(model.chain, model.commands[k], self.gamma[k], **kw)
-        if not eq.converged and kw:
+        eq = solve_fast(model.chain, model.commands[k], self.gamma[k],
+                        q0=None if warm is None else warm.joint_angles,
+                        t0=None if warm is None else warm.tension_scale)
+        if not eq.converged and warm is not None:
             eq = solve_fast(model.chain, model.commands[k], self.gamma[k])
         self._cache[k] = eq
         return eq
@@ -428,8 +429,11 @@ class Calibrator:
         zero[POSITION], zero[ROTATION] = 0.0, 0.0
         for k in idx:
             r = self.residuals(zero, np.array([k]), masks)[0].reshape(-1, 3)
-            meas = (self.dataset.tip[int(self.dataset.samples[k])][None, :] if self.tip_only
-                    else masks[int(k)][1])
+            if self.tip_only:
+                assert self.dataset.tip is not None
+                meas = self.dataset.tip[int(self.dataset.samples[k])][None, :]
+            else:
+                meas = masks[int(k)][1]
             res_pts.append(meas)
             model_pts.append(meas - r)
         a, b = np.vstack(res_pts), np.vstack(model_pts)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,7 +32,7 @@ from .model.kinematics import arc_lengths
 if TYPE_CHECKING:
     from .data import Dataset
 
-Array = NDArray[np.float64]
+Array = NDArray[Any]  # float arrays; index arrays share the alias (dtypes are not the point)
 
 # Acceptance thresholds (documented in docs/diagnose.md).
 MIN_TEST_GAIN = 0.10       # held-out mean tip error must drop by at least 10 %
@@ -267,7 +267,7 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
     say = progress or (lambda msg: None)
     split = block_split(len(dataset.samples), test_fraction, seed)
     train, test = split.train, split.test
-    lib: dict[str, EffectSpec] = dict(library(robot.tendon_names,
+    lib: dict[str, EffectSpec] = dict(library(tuple(robot.tendon_names),
                                               dataset.meta.get("gravity") is not None))
     for group in without:
         lib[group] = EffectSpec(group, (), (), (), (), "", "base parameter left out")

@@ -4,18 +4,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import cast
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
 from mpl_toolkits.mplot3d.axes3d import Axes3D  # noqa: E402
 
 from .files import atomic_path  # noqa: E402
 from .model.kinematics import link_frames, world_way_points  # noqa: E402
 
-TENDON_COLOURS = plt.get_cmap("tab10").colors
+# tab10 is a ListedColormap whose colours are RGB tuples (the stubs type .colors loosely).
+TENDON_COLOURS = cast("Sequence[tuple[float, float, float]]",
+                      cast(ListedColormap, matplotlib.colormaps["tab10"]).colors)
 
 
 def save(fig: plt.Figure, path: str | Path) -> Path:

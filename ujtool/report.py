@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 if TYPE_CHECKING:
     from rich.table import Table as RichTable
@@ -83,7 +83,7 @@ def calibration_markdown(result: CalibrationReport, robot: Path | str, dataset: 
              f"Robot `{robot}`, dataset `{dataset}`; {split}.", ""]
     for table in calibration_tables(result):
         lines += [f"## {table.title[0].upper()}{table.title[1:]}", "", *table.markdown(), ""]
-    warnings = result.to_json()["warnings"]
+    warnings = cast("list[str]", result.to_json()["warnings"])  # CalibrationReport.notes
     if warnings:
         lines += ["## Warnings", "", *[f"- {w}" for w in warnings], ""]
     lines += ["## Pictures", "", *[f"![{p.stem}]({p.name})" for p in pictures]]

@@ -201,7 +201,7 @@ class TruthRobot:
         (m,), relative segment tensions (m, 2n) and unit segment directions (m, 2n, 3)."""
         world = world_way_points(q, self.link_lengths, self.way_points)
         seg = np.diff(world, axis=1)                              # NaN past a tendon's end
-        valid = ~np.isnan(seg).any(axis=2)
+        valid = np.asarray(~np.isnan(seg).any(axis=2), dtype=bool)
         seg = np.where(valid[..., None], seg, 0.0)
         seg_len = np.linalg.norm(seg, axis=2)
         unit = seg / np.where(valid, seg_len, 1.0)[..., None]

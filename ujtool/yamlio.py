@@ -233,7 +233,7 @@ def parse_yaml(text: str, source: str, *, max_bytes: int = MAX_BYTES) -> YamlDoc
 def _events(text: str) -> Iterator[Any]:
     # ruamel's parser is a state machine (no recursion); events are built into data here,
     # one at a time, so limits apply before the rest of the file is even scanned.
-    return YAML(typ="safe", pure=True).parse(text)  # type: ignore[no-any-return]
+    return YAML(typ="safe", pure=True).parse(text)
 
 
 def _where(stack: list[_Frame]) -> str:

@@ -26,7 +26,6 @@ from . import stopping
 from .units import signed, unsigned
 
 # XC330-T288-T control table (Protocol 2.0), from the ROBOTIS e-Manual: (address, bytes).
-MODEL_NUMBER = (0, 2)
 OPERATING_MODE = (11, 1)
 CURRENT_LIMIT = (38, 2)
 TORQUE_ENABLE = (64, 1)
@@ -202,7 +201,7 @@ class ServoBus:
         return int(value) if result == self._sdk.COMM_SUCCESS else 0
 
     # -- set-up ----------------------------------------------------------------------------
-    def configure(self, mode: str, current_limits: Sequence[float]) -> None:
+    def configure(self, mode: str, current_limits: Sequence[float] | NDArray[Any]) -> None:
         """Torque off, operating mode, current limit and the indirect block, every servo.
 
         These live in EEPROM (written only while torque is off); the Goal Current and Profile
@@ -218,8 +217,8 @@ class ServoBus:
                 self.write(dxl_id, (INDIRECT_ADDRESS_1 + 2 * k, 2), addr,
                            f"Indirect Address {k + 1}")
 
-    def enable(self, mode: str, current_limits: Sequence[float], profile_velocity: int,
-               hold: Sequence[int]) -> None:
+    def enable(self, mode: str, current_limits: Sequence[float] | NDArray[Any],
+               profile_velocity: int, hold: Sequence[int] | NDArray[Any]) -> None:
         """Hold each servo where it is (Goal Position = ``hold`` ticks), then torque on."""
         for dxl_id, limit, ticks in zip(self.ids, current_limits, hold, strict=True):
             if mode == "current_based_position":

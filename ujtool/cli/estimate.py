@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import typer
@@ -64,7 +65,7 @@ def estimate(
         check_output_file(out_csv, "--out", [p for p in (robot, input_csv) if p],
                           suffixes=(".csv",))
     desc = load(robot)
-    est = Estimator(desc, solver=solver)  # type: ignore[arg-type]
+    est = Estimator(desc, solver=solver)
     if input_csv is not None:
         if tendon or release:
             raise InputError("--input takes displacements from the file; drop --tendon/--release")
@@ -111,7 +112,7 @@ def estimate(
 def _print_shape(shape: Shape, length: float) -> None:
     eq = shape.equilibrium
     joints = Table(title="joint angles (deg)", title_justify="left")
-    stops = eq.at_limit.reshape(-1, 2).any(axis=1)
+    stops = np.asarray(eq.at_limit.reshape(-1, 2).any(axis=1), dtype=bool)
     flagged = bool(stops.any())  # a stop column only when some joint is on its stop
     for col in ["joint", "alpha", "beta"] + (["stop"] if flagged else []):
         joints.add_column(col, justify="right")
@@ -153,7 +154,8 @@ def _estimate_file(est: Estimator, path: Path, out_csv: Path | None, json_out: b
                                            progress=lambda: bar.advance(task)):
             shapes.append(shape)
     if out_csv is not None:
-        write_backbones(out_csv, [s.sample for s in shapes], shapes[0].arc_lengths_mm,
+        # estimate_sequence numbers every shape, so no sample is None here
+        write_backbones(out_csv, [cast(int, s.sample) for s in shapes], shapes[0].arc_lengths_mm,
                         [s.backbone_mm for s in shapes])
         err.print(f"wrote {out_csv}: {len(shapes)} samples x {len(shapes[0].arc_lengths_mm)} "
                   "backbone points")

@@ -70,7 +70,7 @@ def simulate_cmd(
         g = ()
     if len(g) != 3 or not np.all(np.isfinite(g)) or not np.linalg.norm(g) > 0:
         raise InputError(f"--gravity: expected three numbers gx,gy,gz (not all 0), got {gravity!r}")
-    truth = truth_with(parse_effects(effect), Truth(seed=seed, gravity_direction=g))  # type: ignore
+    truth = truth_with(parse_effects(effect), Truth(seed=seed, gravity_direction=g))
     if Path(trajectory).suffix == ".csv" or Path(trajectory).is_file():
         from ..data import read_actuation
 

@@ -45,11 +45,6 @@ class HelixFit:
     angle0: float
     rise_mm_per_rad: float
 
-    @property
-    def rise_per_turn_mm(self) -> float:
-        """Axial advance per full turn (the helix lead), mm."""
-        return 2 * math.pi * self.radius_mm * math.tan(math.radians(self.pitch_deg))
-
     def points(self, parameter: ArrayLike) -> Array:
         """Points on the fitted helix at the (fractional) point indices ``parameter``."""
         return _helix_points(self, np.asarray(parameter, dtype=float))
@@ -69,7 +64,8 @@ def _axis_from_angles(angles: Array) -> Array:
                      math.cos(theta)])
 
 
-def _given_axis(points: Array, axis: Array) -> tuple[Array, ...]:
+def _given_axis(points: Array, axis: Array) -> tuple[
+        Array, Array, Array, Array, Array, float, Array, float, float]:
     """For a fixed axis direction: circle fit in the normal plane, then axial position
     linear in the (unwrapped) angle about the axis. Returns residuals and the pieces."""
     e1, e2 = _frame(axis)
@@ -123,6 +119,7 @@ def fit_helix(points: ArrayLike, axis_guess: ArrayLike | None = None) -> HelixFi
         trial = least_squares(residual, start, method="lm", xtol=1e-14, ftol=1e-14)
         if best is None or trial.cost < best.cost:
             best = trial
+    assert best is not None  # starts is never empty
     axis = _axis_from_angles(best.x)
     if axis @ overall < 0:
         axis = -axis

@@ -173,7 +173,8 @@ class JointGeometry:
     def webs(self) -> float:
         """Narrowest material (mm) between the lower and the upper cut, measured at the inner
         surface, where tangential widths of a radial cut are smallest."""
-        lower, upper = [], []
+        lower: list[Array] = []
+        upper: list[Array] = []
         for poly in self.cut_regions():
             pts = _dense(poly)
             (lower if poly[:, 1].mean() < 0 else upper).append(pts)

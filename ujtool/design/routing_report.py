@@ -8,12 +8,18 @@ from typing import Any
 
 import numpy as np
 
-from ..description import dump_description, parse_description
+from ..description import HelicalTendon, WaypointTendon, dump_description, parse_description
 from ..files import atomic_write_text
 from ..yamlio import load_yaml_text
 from .routing import RoutingDesign, friction_sensitivity
 
 NOT_A_HELIX_MM = 2.0  # fit rms (mm) beyond which a pitch says nothing about the shape
+
+
+def _routing_row(t: HelicalTendon | WaypointTendon) -> str:
+    """A row of the report's routing table."""
+    assert isinstance(t, HelicalTendon)  # design routing routes every tendon as a helix
+    return f"| {t.name} | {t.radius:g} | {t.azimuth:g} | {t.twist:g} |"
 
 
 def description_text(design: RoutingDesign, source: str) -> str:
@@ -95,8 +101,7 @@ def write_report(design: RoutingDesign, folder: Path, *, source: str, out_yaml: 
         "",
         "| tendon | radius (mm) | azimuth at the base (deg) | twist (deg/link) |",
         "|---|---|---|---|",
-        *[f"| {t.name} | {t.radius:g} | {t.azimuth:g} | {t.twist:g} |"
-          for t in design.robot.tendons],
+        *[_routing_row(t) for t in design.robot.tendons],
         "",
         "## Actuation that forms the helix",
         "",

@@ -71,7 +71,7 @@ class TendonSet:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.cross.shape  # type: ignore[return-value]
+        return self.cross.shape
 
     # Components as separate (m, n) arrays, for the kernel's component arithmetic.
     @cached_property
