@@ -34,7 +34,10 @@ def _load_torques(chain: object, qs: Array) -> Array:
     """Generalized torques of the external loads for a batch of states (B, 2n) -> (B, 2n)."""
     lengths: Array = np.asarray(chain.link_lengths, dtype=np.float64)  # type: ignore[attr-defined]
     B, n = qs.shape[0], len(lengths)
-    frames, origins = link_frames(qs, lengths)
+    if B == 1:  # one state (every Newton step): the lean single-state kinematics
+        frames, origins = (a[None] for a in link_frames(qs[0], lengths))
+    else:
+        frames, origins = link_frames(qs, lengths)
     per_link = np.zeros((B, n, 3))
     per_force = np.zeros((B, n, 3))
     weight = chain.link_weight  # type: ignore[attr-defined]
