@@ -277,7 +277,7 @@ def test_a_tube_narrower_than_the_robot_is_infeasible(tmp_path):
 @pytest.mark.parametrize("args,words", [
     (["--helix-pitch", 95], "--helix-pitch: must be between 0 and 90"),
     (["--helix-pitch", 0], "--helix-pitch: must be between 0 and 90"),
-    (["--helix-pitch", 75, "--tendons", 0], "--tendons: must be 1..12"),
+    (["--helix-pitch", 75, "--tendon-count", 0], "--tendon-count: must be 1..12"),
 ])
 def test_bad_options_are_one_line_errors(tmp_path, args, words):
     result = run("design", "routing", LOCOMOTION, "--tube-inner-diameter", TUBE,

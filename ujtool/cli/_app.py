@@ -46,7 +46,7 @@ F = TypeVar("F", bound=Callable[..., Any])
 # Library arguments whose option is not simply --<argument with dashes>.
 FLAGS = {"effects": "--effect", "pitch_deg": "--helix-pitch", "rate_hz": "--rate",
          "frequency_hz": "--frequency", "amplitude_mm": "--amplitude", "offset_mm": "--offset",
-         "take_up_ma": "--take-up-slack"}
+         "take_up_ma": "--take-up-slack", "tendons": "--tendon-count"}
 
 
 def handles_errors(fn: F) -> F:

@@ -24,7 +24,9 @@ def routing(
         ..., "--tube-inner-diameter", metavar="MM",
         help="Bore of the tube to move in; the helix's envelope (robot diameter included) "
              "touches it along the length."),
-    tendons: int = typer.Option(3, "--tendons", help="Helical tendons, 360/k deg apart."),
+    tendons: int = typer.Option(3, "--tendon-count", "--tendons", metavar="K",
+                                help="Helical tendons to route, 360/K deg apart (--tendons is "
+                                     "the old name)."),
     out_yaml: Path = typer.Option(..., "--out", help="Write the routed description here."),
     report: Path | None = typer.Option(None, "--report", metavar="DIR",
                                        help="Write report.md and helix.png here."),

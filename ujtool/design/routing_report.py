@@ -29,7 +29,7 @@ def description_text(design: RoutingDesign, source: str) -> str:
     pulls = " ".join(f"--tendon {k}={v:.4f}" for k, v in design.displacements.items())
     head = [
         f"# Tendon routing by `ujtool design routing {source} --helix-pitch {req.pitch_deg:g} "
-        f"--tube-inner-diameter {req.tube_inner_diameter:g} --tendons {req.tendons}`.",
+        f"--tube-inner-diameter {req.tube_inner_diameter:g} --tendon-count {req.tendons}`.",
         f"# Estimated shape under the actuation below: a {design.pitch_deg:.2f} deg helix "
         f"(pitch angle: tangent vs the plane normal",
         f"# to the axis), radius {design.fit.radius_mm:.3f} mm, envelope "
