@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -30,3 +32,35 @@ def locomotion() -> ujtool.Robot:
 @pytest.fixture(scope="session")
 def conformance() -> dict:
     return json.loads(CONFORMANCE.read_text())
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Tests that read the confusion matrix run last, so every other test runs while its
+    diagnoses do (see ``confusion_runs``)."""
+    waits = [item for item in items if "confusion" in getattr(item, "fixturenames", ())]
+    config.stash[_WANTS_CONFUSION] = bool(waits)
+    items[:] = [item for item in items if item not in waits] + waits
+
+
+_WANTS_CONFUSION = pytest.StashKey[bool]()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def confusion_runs(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    """The discrepancy confusion matrix (nine whole diagnoses, tests/diagnose_support.py),
+    started in two worker processes as the session begins, when a selected test needs
+    it: they run at a lower priority while the other tests do, so the suite takes about
+    the longer of the two instead of their sum, and timing-sensitive tests (the servo
+    runs) keep the processor they need. test_diagnose's ``confusion`` collects them."""
+    if not request.config.stash.get(_WANTS_CONFUSION, False):
+        yield {}
+        return
+    from diagnose_support import case, jobs
+
+    root = tmp_path_factory.mktemp("confusion")
+    with ProcessPoolExecutor(2, initializer=os.nice, initargs=(10,)) as pool:
+        futures: dict[str, Future] = {name: pool.submit(case, job)
+                                      for name, job in jobs(root).items()}
+        yield futures
+        for future in futures.values():
+            future.cancel()

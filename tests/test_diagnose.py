@@ -4,65 +4,29 @@
 from __future__ import annotations
 
 import json
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from diagnose_support import LIBRARY, NEGATIVE_SEEDS
 from typer.testing import CliRunner
 
 import ujtool
 from ujtool.cli import app
-from ujtool.data import read_dataset
-from ujtool.diagnose import diagnose
 from ujtool.model import solve_fast
 from ujtool.model.kinematics import tip_position
 from ujtool.simulate import G, Truth, simulate, trajectory_preset, truth_with, write_dataset
 
 ROBOT = "designs/ujtdcr-170.yaml"
-K = Truth().joint_stiffness_nmm_per_rad  # N mm/rad
-DOWN = (1.0, 0.0, 0.0)                     # gravity in the base frame (robot horizontal)
-
-# effect -> (simulator setting, the model parameter it should come out as, its true value)
-LIBRARY = {
-    "gravity": ("1.0", lambda fx: np.linalg.norm([fx["wx"], fx["wy"], fx["wz"]]),
-                1.0 * G / K),
-    "payload": ("0.03", lambda fx: np.linalg.norm([fx["px"], fx["py"], fx["pz"]]), 0.03 / K),
-    "dead_band": ("0.5", lambda fx: np.mean(list(fx.values())), 0.5),
-    "backlash": ("0.6", lambda fx: fx["width"], 0.6),
-    "stiffness_gradient": ("0.8", lambda fx: fx["g"], 0.8),
-    # 15 %: the fitted sensor pose hides part of a length error by sliding the fibre along
-    # the robot, so a smaller one barely stands above the noise at the tip.
-    "link_length": ("0.15", lambda fx: fx["e"], 0.15),
-}
-
-
-def _case(args: tuple[str, str, int, str]) -> dict:
-    """Simulate base effects (+ one hidden effect), diagnose from a description that
-    lacks it. Runs in a worker process."""
-    effect, value, seed, folder = args
-    robot = ujtool.load(ROBOT)
-    table = trajectory_preset("mixed", robot.tendon_names, 4.0, steps=5)
-    truth = truth_with({effect: value} if effect else {}, Truth(seed=seed, gravity_direction=DOWN))
-    path = write_dataset(simulate(robot, table, truth), folder, ROBOT)
-    report = diagnose(robot, read_dataset(path, robot.tendon_names))
-    return {"named": report.named, "before": report.test_before, "after": report.test_after,
-            "effects": report.model_effects(),
-            "alike": [a for s in report.steps for a in s.alike]}
 
 
 @pytest.fixture(scope="module")
-def confusion(tmp_path_factory) -> dict[str, dict]:
-    """One diagnose per effect of the library plus negative controls (several seeds), two
-    at a time on this 2-core machine."""
-    root = tmp_path_factory.mktemp("confusion")
-    jobs = [(e, v, 7, str(root / e)) for e, (v, _, _) in LIBRARY.items()]
-    jobs += [("", "0", seed, str(root / f"none{seed}")) for seed in (7, 8, 9)]
-    with ProcessPoolExecutor(2) as pool:
-        results = list(pool.map(_case, jobs))
-    return {(job[0] or f"none{job[2]}"): res for job, res in zip(jobs, results, strict=True)}
+def confusion(confusion_runs) -> dict[str, dict]:
+    """One diagnose per effect of the library plus negative controls (several seeds),
+    started by conftest at the beginning of the session in two worker processes."""
+    return {name: future.result() for name, future in confusion_runs.items()}
 
 
 @pytest.mark.parametrize("effect", list(LIBRARY))
@@ -75,7 +39,7 @@ def test_the_hidden_effect_is_named_and_the_error_shrinks(confusion, effect):
     assert abs(fitted - true_value) <= 0.3 * true_value, (fitted, true_value)
 
 
-@pytest.mark.parametrize("seed", [7, 8, 9])
+@pytest.mark.parametrize("seed", NEGATIVE_SEEDS)
 def test_negative_control_names_nothing(confusion, seed):
     res = confusion[f"none{seed}"]
     assert res["named"] == [], res
