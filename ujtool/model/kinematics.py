@@ -20,7 +20,11 @@ def cross(a: ArrayLike, b: ArrayLike) -> Array:
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
 
 
 def rot_x(angle: ArrayLike) -> Array:
@@ -100,11 +104,14 @@ def joint_axes(q: ArrayLike, frames: ArrayLike) -> tuple[Array, Array]:
     ``link_frames`` of the same states."""
     q = np.asarray(q, dtype=float)
     frames = np.asarray(frames, dtype=float)
-    eye = np.broadcast_to(np.eye(3), (*frames.shape[:-3], 1, 3, 3))
-    prev = np.concatenate([eye, frames[..., :-1, :, :]], axis=-3)
+    prev = np.empty_like(frames)  # each joint's proximal frame: the base, then link k-1
+    prev[..., 0, :, :] = np.eye(3)
+    prev[..., 1:, :, :] = frames[..., :-1, :, :]
     alpha = q[..., 0::2]
-    turned = np.stack([np.zeros_like(alpha), np.cos(alpha), np.sin(alpha)], axis=-1)
-    return prev[..., :, 0], np.einsum("...kij,...kj->...ki", prev, turned)
+    # axis 2 = prev @ (0, cos alpha, sin alpha): the proximal y turned by alpha about x
+    axis_b = (prev[..., :, 1] * np.cos(alpha)[..., None]
+              + prev[..., :, 2] * np.sin(alpha)[..., None])
+    return prev[..., :, 0], axis_b
 
 
 def joint_torques(moment: ArrayLike, q: ArrayLike, frames: ArrayLike) -> Array:
@@ -113,8 +120,8 @@ def joint_torques(moment: ArrayLike, q: ArrayLike, frames: ArrayLike) -> Array:
     axis_a, axis_b = joint_axes(q, frames)
     m = np.asarray(moment, dtype=float)
     out = np.empty((*m.shape[:-2], 2 * m.shape[-2]))
-    out[..., 0::2] = np.einsum("...ki,...ki->...k", m, axis_a)
-    out[..., 1::2] = np.einsum("...ki,...ki->...k", m, axis_b)
+    out[..., 0::2] = (m * axis_a).sum(axis=-1)
+    out[..., 1::2] = (m * axis_b).sum(axis=-1)
     return out
 
 
