@@ -233,3 +233,27 @@ def test_motion_direction_holds_the_last_change():
                                   [1, 1, 1, 1, -1, -1, -1])
     np.testing.assert_array_equal(ujtool.motion_direction(table)[:, 1],
                                   [1, 1, 1, 1, 1, 1, 1])
+
+
+@pytest.mark.parametrize("m", [1, 2, 3, 6, 9])
+def test_initial_guess_nnls_matches_scipys(m):
+    """The hand-written non-negative least squares of the initial guess (kept out of
+    scipy.optimize for start-up time) reaches scipy's residual, never a negative entry,
+    and satisfies the KKT conditions, on Gram-like and general systems."""
+    from scipy.optimize import nnls as reference
+
+    from ujtool.model.solve import nnls
+
+    rng = np.random.default_rng(m)
+    for k in range(200):
+        g = rng.normal(size=(m, m))
+        a = g @ g.T if k % 2 else g
+        b = rng.normal(size=m) * rng.uniform(0.1, 10)
+        x = nnls(a, b)
+        x_ref = reference(a, b)[0]
+        assert np.all(x >= 0)
+        assert np.linalg.norm(a @ x - b) <= np.linalg.norm(a @ x_ref - b) + 1e-9
+        grad = a.T @ (a @ x - b)  # KKT: zero where x > 0, >= 0 where x = 0
+        scale = 1e-7 * max(1.0, np.abs(a).max() ** 2 * max(np.abs(b).max(), 1.0))
+        assert np.all(np.abs(grad[x > 0]) <= scale)
+        assert np.all(grad[x == 0] >= -scale)

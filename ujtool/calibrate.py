@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 from .api import motion_direction
 from .description import Robot
@@ -413,6 +412,8 @@ class Calibrator:
 
         lower, upper = (b[free] for b in self.bounds())
         x0 = np.clip(theta0[free], lower + 1e-12, upper - 1e-12)
+        from scipy.optimize import least_squares  # imported by the fit, not by every command
+
         result = least_squares(fun, x0, jac=jac, bounds=(lower, upper), loss=self.loss,
                                f_scale=self.f_scale, x_scale="jac", xtol=1e-10, ftol=1e-10,
                                gtol=1e-10, max_nfev=max_nfev)

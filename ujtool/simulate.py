@@ -21,7 +21,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 from numpy.typing import NDArray
-from scipy.optimize import least_squares, root
 
 from .description import Robot, tendon_way_points
 from .errors import ArgumentError, ConvergenceError, show
@@ -257,6 +256,8 @@ class TruthRobot:
         scale = np.repeat(self.stiffness, 2)
         def balance(q: Array) -> Array:
             return self.residual(q, free, gamma)[0] / scale
+
+        from scipy.optimize import least_squares, root  # loaded by the first solve
 
         sol = root(balance, start, method="hybr", options={"xtol": 1e-12})
         x = sol.x

@@ -19,7 +19,6 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import get_lapack_funcs
-from scipy.optimize import minimize, nnls
 
 from . import kinematics
 from .effects import external_torque
@@ -172,6 +171,38 @@ def _as_vector(values: ArrayLike | None, m: int, default: float) -> Array:
     return out
 
 
+def nnls(a: Array, b: Array) -> Array:
+    """Non-negative least squares, ``min |a x - b|`` over ``x >= 0`` (Lawson and Hanson's
+    active set), for the tiny (m x m, m the tendons) systems of the initial guess.
+
+    Written here rather than taken from scipy.optimize because importing that package
+    costs a single ``ujtool estimate`` call about 0.12 s; tests check it against
+    ``scipy.optimize.nnls``.
+    """
+    m, n = a.shape
+    x = np.zeros(n)
+    passive = np.zeros(n, dtype=bool)
+    tol = 10 * np.finfo(float).eps * max(m, n) * max(float(np.abs(a).sum(axis=0).max()), 1.0)
+    w = a.T @ (b - a @ x)
+    for _ in range(3 * n + 1):
+        if passive.all() or np.where(passive, -np.inf, w).max() <= tol:
+            break
+        passive[int(np.argmax(np.where(passive, -np.inf, w)))] = True
+        while True:
+            z = np.zeros(n)
+            z[passive] = np.linalg.lstsq(a[:, passive], b, rcond=None)[0]
+            if np.all(z[passive] > tol):
+                break
+            blocking = passive & (z <= tol)
+            step = float(np.min(x[blocking] / (x[blocking] - z[blocking])))
+            x = x + step * (z - x)
+            passive &= x > tol
+            x[~passive] = 0.0
+        x = z
+        w = a.T @ (b - a @ x)
+    return x
+
+
 def initial_guess(chain: Chain, commanded: Array, gamma: Array) -> tuple[Array, Array]:
     """Linearized equilibrium at the straight robot: ``q = sum t_i tau_i(0)`` with
     ``t >= 0`` from non-negative least squares on ``d_j = grad d_j(0) . q``."""
@@ -180,7 +211,7 @@ def initial_guess(chain: Chain, commanded: Array, gamma: Array) -> tuple[Array, 
     gram = st.grad @ torque.T  # (m, m): d_j per unit t_i
     if not np.any(commanded > 0):
         return np.zeros(2 * chain.n_joints), np.zeros(chain.n_tendons)
-    t, _ = nnls(gram, np.maximum(commanded, 0.0))
+    t = nnls(gram, np.maximum(commanded, 0.0))
     q = np.clip(t @ torque, -chain.bend_limit, chain.bend_limit)
     return q, t
 
@@ -491,6 +522,8 @@ def _slsqp(chain: Chain, commanded: Array, gamma: Array, ref: int, others: list[
 
     def unscale(z: Array) -> Array:
         return np.concatenate([z[:n2] * q_scale, z[n2:]])
+
+    from scipy.optimize import minimize  # only the published solver needs scipy.optimize
 
     bounds = [(-lim / q_scale, lim / q_scale)] * n2 + [(0.0, None)] * len(others)
     res = minimize(lambda z: cost(unscale(z)), z0, method="SLSQP", bounds=bounds,
