@@ -2,7 +2,7 @@
 # tube, one parallel and two helical tendons, with the geometry `ujtool design parts` can
 # build: link faces far enough from the joint centre for the laser-cut joint module and a
 # 25 deg bend, and tendons that cross each joint through the module's open centre.
-# (designs/ujtdcr-170.yaml keeps the SPEC example's half_gap 1.5 mm and mid-wall tendons,
+# (designs/ujtdcr-170.yaml keeps the reference example's half_gap 1.5 mm and mid-wall tendons,
 # which the model accepts but no joint module can realize.) Units: mm and degrees.
 name: ujtdcr-170-fab
 tube:                       # stock tube the joints are cut from

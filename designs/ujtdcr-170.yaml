@@ -1,7 +1,7 @@
 # The paper's 170 mm prototype (Shentu and Burgner-Kahrs): ten 17 mm links joined by
 # universal joints laser-cut from a 15 mm tube, one parallel and two helical tendons.
-# Copy this file to start a design of your own; every key is explained in the README
-# ("Robot description") and in ../shared/SPEC.md. Units: mm and degrees.
+# Copy this file to start a design of your own; every key is explained in
+# docs/description.md. Units: mm and degrees.
 name: ujtdcr-170
 tube:                       # stock tube the joints are cut from
   outer_diameter: 15.0

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
-from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -34,6 +34,7 @@ def conformance() -> dict:
     return json.loads(CONFORMANCE.read_text())
 
 
+@pytest.hookimpl(trylast=True)  # after -k/-m deselection: only tests that will run count
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Tests that read the confusion matrix run last, so every other test runs while its
     diagnoses do (see ``confusion_runs``)."""
@@ -58,9 +59,9 @@ def confusion_runs(request: pytest.FixtureRequest, tmp_path_factory: pytest.Temp
     from diagnose_support import case, jobs
 
     root = tmp_path_factory.mktemp("confusion")
-    with ProcessPoolExecutor(2, initializer=os.nice, initargs=(10,)) as pool:
-        futures: dict[str, Future] = {name: pool.submit(case, job)
-                                      for name, job in jobs(root).items()}
-        yield futures
-        for future in futures.values():
-            future.cancel()
+    pool = multiprocessing.get_context("fork").Pool(2, initializer=os.nice, initargs=(10,))
+    try:
+        yield {name: pool.apply_async(case, (job,)) for name, job in jobs(root).items()}
+    finally:
+        pool.terminate()  # a run stopped early does not wait for diagnoses nobody reads
+        pool.join()

@@ -26,7 +26,7 @@ ROBOT = "designs/ujtdcr-170.yaml"
 def confusion(confusion_runs) -> dict[str, dict]:
     """One diagnose per effect of the library plus negative controls (several seeds),
     started by conftest at the beginning of the session in two worker processes."""
-    return {name: future.result() for name, future in confusion_runs.items()}
+    return {name: run.get() for name, run in confusion_runs.items()}
 
 
 @pytest.mark.parametrize("effect", list(LIBRARY))
