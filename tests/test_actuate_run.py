@@ -262,6 +262,30 @@ def test_zero_keeps_a_crlf_description_crlf(emu, tmp_path) -> None:
     assert ujtool.load(robot).actuators.servos[0].zero == 321
 
 
+def test_zero_on_a_full_disk_leaves_the_description_whole(emu, tmp_path, monkeypatch) -> None:
+    """The disk is full when --zero writes the zeros back: the description is exactly as
+    it was (it still loads), no temporary file is left, torque is off, one line says so."""
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(PROTOTYPE.read_text().replace("/dev/ttyUSB0", emu.port))
+    before = robot.read_bytes()
+    real_write_bytes = Path.write_bytes
+
+    def write_bytes(self: Path, data: bytes) -> int:
+        if self.name.startswith(".robot.yaml."):
+            real_write_bytes(self, data[: len(data) // 2])  # half of it, then the disk is full
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real_write_bytes(self, data)
+
+    monkeypatch.setattr(Path, "write_bytes", write_bytes)
+    code, _, err = ujtool_streams("actuate", robot, "--zero")
+    assert code != 0
+    (line,) = error_lines(err)
+    assert "no space left on device" in line and str(robot) in line
+    assert robot.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.yaml"]
+    assert _torque_off_everywhere(emu)
+
+
 def test_zero_file_keeps_zeros_out_of_the_description(emu, tmp_path, seq) -> None:
     robot = robot_file(tmp_path, emu.port, zero_file="zeros.yaml")
     before = robot.read_text()
