@@ -10,7 +10,8 @@ import pytest
 import yaml
 
 import ujtool
-from ujtool.description import dump_description, tendon_way_points
+from ujtool.description import tendon_way_points
+from ujtool.description_text import dump_description
 
 SPEC_EXAMPLE = """
 name: ujtdcr-170

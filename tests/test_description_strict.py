@@ -19,13 +19,8 @@ from typer.testing import CliRunner
 import ujtool
 from ujtool import yamlio
 from ujtool.cli import app
-from ujtool.description import (
-    BAUDRATES,
-    MAX_LINKS,
-    MAX_TENDONS,
-    dump_description,
-    update_description_text,
-)
+from ujtool.description import BAUDRATES, MAX_LINKS, MAX_TENDONS
+from ujtool.description_text import dump_description, update_description_text
 from ujtool.errors import MAX_SHOWN, DescriptionError, YamlError, shorten, show
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,7 +1,8 @@
 """ujtool: design and calibration of universal-jointed tendon-driven continuum robots."""
 
 from .api import Estimator, Shape, estimate, load, motion_direction
-from .description import Robot, dump_description, load_description, parse_description
+from .description import Robot, load_description, parse_description
+from .description_text import dump_description
 from .errors import DescriptionError, InfeasibleError, InputError, UjtoolError
 
 __version__ = "0.1.0"

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..description import Robot, parse_description, update_description_text
+from ..description import Robot, parse_description
+from ..description_text import update_description_text
 from ..errors import ArgumentError, DescriptionError, HardwareError
 from ..files import atomic_write_text
 from ..yamlio import load_yaml_text, read_text, read_yaml

@@ -179,7 +179,7 @@ def write_outcome(robot: Path, updates: dict[str, Any], out_yaml: Path, split: s
     """The shared end of calibrate and diagnose: the updated description (values replaced
     in place, comments kept), the split, and the optional report folder. The report is
     written first into a temporary folder; if anything fails neither output appears."""
-    from ..description import update_description_text
+    from ..description_text import update_description_text
 
     text = update_description_text(robot.read_bytes().decode("utf-8"), updates,
                                    source=str(out_yaml))

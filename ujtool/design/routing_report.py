@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from ..description import HelicalTendon, WaypointTendon, dump_description, parse_description
+from ..description import HelicalTendon, WaypointTendon, parse_description
+from ..description_text import dump_description
 from ..files import atomic_write_text
 from ..yamlio import load_yaml_text
 from .routing import RoutingDesign, friction_sensitivity
