@@ -46,7 +46,8 @@ F = TypeVar("F", bound=Callable[..., Any])
 # Library arguments whose option is not simply --<argument with dashes>.
 FLAGS = {"effects": "--effect", "pitch_deg": "--helix-pitch", "rate_hz": "--rate",
          "frequency_hz": "--frequency", "amplitude_mm": "--amplitude", "offset_mm": "--offset",
-         "take_up_ma": "--take-up-slack", "tendons": "--tendon-count"}
+         "take_up_ma": "--take-up-slack", "tendons": "--tendon-count",
+         "displacements": "--tendon", "releasing": "--release"}
 
 
 def handles_errors(fn: F) -> F:
@@ -180,9 +181,9 @@ def write_outcome(robot: Path, updates: dict[str, Any], out_yaml: Path, split: s
     in place, comments kept), the split, and the optional report folder. The report is
     written first into a temporary folder; if anything fails neither output appears."""
     from ..description_text import update_description_text
+    from ..yamlio import read_text
 
-    text = update_description_text(robot.read_bytes().decode("utf-8"), updates,
-                                   source=str(out_yaml))
+    text = update_description_text(read_text(robot), updates, source=str(out_yaml))
     err.print(f"split: {split}")
     if report is None:
         out_yaml.parent.mkdir(parents=True, exist_ok=True)

@@ -12,10 +12,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.text import Text
 
 from ..errors import InputError, UjtoolError
-from ._app import command, err, out, print_json, user_message
+from ._app import command, err, out, print_error, print_json, user_message
 
 if TYPE_CHECKING:  # the servo stack is imported by the command, not by every ujtool call
     import numpy as np
@@ -148,8 +147,7 @@ def _on_the_servos() -> Iterator[None]:
         except UjtoolError as exc:
             ignore_until_exit()
             with contextlib.suppress(OSError):  # stderr may be gone (SIGHUP: terminal closed)
-                err.print(Text.assemble(("error: ", "bold red"),
-                                        " ".join(user_message(exc).split())))
+                print_error(user_message(exc))
             raise typer.Exit(exc.exit_code) from None
 
 
