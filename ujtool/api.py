@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .description import Robot, load_description
-from .errors import InputError
+from .errors import ArgumentError, InputError
 from .model import Chain, Equilibrium, solve
 from .model.effects import CommandEffects
 from .model.kinematics import arc_lengths
@@ -128,8 +128,8 @@ class Estimator:
         if isinstance(displacements, Mapping):
             unknown = [k for k in displacements if k not in self.names]
             if unknown:
-                raise InputError(f"unknown tendon {unknown[0]!r}; tendons: "
-                                 f"{', '.join(self.names)}")
+                raise ArgumentError("displacements", "unknown tendon; tendons: "
+                                    f"{', '.join(self.names)}", unknown[0])
             vec = np.array([float(displacements.get(k, FREE)) for k in self.names])
         else:
             vec = np.asarray(displacements, dtype=float).reshape(-1)
@@ -145,8 +145,8 @@ class Estimator:
         releasing = list(releasing)
         unknown = [k for k in releasing if k not in self.names]
         if unknown:
-            raise InputError(f"unknown tendon {unknown[0]!r} to release; tendons: "
-                             f"{', '.join(self.names)}")
+            raise ArgumentError("releasing", "unknown tendon; tendons: "
+                                f"{', '.join(self.names)}", unknown[0])
         return np.array([-1.0 if k in releasing else 1.0 for k in self.names])
 
     def estimate(self, displacements: Mapping[str, float] | ArrayLike, *,

@@ -47,8 +47,7 @@ def parts(
         if pose_desc.n_joints != desc.n_joints:
             raise InputError(f"--pose-from {pose_from}: {pose_desc.n_joints} joints, but "
                              f"{robot} has {desc.n_joints}")
-        q = np.radians(estimate(pose_desc, parse_displacements(
-            tendon, pose_desc.tendon_names)).joint_angles_deg)
+        q = np.radians(estimate(pose_desc, parse_displacements(tendon)).joint_angles_deg)
     with err.status("building parts", spinner="dots"):
         written, notes = write_parts(desc, out_dir, source=str(robot), joint_angles=q)
     if json_out:

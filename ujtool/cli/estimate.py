@@ -17,18 +17,15 @@ from ..model.solve import SOLVERS
 from ._app import check_picture, command, err, out, print_json, print_warning
 
 
-def parse_displacements(items: list[str], names: tuple[str, ...] | list[str] | None = None
-                        ) -> dict[str, float]:
+def parse_displacements(items: list[str]) -> dict[str, float]:
     """``["h1=3", "h2=2.5"]`` -> {"h1": 3.0, "h2": 2.5}; one-line errors naming --tendon
-    otherwise (unknown names too, when the robot's tendon ``names`` are given)."""
+    otherwise (unknown names are the estimator's to refuse)."""
     result: dict[str, float] = {}
     for item in items:
         name, sep, value = item.partition("=")
         name = name.strip()
         if not sep or not name:
             raise InputError(f"--tendon: expected NAME=MM (e.g. h1=3.0), got {item!r}")
-        if names is not None and name not in names:
-            raise InputError(f"--tendon {name}: unknown tendon; tendons: {', '.join(names)}")
         try:
             result[name] = float(value)
         except ValueError:
@@ -78,12 +75,7 @@ def estimate(
     if not tendon:
         raise InputError(f"give at least one --tendon NAME=MM; tendons: "
                          f"{', '.join(desc.tendon_names)}")
-    for name in release:
-        if name not in desc.tendon_names:
-            raise InputError(f"--release {name}: unknown tendon; tendons: "
-                             f"{', '.join(desc.tendon_names)}")
-    shape = est.estimate(parse_displacements(tendon, desc.tendon_names), releasing=release,
-                         sample=0)
+    shape = est.estimate(parse_displacements(tendon), releasing=release, sample=0)
     if json_out:
         print_json({"samples": [shape.to_json()]})
     else:
