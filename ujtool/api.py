@@ -112,7 +112,7 @@ class Estimator:
     def __init__(self, robot: Robot | Chain, *, solver: Solver = "fast",
                  names: Iterable[str] | None = None) -> None:
         if solver not in SOLVERS:
-            raise InputError(f"solver: expected 'fast' or 'paper', got {solver!r}")
+            raise ArgumentError("solver", f"expected 'fast' or 'paper', got {solver!r}")
         if isinstance(robot, Robot):
             self.chain, self.commands = robot.model_and_commands()
         else:
