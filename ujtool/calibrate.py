@@ -21,11 +21,13 @@ from numpy.typing import NDArray
 from .api import motion_direction
 from .description import Robot
 from .errors import ArgumentError, InputError
-from .model import Chain, Equilibrium, solve_fast
-from .model.effects import EffectSpec, apply
+from .model import Chain, Equilibrium, solve, solve_fast
+from .model.effects import TIP_MARKER, EffectSpec, apply, segment_index
 from .model.kinematics import (
     arc_lengths,
+    cross,
     euler_xyz,
+    joint_axes,
     link_frames,
     rot_x,
     rot_y,
@@ -49,6 +51,10 @@ LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
 BASE_GROUPS = {"friction": (0,), "stretch": (1,), "sensor_pose": (2, 3, 4, 5, 6, 7, 8)}
 BASE_LOWER = np.array([0.0, 0.0, -100, -100, -100, -180, -180, -180, -50])
 BASE_UPPER = np.array([2.0, 1e5, 100, 100, 100, 180, 180, 180, 50])
+#: Effects whose residual columns come from the implicit sensitivities (one linear solve
+#: per sample) rather than from re-solving every shape with the parameter nudged.
+ANALYTIC = ("dead_band", "pretension", "segment_stretch", "segment_stiffness", "tip_marker")
+LARGE_BEND_DEG = 90.0  # a fit on shapes bent further starts from the gentler ones
 END_MARGIN_MM = 2.0   # FBG points this close to the backbone's base are not compared
 BEYOND_TIP_MM = 15.0  # fibre compared this far past the described tip
 
@@ -188,6 +194,13 @@ class Calibrator:
         self.chain: Chain = robot.to_model()
         self.length = float(self.chain.link_lengths.sum())
         self.tip_only = dataset.fbg is None
+        # A tracked marker sits on a stalk, not at the tip: on tip-only data its offset in
+        # the last link's frame is part of the registration (unless left out on purpose).
+        if (self.tip_only and "tip_marker" not in self.fixed
+                and all(e.name != "tip_marker" for e in self.effects)):
+            self.effects.insert(0, TIP_MARKER)
+        self._tendon_seg, self._link_seg = segment_index(self.chain.end_links,
+                                                         self.chain.n_joints)
         # meta.yaml fibre_ends_at_tip: the fibre's last point is the robot's tip, so the
         # arc offset is no free parameter but the backbone's length minus the fibre's.
         self.fibre_end: float | None = None
@@ -203,7 +216,10 @@ class Calibrator:
         self._cache: dict[int, Equilibrium] = {}
         self._scaled: dict[float, Chain] = {}
         s = robot.sensor
-        start = effect_start or {}
+        start = dict(effect_start or {})
+        marker = robot.model.effects.get("tip_marker")
+        if marker and "tip_marker" not in start:  # the description's own marker, fitted on
+            start["tip_marker"] = np.array([float(marker.get(a, 0.0)) for a in "xyz"])
         self.initial = np.concatenate([
             [robot.model.friction, robot.model.stretch, *s.position, *s.rotation, s.arc_offset],
             *[np.asarray(start.get(e.name, np.zeros(e.size)), dtype=float)
@@ -264,6 +280,11 @@ class Calibrator:
                         t0=None if warm is None else warm.tension_scale)
         if not eq.converged and warm is not None:
             eq = solve_fast(model.chain, model.commands[k], self.gamma[k])
+        if not eq.converged:
+            # A command beyond the model's reach (joint stops, antagonists held against each
+            # other) or far from every start: the continuation of ``solve`` finds the shape
+            # (or the closest feasible one) from the straight robot.
+            eq = solve(model.chain, model.commands[k], self.gamma[k])
         self._cache[k] = eq
         return eq
 
@@ -295,6 +316,12 @@ class Calibrator:
         the model at this arc offset (none for tip-only data)."""
         return {int(k): self._points(int(k), arc_offset) for k in idx} if not self.tip_only else {}
 
+    def point_counts(self, idx: Array, masks: dict[int, tuple[Array, Array]]) -> Array:
+        """Compared points of each sample of idx (the residual has 3 rows per point)."""
+        if self.tip_only:
+            return np.ones(len(idx), dtype=int)
+        return np.array([len(masks[int(k)][0]) for k in idx], dtype=int)
+
     def residuals(self, theta: Array, idx: Array, masks: dict[int, tuple[Array, Array]],
                   jacobian: bool = False) -> tuple[Array, Array | None]:
         """Stacked residuals (mm) of samples idx, base frame; and their Jacobian."""
@@ -307,6 +334,9 @@ class Calibrator:
         res, jac = [], []
         previous = None
         d_rot = _euler_derivatives(np.radians(theta[ROTATION])) if jacobian else None
+        marker = model.chain.marker if self.tip_only else None
+        how = self._analytic_directions(theta) if jacobian else None
+        width = len(theta)
         for k in idx:
             eq = self._estimate(model, int(k), previous)
             previous = eq
@@ -321,16 +351,30 @@ class Calibrator:
                 seg = np.clip(np.searchsorted(knots, arc, side="right") - 1, 0, len(lengths) - 1)
                 w = (arc - knots[seg]) / lengths[seg]
             on_model = origins[seg] * (1 - w)[:, None] + origins[seg + 1] * w[:, None]
+            if marker is not None:  # the marker on its stalk, carried by the last link
+                on_model = on_model + frames[-1] @ marker
             r = meas @ rot.T + pos - on_model
             res.append(r.reshape(-1))
             if not jacobian:
                 continue
-            J = np.zeros((len(r), 3, N_BASE))
+            assert how is not None
+            J = np.zeros((len(r), 3, width))
             dv = vertex_jacobian(eq.joint_angles, frames, origins)  # (n+1, 3, 2n)
             dpt = dv[seg] * (1 - w)[:, None, None] + dv[seg + 1] * w[:, None, None]
-            dq_mu, dq_c = sensitivities(eq)
+            if marker is not None:  # every joint turns the stalk too: axis x offset
+                stalk = frames[-1] @ marker
+                axis_a, axis_b = joint_axes(eq.joint_angles, frames)
+                dpt[:, :, 0::2] += cross(axis_a, stalk).T[None]
+                dpt[:, :, 1::2] += cross(axis_b, stalk).T[None]
+            dq_mu, dq_c, dq_more = sensitivities(eq, offsets=how["offsets"],
+                                                 extra_stretch=how["extra_stretch"],
+                                                 stiffness=how["stiffness"])
             J[:, :, FRICTION] = -dpt @ dq_mu
             J[:, :, STRETCH] = -dpt @ dq_c
+            for cols, start in how["columns"]:
+                J[:, :, cols] = -dpt @ dq_more[:, start:start + len(cols)]
+            if how["marker"] is not None:
+                J[:, :, how["marker"]] = -frames[-1][None]
             J[:, :, POSITION] = np.eye(3)[None]
             assert d_rot is not None
             for j in range(3):
@@ -338,14 +382,56 @@ class Calibrator:
             if not self.tip_only:
                 tangent = (origins[seg + 1] - origins[seg]) / lengths[seg][:, None]
                 J[:, :, ARC_OFFSET] = -tangent * (s + arc_off > 0)[:, None]
-            jac.append(J.reshape(-1, N_BASE))
+            jac.append(J.reshape(-1, width))
         out = np.concatenate(res)
         return out, (np.vstack(jac) if jacobian else None)
+
+    def _analytic_directions(self, theta: Array) -> dict[str, Any]:
+        """How each ANALYTIC effect parameter enters the equilibrium (``sensitivities``'s
+        offsets, extra_stretch and stiffness matrices), and which parameter columns the
+        results fill."""
+        m, n = self.chain.n_tendons, self.chain.n_joints
+        offsets: list[Array] = []
+        stretch: list[Array] = []
+        stiff: list[Array] = []
+        columns: list[tuple[list[int], int]] = []
+        groups: dict[str, list[tuple[int, Array]]] = {"o": [], "s": [], "k": []}
+        marker = None
+        i = N_BASE
+        for e in self.effects:
+            idx = list(range(i, i + e.size))
+            i += e.size
+            if e.name == "dead_band":
+                groups["o"] += [(j, -np.eye(m)[p]) for p, j in enumerate(idx)]
+            elif e.name == "pretension":
+                groups["o"] += [(j, (self._tendon_seg == p).astype(float))
+                                for p, j in enumerate(idx)]
+            elif e.name == "segment_stretch":
+                groups["s"] += [(j, (self._tendon_seg == p + 1).astype(float))
+                                for p, j in enumerate(idx)]
+            elif e.name == "segment_stiffness":
+                groups["k"] += [(j, (self._link_seg == p + 1) / (1.0 + theta[j]))
+                                for p, j in enumerate(idx)]
+            elif e.name == "tip_marker":
+                marker = idx
+        start = 0
+        for key, store in (("o", offsets), ("s", stretch), ("k", stiff)):
+            if groups[key]:
+                cols = [j for j, _ in groups[key]]
+                store.extend(v for _, v in groups[key])
+                columns.append((cols, start))
+                start += len(cols)
+
+        def stack(vs: list[Array], rows: int) -> Array | None:
+            return np.stack(vs, axis=1) if vs else None
+
+        return {"offsets": stack(offsets, m), "extra_stretch": stack(stretch, m),
+                "stiffness": stack(stiff, n), "columns": columns, "marker": marker}
 
     # -- fit and score --------------------------------------------------------------------
     def free_mask(self) -> NDArray[np.bool_]:
         free = np.ones(len(self.initial), dtype=bool)
-        for group in self.fixed:
+        for group in self.fixed & set(BASE_GROUPS):  # (tip_marker: an effect, left out)
             free[list(BASE_GROUPS[group])] = False
         if self.tip_only or self.fibre_end is not None:
             free[ARC_OFFSET] = False  # no effect on the tip, or tied to the fibre's end
@@ -357,10 +443,21 @@ class Calibrator:
         return lower, upper
 
     def effect_columns(self, theta: Array, idx: Array, masks: dict, r0: Array,
-                       specs: Sequence[EffectSpec], start: int) -> Array:
-        """Forward-difference residual columns of effect parameters from index ``start``."""
-        cols, i = [], start
+                       specs: Sequence[EffectSpec], start: int,
+                       analytic: Array | None = None) -> Array:
+        """Residual columns of effect parameters from index ``start``: forward differences,
+        except those of ANALYTIC effects, taken from ``analytic`` (the full Jacobian of
+        ``residuals(..., jacobian=True)``) or computed so."""
+        if analytic is None and any(e.name in ANALYTIC for e in specs):
+            analytic = self.residuals(theta, idx, masks, jacobian=True)[1]
+        cols: list[Array] = []
+        i = start
         for e in specs:
+            if e.name in ANALYTIC:
+                assert analytic is not None
+                cols.extend(analytic[:, i + j] for j in range(e.size))
+                i += e.size
+                continue
             for j in range(e.size):
                 h = max(abs(e.typical[j]) * 1e-3, 1e-10)
                 step = theta.copy()
@@ -374,10 +471,10 @@ class Calibrator:
     def jacobian(self, theta: Array, idx: Array, masks: dict) -> Array:
         """Full Jacobian (R, P): analytic for the base parameters, forward differences
         (warm-started sweeps) for the effect parameters."""
-        r0, base = self.residuals(theta, idx, masks, jacobian=True)
-        assert base is not None
-        return np.hstack([base, self.effect_columns(theta, idx, masks, r0, self.effects,
-                                                    N_BASE)])
+        r0, full = self.residuals(theta, idx, masks, jacobian=True)
+        assert full is not None
+        return np.hstack([full[:, :N_BASE], self.effect_columns(
+            theta, idx, masks, r0, self.effects, N_BASE, analytic=full)])
 
     def fit(self, idx: Array, start: Array | None = None, max_nfev: int = 200) -> Calibrator:
         theta0 = self.tied((self.initial if start is None else start).copy())
@@ -394,6 +491,14 @@ class Calibrator:
                              "record more shapes")
         if start is None:
             theta0 = self._register(theta0, idx, masks)
+            small = self._small_bends(theta0, idx)
+            if small is not None:
+                # Large bends far from the start: fit the gentle shapes first (the registration
+                # and the base parameters settle where the model is nearly linear), then go on
+                # from there with every shape (continuation).
+                self.stages_ = [int(len(small)), int(len(idx))]
+                self.fit(small, start=theta0, max_nfev=max(20, max_nfev // 4))
+                theta0 = np.asarray(self.params_)  # type: ignore[has-type]
         calls = [0]
 
         def fun(x: Array) -> Array:
@@ -421,7 +526,26 @@ class Calibrator:
         theta[free] = result.x
         self.params_, self.free_, self.result_ = self.tied(theta), free, result
         self.std_, self.corr_ = self._uncertainty(result, free)
+        shapes = self.shapes(self.params_, idx)
+        self.convergence_ = {
+            "fit": str(result.message), "evaluations": int(result.nfev),
+            "converged": bool(result.status > 0),
+            "stages": getattr(self, "stages_", [int(len(idx))]),
+            "shapes_not_converged": int(sum(not e.converged for e in shapes)),
+            "shapes_beyond_reach": int(sum(not e.feasible for e in shapes)),
+        }
         return self
+
+    def _small_bends(self, theta: Array, idx: Array) -> Array | None:
+        """The gentler half of the training shapes when the data bends the model far (some
+        shape past LARGE_BEND_DEG at the start), else None."""
+        if len(idx) < 4 * self.free_mask().sum():
+            return None
+        bend = np.array([np.degrees(np.hypot(*e.joint_angles.reshape(-1, 2).T).sum())
+                         for e in self.shapes(theta, idx)])
+        if bend.max(initial=0.0) < LARGE_BEND_DEG:
+            return None
+        return np.sort(idx[np.argsort(bend, kind="stable")[: len(idx) // 2]])
 
     def _register(self, theta: Array, idx: Array, masks: dict) -> Array:
         """Initial sensor pose: rigid alignment of measured to modelled points."""
@@ -485,6 +609,8 @@ class Calibrator:
             eq = self._estimate(model, int(k), previous)
             previous = eq
             tip = eq.tip
+            if self.tip_only and chain.marker is not None:  # the model's marker, not its tip
+                tip = tip + link_frames(eq.joint_angles, chain.link_lengths)[0][-1] @ chain.marker
             if self.tip_only:
                 assert self.dataset.tip is not None
                 meas_tip = rot @ self.dataset.tip[int(self.dataset.samples[k])] + pos
@@ -535,14 +661,21 @@ class CalibrationReport:
     baseline_params: Array
     notes: list[str]
     calibrator: Calibrator
+    settling: dict[str, object] | None = None
 
     def updates(self) -> dict[str, object]:
-        return self.calibrator.view(self.params).updates()
+        out = self.calibrator.view(self.params).updates()
+        fitted = self.calibrator.effect_values(self.params)
+        if "tip_marker" in fitted:  # tip-only data: the marker offset is registration too
+            out["model.effects"] = {**self.robot.model.effects, "tip_marker": {
+                a: round(float(v), 4) for a, v in zip("xyz", fitted["tip_marker"], strict=True)}}
+        return out
 
     def to_json(self) -> dict[str, object]:
         length = self.calibrator.length
         params = self.updates()
-        unc = {n: (None if not f else float(s)) for n, s, f in zip(NAMES, self.std, self.free,
+        names = self.calibrator.names
+        unc = {n: (None if not f else float(s)) for n, s, f in zip(names, self.std, self.free,
                                                                    strict=True)}
         return {
             "parameters": params,
@@ -558,6 +691,8 @@ class CalibrationReport:
             "split": {"blocks": len(self.split.blocks),
                       "test_blocks": [i + 1 for i in self.split.test_blocks],
                       "test_samples": [int(s) for s in self.after["test"].samples]},
+            "convergence": self.calibrator.convergence_,
+            "settling": self.settling,
             "warnings": self.notes,
         }
 
@@ -592,6 +727,19 @@ def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, see
         notes.append("tip.csv is not used: the fit is on fbg.csv, and the tracker's frame "
                      "would need a registration of its own; calibrate on tip.csv alone by "
                      "moving fbg.csv out of the folder")
+    settling = settling_summary(dataset)
+    if settling is not None and settling["unsettled"]:
+        notes.append(
+            f"{settling['unsettled']} of {len(dataset.samples)} samples were not settled: the "
+            f"servo position lags its command by up to {settling['max_lag_mm']:.2f} mm (e.g. "
+            f"sample {settling['first']}); a quasi-static model cannot follow shapes taken "
+            "while the robot still moves: pause after each move, or leave those samples out")
+    if cal.convergence_["shapes_beyond_reach"]:
+        notes.append(f"{cal.convergence_['shapes_beyond_reach']} training shapes lie beyond the "
+                     "model's reach (joint stops or antagonists held against each other); the "
+                     "closest reachable shapes were compared")
+    if not cal.convergence_["converged"]:
+        notes.append(f"the fit stopped before converging ({cal.convergence_['fit']})")
     for note in notes:
         warnings.warn(note, CalibrationWarning, stacklevel=2)
     before = {k: cal.score(cal.initial, getattr(split, k)) for k in ("train", "test")}
@@ -607,4 +755,17 @@ def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, see
         base_params = flat.params_
         base_scores = {k: flat.score(flat.params_, getattr(split, k)) for k in ("train", "test")}
     return CalibrationReport(robot, split, cal.params_, cal.std_, cal.free_, cal.corr_, before,
-                             after, base_scores, base_params, notes, cal)
+                             after, base_scores, base_params, notes, cal, settling)
+
+
+def settling_summary(dataset: Dataset) -> dict[str, object] | None:
+    """How many samples were logged before the actuators settled (``data.unsettled``)."""
+    from .data import SETTLED_MM, unsettled
+
+    found = unsettled(dataset.actuation)
+    if found is None:
+        return None
+    mask, lag = found
+    first = int(dataset.actuation.samples[mask][0]) if mask.any() else None
+    return {"tolerance_mm": SETTLED_MM, "unsettled": int(mask.sum()),
+            "max_lag_mm": float(lag.max(initial=0.0)), "first": first}

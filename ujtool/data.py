@@ -137,6 +137,29 @@ def read_actuation(path: str | Path, tendons: tuple[str, ...] | list[str]) -> Ac
                      frame[extra_cols].copy())
 
 
+#: A servo-measured position this far (mm) from its command marks a sample as not settled.
+SETTLED_MM = 0.2
+
+
+def unsettled(act: Actuation, tolerance_mm: float = SETTLED_MM) -> tuple[Array, Array] | None:
+    """Which samples were logged while the actuators still moved: per sample (N,) whether
+    some tendon's measured position (``<tendon>.position``) lies more than ``tolerance_mm``
+    from its command, and that largest lag (mm). None without position columns.
+
+    Quasi-static models assume every shape has settled; servo lag and settling read as a
+    residual that depends on the direction of motion."""
+    cols = [f"{t}.position" for t in act.tendons]
+    have = [c in act.extras.columns for c in cols]
+    if not any(have):
+        return None
+    measured = np.column_stack([act.extras[c].to_numpy(float) if h else
+                                np.full(len(act.samples), np.nan) for c, h in zip(cols, have,
+                                                                                  strict=True)])
+    lag = np.abs(measured - act.displacement)
+    lag = np.where(np.isfinite(lag), lag, 0.0).max(axis=1)
+    return lag > tolerance_mm, lag
+
+
 def write_backbones(path: str | Path, samples: list[int], arc: Array,
                     backbones: list[Array]) -> None:
     """Write backbone points per sample: columns sample, point, s, x, y, z (base frame, mm),

@@ -30,7 +30,7 @@ from pydantic import (
 )
 
 from .errors import DescriptionError, show
-from .model.effects import EFFECT_PARAMS
+from .model.effects import EFFECT_PARAMS, PER_SEGMENT, param_names
 from .yamlio import YamlDocument, format_key_path, parse_yaml, read_text
 
 if TYPE_CHECKING:
@@ -42,6 +42,10 @@ SPEC_EFFECTS = (
     "friction", "stretch", "sensor_pose", "gravity", "payload",
     "dead_band", "backlash", "stiffness_gradient", "link_length",
 )
+#: Further effects the library knows (project extension, docs/model.md): real multi-segment
+#: robots and tracked markers.
+EXTRA_EFFECTS = ("pretension", "segment_stiffness", "segment_stretch", "tip_marker")
+KNOWN_EFFECTS = SPEC_EFFECTS + EXTRA_EFFECTS
 TENDON_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 #: Parameters of each model.effects entry (docs/diagnose.md, the effect library); dead_band
 #: takes one value per tendon name; the base ones live in model/sensor keys.
@@ -70,6 +74,8 @@ EFFECT_RANGES: dict[str, tuple[float, float, str]] = {
     "dead_band": (0.0, 100.0, " mm"), "backlash": (0.0, 100.0, " mm"),
     "stiffness_gradient": (-0.95, 100.0, ""), "link_length": (-0.5, 0.5, ""),
     "friction": (0.0, 10.0, ""), "stretch": (0.0, 1e6, " mm^2"),
+    "pretension": (0.0, 100.0, " mm"), "segment_stiffness": (-0.95, 100.0, ""),
+    "segment_stretch": (-1e6, 1e6, " mm^2"), "tip_marker": (-1000.0, 1000.0, " mm"),
 }
 
 
@@ -309,6 +315,22 @@ class Robot(_Strict):
         """Backbone length of the straight robot (mm)."""
         return float(self.link_lengths.sum())
 
+    @property
+    def segments(self) -> list[tuple[int, list[int]]]:
+        """The robot's segments, base to tip: (the link they end at, 1-based; indices of the
+        tendons that end there). A robot whose tendons all end at the tip has one."""
+        ends = [_end_link(t, self.n_joints) for t in self.tendons]
+        return [(e, [i for i, x in enumerate(ends) if x == e]) for e in sorted(set(ends))]
+
+    @property
+    def link_segment(self) -> np.ndarray:
+        """Segment index (0-based) of every link (n,): a link belongs to the first segment
+        that ends at or beyond it (links past the last tendon end belong to the last)."""
+        from .model.effects import segment_index
+
+        ends = [_end_link(t, self.n_joints) for t in self.tendons]
+        return segment_index(np.array(ends), self.n_joints)[1]
+
     def to_model(self) -> Chain:
         """The plain-array model (``ujtool.model.Chain``) this description defines, with the
         geometric and load effects of ``model.effects`` applied (the actuator-side ones act
@@ -320,7 +342,7 @@ class Robot(_Strict):
         command-side effects (dead band, backlash)."""
         from .model.effects import apply, from_description
 
-        values = from_description(self.model.effects, self.tendon_names)
+        values = from_description(self.model.effects, self.tendon_names, len(self.segments))
         return apply(self.base_model(), values, rescale=self.base_model)
 
     def base_model(self, link_scale: float = 1.0) -> Chain:
@@ -633,12 +655,18 @@ def _check_way_points(t: WaypointTendon, key: str, lengths: np.ndarray, ro: floa
 def _check_effects(robot: Robot, source: str, lengths: np.ndarray) -> None:
     for name, params in robot.model.effects.items():
         where = f"model.effects.{name}"
-        if name not in SPEC_EFFECTS:
-            close = difflib.get_close_matches(name, SPEC_EFFECTS, n=1)
+        if name not in KNOWN_EFFECTS:
+            close = difflib.get_close_matches(name, KNOWN_EFFECTS, n=1)
             hint = f"did you mean {close[0]!r}? " if close else ""
             raise DescriptionError(source, where, f"unknown effect; {hint}valid: "
-                                   f"{', '.join(SPEC_EFFECTS)}")
-        valid = EFFECT_KEYS.get(name, ()) or tuple(robot.tendon_names)
+                                   f"{', '.join(KNOWN_EFFECTS)}")
+        if name in PER_SEGMENT:
+            valid = param_names(name, robot.tendon_names, len(robot.segments))
+            if not valid:
+                raise DescriptionError(source, where, "needs a robot of several segments "
+                                       "(tendons ending at different links, end_link)")
+        else:
+            valid = EFFECT_KEYS.get(name, ()) or tuple(robot.tendon_names)
         lo, hi, unit = EFFECT_RANGES.get(name, (-1e6, 1e6, ""))
         for key, value in (params or {}).items():
             if key not in valid:

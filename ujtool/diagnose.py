@@ -6,11 +6,17 @@ physical effect, add it to the model, recalibrate, and show the held-out error s
    per tendon, against tension.
 3. Screen every candidate effect of the library cheaply: a score test on its residual
    sensitivity, projected off what the calibrated parameters already explain.
-4. Refit the promising ones, and accept one only when all four tests agree: the held-out
-   tip error drops clearly beyond the noise, BIC agrees, its parameters are plausible,
+4. Refit the promising ones, and accept one only when all tests agree: the held-out tip
+   error drops by a clear share, the gain over the whole held-out measurement (every
+   compared point of every sample, paired per sample, corrected for the samples'
+   serial correlation) stands beyond its noise, BIC agrees, its parameters are plausible,
    and its signature matches the held-out residuals.
 5. Repeat until nothing passes. Candidates that explain the data as well as the accepted
-   one are reported as indistinguishable instead of being picked at random.
+   one are reported as indistinguishable instead of being picked at random; parameters
+   that trade off against the registration are named with what would separate them.
+6. When the held-out error stays well above the measurement's noise floor and nothing
+   passes, the report says "unexplained structured residual" and where it sits (segment,
+   tendon, direction of motion, bend) rather than "nothing missing".
 """
 
 from __future__ import annotations
@@ -23,10 +29,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .calibrate import BASE_GROUPS, Calibrator, Scores, Split, block_split
+from .calibrate import BASE_GROUPS, Calibrator, Scores, Split, block_split, settling_summary
 from .description import Robot
 from .errors import UjtoolError
-from .model.effects import EffectSpec, library
+from .model.effects import TIP_MARKER, EffectSpec, library, segment_index
 from .model.kinematics import arc_lengths
 
 if TYPE_CHECKING:
@@ -45,6 +51,37 @@ SCREEN_FLOOR = 0.01        # ... and only those scoring at least 1 % of the best
 MIN_GRADIENT = 0.25        # a stiffness gradient below 25 % base to tip is joint scatter
 MIN_LATERAL = 0.3          # a fitted load vector must bend the robot: lateral share
 ALIKE = 0.10               # refits within 10 % of the best held-out error look alike
+TRADE_OFF = 0.9            # |correlation| at which two fitted parameters trade off
+UNEXPLAINED = 2.0          # held-out tip error this many noise floors up is structured
+CONCENTRATED = 1.5         # a category's error this many times another's is where it sits
+MIN_SEGMENT_STIFFNESS = 0.15  # a segment softer/stiffer by less is joint scatter
+MIN_MARKER_MM = 0.5        # a marker offset below this is registration noise
+#: What can be left out of the base calibration to become a candidate.
+LEFT_OUT = (*BASE_GROUPS, "tip_marker")
+
+#: What would separate two parameters that trade off: (effect, other's prefix) -> advice.
+SEPARATE_BY = {
+    ("link_length", "sensor.position"): "a tip at a known arc length (meta.yaml "
+    "fibre_ends_at_tip) or a measured marker stalk",
+    ("link_length", "sensor.arc_offset"): "a fibre whose end is at the tip (meta.yaml "
+    "fibre_ends_at_tip)",
+    ("link_length", "effects.tip_marker"): "an FBG along the robot, or a measured stalk",
+    ("gravity", "sensor.rotation"): "a second recording with the base turned (another "
+    "mounting orientation)",
+    ("payload", "sensor.rotation"): "a second recording with the base turned",
+    ("gravity", "effects.payload"): "a second base orientation or a known payload",
+    ("tip_marker", "sensor.position"): "shapes bent in several directions (the stalk turns "
+    "with the last link)",
+    ("pretension", "model.stretch"): "pay-outs beyond the preload (negative displacements "
+    "that slacken a tendon)",
+    ("pretension", "effects.dead_band"): "pay-outs and pulls of the same tendon",
+    ("segment_stretch", "effects.segment_stiffness"): "shapes at the same bend under "
+    "different loads (antagonists pulled together)",
+    ("segment_stiffness", "model.stretch"): "pulls of one segment with the others held",
+    ("dead_band", "sensor.rotation"): "pulls of every tendon from zero",
+    ("stiffness_gradient", "effects.segment_stiffness"): "a segment's shape along the fibre "
+    "(FBG), not only the tip",
+}
 
 
 @dataclass
@@ -60,6 +97,8 @@ class Candidate:
     delta_bic: float = math.nan
     signature: float = math.nan
     snr: float = math.nan
+    tip_t: float = math.nan
+    trades_off: list[dict[str, object]] = field(default_factory=list)
     plausible: bool = False
     accepted: bool = False
     reason: str = ""
@@ -67,7 +106,8 @@ class Candidate:
     def evidence(self) -> dict[str, object]:
         return {"score": round(self.score, 3), "params": self.params,
                 "test_tip_error_mm": {"before": self.test_before, "after": self.test_after},
-                "paired_t": self.paired_t, "delta_bic": self.delta_bic,
+                "paired_t": self.paired_t, "tip_paired_t": self.tip_t,
+                "delta_bic": self.delta_bic, "trades_off": self.trades_off,
                 "signature_correlation": self.signature, "param_snr": self.snr,
                 "plausible": self.plausible, "accepted": self.accepted, "reason": self.reason}
 
@@ -94,6 +134,9 @@ class DiagnoseReport:
     base: Calibrator
     final: Calibrator
     effects: list[EffectSpec]
+    noise_floor_mm: float = math.nan
+    unexplained: dict[str, object] | None = None
+    settling: dict[str, object] | None = None
 
     @property
     def test_before(self) -> float:
@@ -108,7 +151,7 @@ class DiagnoseReport:
         """The ``model.effects`` entries of the augmented description."""
         values = self.final.effect_values(self.final.params_)
         out: dict[str, dict[str, float]] = {}
-        for e in self.effects:
+        for e in self.final.effects:  # (with a tip-only fit's marker)
             v = values[e.name]
             if e.name in ("gravity", "payload"):  # stored as a base-frame vector
                 prefix = "w" if e.name == "gravity" else "p"
@@ -139,6 +182,9 @@ class DiagnoseReport:
         return {
             "named": self.named,
             "test_tip_error_mm": {"before": self.test_before, "after": self.test_after},
+            "noise_floor_tip_mm": self.noise_floor_mm,
+            "unexplained": self.unexplained,
+            "settling": self.settling,
             "steps": [{"effect": s.accepted.name, "evidence": evidence(s)}
                       for s in self.steps if s.accepted is not None],
             "final_round": None if last is None else evidence(last),
@@ -158,6 +204,7 @@ def _residual_summary(cal: Calibrator, theta: Array, idx: Array) -> dict[str, ob
     knots = arc_lengths(chain.link_lengths)
     n = chain.n_joints
     link_sum, link_n = np.zeros(n), np.zeros(n)
+    tendon_seg, link_seg = segment_index(chain.end_links, n)
     rows: list[dict[str, float]] = []
     for k, eq in zip(idx, cal.shapes(theta, idx), strict=True):
         r = cal.residuals(theta, np.array([k]), masks)[0].reshape(-1, 3)
@@ -171,6 +218,7 @@ def _residual_summary(cal: Calibrator, theta: Array, idx: Array) -> dict[str, ob
         rows.append({"err": float(np.linalg.norm(r, axis=1).mean()),
                      "tip": float(np.linalg.norm(r[-1])),
                      "releasing": releasing, "tendon": int(np.argmax(pulled)),
+                     "segment": int(tendon_seg[int(np.argmax(pulled))]),
                      "tension": float(eq.tension_scale.max()),
                      "bend": float(np.degrees(np.hypot(*eq.joint_angles.reshape(-1, 2).T).sum())),
                      "down": float((r[arc > 0.5 * cal.length] @ cal.gravity).mean())
@@ -186,6 +234,7 @@ def _residual_summary(cal: Calibrator, theta: Array, idx: Array) -> dict[str, ob
         "releasing_mm": float(err[rel].mean()) if rel.any() else None,
         "per_tendon_mm": {names[i]: float(err[[r["tendon"] == i for r in rows]].mean())
                           for i in range(len(names)) if any(r["tendon"] == i for r in rows)},
+        "per_segment_mm": _per_segment(rows, err, link_sum, link_n, link_seg, cal.tip_only),
         "error_vs_tension_corr": _corr(ten, err),
         "error_vs_bend_corr": _corr(bend, err),
         "per_link_mm": [None if c == 0 else round(float(t / c), 4)
@@ -196,6 +245,24 @@ def _residual_summary(cal: Calibrator, theta: Array, idx: Array) -> dict[str, ob
     sc = cal.score(theta, idx)
     out["along_arc_mm"] = {f"{a:.0f}": (None if not np.isfinite(e) else round(float(e), 4))
                            for a, e in zip(sc.arc_mm, sc.arc_error_mm, strict=True)}
+    return out
+
+
+def _per_segment(rows: list[dict[str, float]], err: Array, link_sum: Array, link_n: Array,
+                 link_seg: Array, tip_only: bool) -> dict[str, float]:
+    """Mean error per segment: along the fibre by the segment it runs through; from the tip
+    alone by the segment whose tendon was pulled most."""
+    count = int(link_seg.max()) + 1
+    out: dict[str, float] = {}
+    for g in range(count):
+        if tip_only:
+            mask = np.array([r["segment"] == g for r in rows])
+            if mask.any():
+                out[f"seg{g + 1}"] = float(err[mask].mean())
+        else:
+            on = link_seg == g
+            if link_n[on].sum() > 0:
+                out[f"seg{g + 1}"] = float(link_sum[on].sum() / link_n[on].sum())
     return out
 
 
@@ -250,9 +317,100 @@ def _plausible(name: str, vals: Array, lo: Array, hi: Array) -> bool:
     if name in ("gravity", "payload") and len(vals) == 3:
         norm = float(np.linalg.norm(vals))
         return inside and norm > 0 and float(np.hypot(vals[0], vals[1])) >= MIN_LATERAL * norm
-    if name in ("dead_band", "backlash", "gravity", "payload"):
+    if name in ("dead_band", "backlash", "gravity", "payload", "pretension"):
         return inside and bool(np.any(vals > 0))
+    if name == "segment_stiffness":
+        return inside and float(np.abs(vals).max()) >= MIN_SEGMENT_STIFFNESS
+    if name == "tip_marker":
+        return inside and float(np.linalg.norm(vals)) >= MIN_MARKER_MM
     return inside
+
+
+def per_sample_ss(cal: Calibrator, r: Array, idx: Array, masks: dict) -> Array:
+    """Sum of squared residuals (mm^2) over every compared point of each sample of idx (the
+    per-sample RMS error is sqrt(ss / points))."""
+    counts = 3 * cal.point_counts(idx, masks)
+    return np.add.reduceat(r * r, np.concatenate([[0], np.cumsum(counts)[:-1]])) if len(
+        counts) else np.zeros(0)
+
+
+def paired_t(gain: Array) -> float:
+    """t statistic of the mean of per-sample gains (mean over its standard error)."""
+    n = len(gain)
+    if n < 3:
+        return math.nan
+    return float(gain.mean() / max(gain.std(ddof=1) / math.sqrt(n), 1e-12))
+
+
+def noise_floor(cal: Calibrator, theta: Array, idx: Array) -> float:
+    """Expected mean tip error (mm) of a perfect model on this measurement: the noise of one
+    measured coordinate near the tip, estimated from the residuals' second differences
+    (along the fibre's last third, or from sample to sample for a tracked tip), which remove
+    a smooth model error and keep independent noise (var of a second difference of white
+    noise = 6 sigma^2); the mean length of 3-D Gaussian noise is sigma sqrt(8 / pi)."""
+    theta = cal.tied(theta)
+    masks = cal.measured_points(idx, cal.view(theta).arc_offset)
+    r = cal.residuals(theta, idx, masks)[0].reshape(-1, 3)
+    if cal.tip_only:
+        d2 = np.diff(r, n=2, axis=0)
+    else:
+        parts, start = [], 0
+        arc_offset = cal.view(theta).arc_offset
+        for k, c in zip(idx, cal.point_counts(idx, masks), strict=True):
+            pts = r[start:start + c]
+            start += c
+            arc = masks[int(k)][0] + arc_offset
+            near = pts[arc >= (2.0 / 3.0) * cal.length]
+            if len(near) >= 3:
+                parts.append(np.diff(near, n=2, axis=0))
+        d2 = np.vstack(parts) if parts else np.zeros((0, 3))
+    if len(d2) < 3:
+        return math.nan
+    sigma = float(np.sqrt(np.mean(d2 ** 2) / 6.0))
+    return sigma * math.sqrt(8.0 / math.pi)
+
+
+def trade_offs(trial: Calibrator, spec_name: str, first: int) -> list[dict[str, object]]:
+    """Pairs of the candidate's parameters (from index ``first``) and others that the fit
+    cannot separate (|correlation| >= TRADE_OFF), with what measurement would."""
+    corr = trial.corr_
+    out: list[dict[str, object]] = []
+    for i in range(first, first + sum(e.size for e in trial.effects if e.name == spec_name)):
+        for j in range(len(trial.names)):
+            if j == i or not (np.isfinite(corr[i, j]) and abs(corr[i, j]) >= TRADE_OFF):
+                continue
+            if first <= j < i + 1 and j < i:
+                continue  # within the candidate: reported once, from its lower index
+            other = trial.names[j]
+            advice = next((v for (e, prefix), v in SEPARATE_BY.items()
+                           if e == spec_name and other.startswith(prefix)),
+                          "shapes that move one without the other")
+            out.append({"parameter": trial.names[i], "with": other,
+                        "correlation": round(float(corr[i, j]), 3), "separate_by": advice})
+    return out
+
+
+def where_it_sits(residuals: dict[str, object]) -> list[str]:
+    """Where a residual concentrates: direction of motion, tendon, segment, bend."""
+    found: list[str] = []
+    pull, rel = residuals.get("pulling_mm"), residuals.get("releasing_mm")
+    if isinstance(pull, float) and isinstance(rel, float) and min(pull, rel) > 0:
+        if max(pull, rel) >= CONCENTRATED * min(pull, rel):
+            worse = "releasing" if rel > pull else "pulling"
+            found.append(f"direction of motion: {worse} {max(pull, rel):.2f} mm against "
+                         f"{min(pull, rel):.2f} mm (servo lag, unsettled samples or a "
+                         "direction-dependent friction the model lacks)")
+    for key, what in (("per_tendon_mm", "tendon pulled most"), ("per_segment_mm", "segment")):
+        per = residuals.get(key)
+        if isinstance(per, dict) and len(per) > 1:
+            hi = max(per, key=lambda k: per[k])
+            lo = min(per, key=lambda k: per[k])
+            if per[lo] > 0 and per[hi] >= CONCENTRATED * per[lo]:
+                found.append(f"{what}: {hi} {per[hi]:.2f} mm against {lo} {per[lo]:.2f} mm")
+    bend = residuals.get("error_vs_bend_corr")
+    if isinstance(bend, float) and bend >= 0.5:
+        found.append(f"grows with the bend (correlation {bend:.2f})")
+    return found
 
 
 def _bic(rss: float, count: int, params: int) -> float:
@@ -268,8 +426,13 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
     split = block_split(len(dataset.samples), test_fraction, seed)
     train, test = split.train, split.test
     lib: dict[str, EffectSpec] = dict(library(tuple(robot.tendon_names),
-                                              dataset.meta.get("gravity") is not None))
+                                              dataset.meta.get("gravity") is not None,
+                                              len(robot.segments)))
     for group in without:
+        if group == "tip_marker":
+            if dataset.fbg is None:  # only a tracked tip has a marker
+                lib[group] = TIP_MARKER
+            continue
         lib[group] = EffectSpec(group, (), (), (), (), "", "base parameter left out")
     fixed = set(without)
     say("calibrating the base model")
@@ -297,6 +460,8 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
         p0 = int(cal.free_mask().sum())
         test_masks = cal.measured_points(test, arc_offset)
         r_test0 = cal.residuals(theta, test, test_masks)[0]
+        ss_test0 = per_sample_ss(cal, r_test0, test, test_masks)
+        points = np.maximum(cal.point_counts(test, test_masks), 1)
         results: list[tuple[Candidate, Calibrator]] = []
         for name in ranked:
             say(f"refitting with {name}")
@@ -324,11 +489,15 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
             gain = before.tip_mm - after.tip_mm
             cand.test_before, cand.test_after = float(before.tip_mm.mean()), float(
                 after.tip_mm.mean())
-            cand.paired_t = float(gain.mean() / max(gain.std(ddof=1) / math.sqrt(len(gain)),
-                                                    1e-12))
+            cand.tip_t = float(gain.mean() / max(gain.std(ddof=1) / math.sqrt(len(gain)),
+                                                 1e-12))
             cand.delta_bic = _bic(float(r1 @ r1), count, int(trial.free_mask().sum())) - _bic(
                 rss0, count, p0)
             r_test1 = trial.residuals(trial.params_, test, test_masks)[0]
+            # The whole held-out measurement, paired per sample: each sample's RMS error over
+            # every compared point, so power grows with the points, not only with the tip.
+            ss_test1 = per_sample_ss(trial, r_test1, test, test_masks)
+            cand.paired_t = paired_t(np.sqrt(ss_test0 / points) - np.sqrt(ss_test1 / points))
             change = r_test0 - r_test1
             cand.signature = float(change @ r_test0 / max(
                 np.linalg.norm(change) * np.linalg.norm(r_test0), 1e-300))
@@ -344,11 +513,15 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
                 cand.params = {p: float(v) for p, v in zip(spec.params, vals, strict=True)}
                 lo, hi = np.array(spec.lower), np.array(spec.upper)
             cand.snr = float(np.nanmax(np.abs(vals) / np.maximum(sds, 1e-300)))
+            if name not in BASE_GROUPS:
+                cand.trades_off = trade_offs(trial, name, len(theta))
             cand.plausible = _plausible(name, vals, lo, hi)
             checks = [
                 (cand.test_after <= (1 - MIN_TEST_GAIN) * cand.test_before,
                  f"held-out tip error {cand.test_before:.2f} -> {cand.test_after:.2f} mm"),
-                (cand.paired_t >= MIN_PAIRED_T, f"paired t {cand.paired_t:.1f}"),
+                (cand.paired_t >= MIN_PAIRED_T,
+             f"paired t {cand.paired_t:.1f} over the whole held-out measurement (tip alone "
+             f"{cand.tip_t:.1f})"),
                 (cand.delta_bic <= MAX_DELTA_BIC, f"delta BIC {cand.delta_bic:.0f}"),
                 (cand.plausible and cand.snr >= MIN_SNR,
                  f"parameters {cand.params} (SNR {cand.snr:.1f})"),
@@ -368,6 +541,8 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
                  and c.delta_bic <= MAX_DELTA_BIC
                  and abs(c.delta_bic - best.delta_bic) < 0.1 * abs(best.delta_bic)]
         named.append(best.name)
+        say(f"named {best.name}: held-out tip error {best.test_before:.2f} -> "
+            f"{best.test_after:.2f} mm")
         if best.name in BASE_GROUPS:
             fixed = fixed - {best.name}
         else:
@@ -375,4 +550,17 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
         cal, theta = best_cal, best_cal.params_
         steps.append(Step(scores, [c for c, _ in results], best, alike, residuals, before,
                           cal.score(theta, test)))
-    return DiagnoseReport(robot, split, named, steps, base, cal, effects)
+    floor = noise_floor(cal, theta, test)
+    report = DiagnoseReport(robot, split, named, steps, base, cal, effects, floor,
+                            settling=settling_summary(dataset))
+    last = steps[-1] if steps else None
+    if last is not None and last.accepted is None:
+        error = float(last.before.tip_mm.mean())
+        if math.isfinite(floor) and error > UNEXPLAINED * floor:
+            report.unexplained = {
+                "test_tip_error_mm": error, "noise_floor_tip_mm": floor,
+                "where": where_it_sits(last.residuals),
+                "residuals": last.residuals,
+                "closest_candidates": {c.name: c.reason for c in last.candidates},
+            }
+    return report

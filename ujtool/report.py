@@ -50,11 +50,9 @@ def _why_fixed(result: CalibrationReport, name: str) -> str:
 
 def calibration_tables(result: CalibrationReport) -> list[Table]:
     """The parameters (before, after, 1 sigma) and the errors on the same samples."""
-    from .calibrate import NAMES
-
     params = Table("parameters", ["parameter", "before", "after", "± 1 sigma"])
-    for name, a, b, s, free in zip(NAMES, result.calibrator.initial, result.params, result.std,
-                                   result.free, strict=True):
+    for name, a, b, s, free in zip(result.calibrator.names, result.calibrator.initial,
+                                   result.params, result.std, result.free, strict=True):
         params.rows.append([name, f"{a:.4g}", f"{b:.4g}",
                             f"{s:.2g}" if free else _why_fixed(result, name)])
     length = result.calibrator.length
@@ -133,10 +131,36 @@ def look_alike(step: Any) -> str | None:
             "full-fibre data) would separate them")
 
 
+def unexplained_lines(result: DiagnoseReport) -> list[str]:
+    """The verdict when the error stays well above the noise and no candidate explains it."""
+    u = result.unexplained
+    if u is None:
+        return []
+    lines = [f"unexplained structured residual: held-out tip error "
+             f"{u['test_tip_error_mm']:.2f} mm against a noise floor of "
+             f"{u['noise_floor_tip_mm']:.2f} mm, and no effect of the library explains it"]
+    where = cast("list[str]", u["where"])
+    lines += [f"  where: {w}" for w in where] or ["  spread evenly over segments, tendons and "
+                                                  "directions of motion"]
+    return lines
+
+
 def diagnose_summary(result: DiagnoseReport) -> list[str]:
-    named = ", ".join(result.named) or "nothing missing"
+    named = ", ".join(result.named) or ("nothing named" if result.unexplained else
+                                        "nothing missing")
     lines = [f"named: {named}; held-out tip error {result.test_before:.2f} -> "
-             f"{result.test_after:.2f} mm"]
+             f"{result.test_after:.2f} mm (noise floor about {result.noise_floor_mm:.2f} mm)"]
+    lines += unexplained_lines(result)
+    for step in result.steps:
+        for c in step.candidates:
+            for pair in c.trades_off:
+                lines.append(f"  {c.name}: {pair['parameter']} trades off with {pair['with']} "
+                             f"(r = {pair['correlation']}); {pair['separate_by']} would "
+                             "separate them")
+    s = result.settling
+    if s is not None and s["unsettled"]:
+        lines.append(f"  {s['unsettled']} samples were not settled (servo lag up to "
+                     f"{s['max_lag_mm']:.2f} mm)")
     lines += [f"  model.effects.{name}: {params}"
               for name, params in result.model_effects().items()]
     return lines
@@ -148,8 +172,11 @@ def diagnose_markdown(result: DiagnoseReport, robot: Path | str, dataset: Path |
     lines = [f"# Diagnosis of {result.robot.name}", "",
              f"Robot `{robot}`, dataset `{dataset}`; "
              f"{result.split.describe(result.final.dataset.samples)}.", "",
-             f"**Named:** {', '.join(result.named) or 'nothing missing'}. Held-out tip error "
-             f"{result.test_before:.2f} mm -> {result.test_after:.2f} mm.", ""]
+             f"**Named:** {', '.join(result.named) or 'nothing'}. Held-out tip error "
+             f"{result.test_before:.2f} mm -> {result.test_after:.2f} mm (noise floor about "
+             f"{result.noise_floor_mm:.2f} mm).", "",
+             *[line.strip() if not line.startswith("  ") else f"- {line.strip()}"
+               for line in unexplained_lines(result)], ""]
     for step, table in zip(result.steps, diagnose_tables(result, reasons=True), strict=True):
         lines += [f"## {table.title[0].upper()}{table.title[1:]}", "",
                   "Where the residuals were (held-out samples, mean point error in mm "

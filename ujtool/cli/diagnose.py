@@ -7,8 +7,7 @@ from pathlib import Path
 import typer
 
 from ..api import load
-from ..calibrate import BASE_GROUPS
-from ..diagnose import DiagnoseReport, diagnose
+from ..diagnose import LEFT_OUT, DiagnoseReport, diagnose
 from ..errors import InputError
 from ._app import check_outcome, command, err, out, print_json, write_outcome
 
@@ -23,8 +22,8 @@ def diagnose_cmd(
     test_fraction: float = typer.Option(0.3, help="Share of contiguous blocks held out."),
     seed: int = typer.Option(0, help="Seed of the block split."),
     without: list[str] = typer.Option([], help="Base parameters to leave out of the base "
-                                      "calibration (friction, stretch, sensor_pose): they "
-                                      "become candidates."),
+                                      "calibration (friction, stretch, sensor_pose, "
+                                      "tip_marker): they become candidates."),
     json_out: bool = typer.Option(False, "--json",
                                    help="Print one JSON object on stdout (docs/cli.md)."),
 ) -> None:
@@ -32,8 +31,8 @@ def diagnose_cmd(
     check_outcome(robot, dataset, out_yaml, report)
     desc = load(robot)
     for group in without:
-        if group not in BASE_GROUPS:
-            raise InputError(f"--without {group}: expected one of {', '.join(BASE_GROUPS)}")
+        if group not in LEFT_OUT:
+            raise InputError(f"--without {group}: expected one of {', '.join(LEFT_OUT)}")
     from ..data import read_dataset
 
     data = read_dataset(dataset, desc.tendon_names)

@@ -12,8 +12,22 @@ mm of lever arm it causes).
 - ``backlash``: actuator play on reversal, mm (a play operator of that width).
 - ``stiffness_gradient``: joint stiffness ``1 + g x`` along the chain (x = 0 base, 1 tip).
 - ``link_length``: every link ``(1 + e)`` times its nominal length.
+- ``pretension``: per segment, the length (mm) each of its tendons is pulled past its free
+  length at zero displacement, i.e. preload force x tendon compliance. It is the negative
+  side of ``dead_band``: a paid-out tendon stays taut until the offset is used up. It acts
+  only through ``model.stretch`` (an inextensible pretensioned tendon would lock the robot).
+- ``segment_stiffness``: joint stiffness of segment s (2..S) ``(1 + e_s)`` times segment
+  1's (segment 1 is the reference: a common scale of all joints only rescales tensions).
+- ``segment_stretch``: compliance (mm^2) added to the tendons of segment s (2..S), beyond
+  ``model.stretch`` (longer, distal tendons stretch more).
+- ``tip_marker``: a tracked marker on a stalk, offset (mm) in the last link's frame from the
+  tip; only tip-only data see it (tip-only calibration fits it with the registration).
 - ``friction``, ``stretch``, ``sensor_pose``: the base parameters, candidates only when the
   base calibration left them out.
+
+Segments are the groups of tendons that end at the same link (``end_link``), base to tip;
+segment s holds the links up to its end link. Per-segment parameters are named ``seg1``,
+``seg2``, ...; a robot whose tendons all end at the tip has one segment.
 """
 
 from __future__ import annotations
@@ -69,6 +83,23 @@ def external_torque(chain: object, q: Array) -> tuple[Array, Callable[[], Array]
     return _load_torques(chain, q[None, :])[0], jacobian
 
 
+def segment_index(end_links: Array, n: int) -> tuple[Array, Array]:
+    """Segments from the tendons' end links (1-based): each tendon's segment (m,) and each
+    link's (n,), 0-based, base to tip. Links past the last end belong to the last segment."""
+    ends = np.unique(np.asarray(end_links, dtype=int))
+    tendon = np.searchsorted(ends, np.asarray(end_links, dtype=int))
+    link = np.minimum(np.searchsorted(ends, np.arange(1, n + 1), side="left"), len(ends) - 1)
+    return tendon, link
+
+
+def segment_count(end_links: Array) -> int:
+    return int(len(np.unique(np.asarray(end_links, dtype=int))))
+
+
+def segment_names(count: int, first: int = 1) -> tuple[str, ...]:
+    return tuple(f"seg{s}" for s in range(first, count + 1))
+
+
 # Softest a joint may become under a stiffness gradient (relative to the uniform 1).
 MIN_RELATIVE_STIFFNESS = 0.05
 
@@ -86,15 +117,21 @@ class CommandEffects:
 
     dead_band: Array  # (m,) mm taken up before each tendon engages
     backlash: float   # mm of play, taken up on every reversal
+    pretension: Array | None = None  # (m,) mm each tendon is pulled past its free length
+
+    @property
+    def offset(self) -> Array:
+        """What every command is shifted by (m,), mm: pretension minus dead band."""
+        return (0.0 if self.pretension is None else self.pretension) - self.dead_band
 
     def sequence(self, commanded: Array) -> Array:
         """Commands (N, m) in time order -> what reaches the robot (the play in memory)."""
-        return play_operator(commanded, self.backlash) - self.dead_band
+        return play_operator(commanded, self.backlash) + self.offset
 
     def single(self, commanded: Array, gamma: Array) -> Array:
         """One command (m,) reached in the direction ``gamma`` (+1 pulling, -1 releasing):
         the play is taken up in that direction."""
-        return commanded - 0.5 * self.backlash * gamma - self.dead_band
+        return commanded - 0.5 * self.backlash * gamma + self.offset
 
 
 def apply(chain: Any, values: dict[str, Array], *, gravity: Array | None = None,
@@ -113,9 +150,18 @@ def apply(chain: Any, values: dict[str, Array], *, gravity: Array | None = None,
         if rescale is None:
             raise ValueError("link_length needs rescale")
         chain = rescale(1.0 + float(values["link_length"][0]))
-    if "stiffness_gradient" in values:
-        changes["joint_stiffness"] = stiffness_profile(float(values["stiffness_gradient"][0]),
-                                                       chain.n_joints)
+    tendon_seg, link_seg = segment_index(chain.end_links, chain.n_joints)
+    if "stiffness_gradient" in values or "segment_stiffness" in values:
+        k = stiffness_profile(float(values.get("stiffness_gradient", [0.0])[0]), chain.n_joints)
+        if "segment_stiffness" in values:
+            scale = np.concatenate([[0.0], np.asarray(values["segment_stiffness"], float)])
+            k = np.maximum(k * (1.0 + scale[link_seg]), MIN_RELATIVE_STIFFNESS)
+        changes["joint_stiffness"] = k
+    if "segment_stretch" in values:
+        extra = np.concatenate([[0.0], np.asarray(values["segment_stretch"], float)])
+        changes["extra_stretch"] = extra[tendon_seg]
+    if "tip_marker" in values:
+        changes["marker"] = np.asarray(values["tip_marker"], dtype=float)
     for name, key in (("gravity", "link_weight"), ("payload", "tip_force")):
         if name in values:
             v = np.asarray(values[name], dtype=float)
@@ -127,25 +173,40 @@ def apply(chain: Any, values: dict[str, Array], *, gravity: Array | None = None,
     m = len(chain.tendon_names)
     dead = np.asarray(values.get("dead_band", np.zeros(m)), dtype=float)
     backlash = float(values["backlash"][0]) if "backlash" in values else 0.0
-    return (chain.replace(**changes) if changes else chain), CommandEffects(dead, backlash)
+    pre = (np.asarray(values["pretension"], dtype=float)[tendon_seg] if "pretension" in values
+           else None)
+    return ((chain.replace(**changes) if changes else chain),
+            CommandEffects(dead, backlash, pre))
 
 
 #: Parameters of each effect as a description stores them under ``model.effects``
-#: (dead_band: one per tendon, named by the tendon).
+#: (dead_band: one per tendon, named by the tendon; the per-segment ones: see PER_SEGMENT).
 EFFECT_PARAMS: dict[str, tuple[str, ...]] = {
     "gravity": ("wx", "wy", "wz"), "payload": ("px", "py", "pz"), "dead_band": (),
     "backlash": ("width",), "stiffness_gradient": ("g",), "link_length": ("e",),
+    "pretension": (), "segment_stiffness": (), "segment_stretch": (),
+    "tip_marker": ("x", "y", "z"),
 }
+#: Per-segment effects and their first segment (segment 1 is the reference of the others).
+PER_SEGMENT = {"pretension": 1, "segment_stiffness": 2, "segment_stretch": 2}
 
 
-def from_description(effects: dict[str, dict[str, float]], tendons: tuple[str, ...] | list[str]
-                     ) -> dict[str, Array]:
+def param_names(name: str, tendons: tuple[str, ...] | list[str], segments: int
+                ) -> tuple[str, ...]:
+    """The parameter keys of effect ``name`` for a robot with these tendons and segments."""
+    if name in PER_SEGMENT:
+        return segment_names(segments, PER_SEGMENT[name])
+    return EFFECT_PARAMS[name] or tuple(tendons)
+
+
+def from_description(effects: dict[str, dict[str, float]], tendons: tuple[str, ...] | list[str],
+                     segments: int = 1) -> dict[str, Array]:
     """``model.effects`` of a description -> parameter vectors for ``apply``."""
     out: dict[str, Array] = {}
     for name, params in effects.items():
         if name not in EFFECT_PARAMS:
             continue  # base parameters (friction, stretch, sensor_pose) live elsewhere
-        keys = EFFECT_PARAMS[name] or tuple(tendons)
+        keys = param_names(name, tendons, segments)
         out[name] = np.array([float(params.get(k, 0.0)) for k in keys])
     return out
 
@@ -183,9 +244,12 @@ class EffectSpec:
         return len(self.params)
 
 
-def library(tendons: tuple[str, ...], gravity_known: bool) -> dict[str, EffectSpec]:
-    """The candidate effects for a robot with these tendons."""
+def library(tendons: tuple[str, ...], gravity_known: bool, segments: int = 1,
+            tip_only: bool = False) -> dict[str, EffectSpec]:
+    """The candidate effects for a robot with these tendons and segments; ``tip_marker``
+    only for tip-only data (an FBG has no marker)."""
     m = len(tendons)
+    S = segments
     vec = ("x", "y", "z")
     grav = (EffectSpec("gravity", ("w",), (0.0,), (5e-3,), (1e-4,), "rad/mm",
                        "link weight / joint stiffness along the known gravity direction")
@@ -197,7 +261,7 @@ def library(tendons: tuple[str, ...], gravity_known: bool) -> dict[str, EffectSp
            if gravity_known else
            EffectSpec("payload", tuple(f"p{a}" for a in vec), (-5e-3,) * 3, (5e-3,) * 3,
                       (1e-4,) * 3, "rad/mm", "tip force / joint stiffness, a vector"))
-    return {
+    out = {
         "gravity": grav,
         "payload": pay,
         "dead_band": EffectSpec("dead_band", tendons, (0.0,) * m, (5.0,) * m, (0.2,) * m,
@@ -208,4 +272,23 @@ def library(tendons: tuple[str, ...], gravity_known: bool) -> dict[str, EffectSp
                                          (0.1,), "-", "joint stiffness 1 + g x, base to tip"),
         "link_length": EffectSpec("link_length", ("e",), (-0.3,), (0.3,), (0.01,), "-",
                                   "links (1 + e) times their nominal length"),
+        "pretension": EffectSpec("pretension", segment_names(S), (0.0,) * S, (20.0,) * S,
+                                 (0.2,) * S, "mm", "preload x compliance of each segment's "
+                                 "tendons at zero displacement"),
     }
+    if S > 1:
+        k = S - 1
+        out["segment_stiffness"] = EffectSpec(
+            "segment_stiffness", segment_names(S, 2), (-0.9,) * k, (9.0,) * k, (0.1,) * k, "-",
+            "joint stiffness of segment s, (1 + e) times segment 1's")
+        out["segment_stretch"] = EffectSpec(
+            "segment_stretch", segment_names(S, 2), (-1e4,) * k, (1e4,) * k, (1.0,) * k,
+            "mm^2", "tendon compliance of segment s beyond model.stretch")
+    if tip_only:
+        out["tip_marker"] = TIP_MARKER
+    return out
+
+
+#: The marker offset (tip-only calibration fits it as part of the registration).
+TIP_MARKER = EffectSpec("tip_marker", ("x", "y", "z"), (-50.0,) * 3, (50.0,) * 3, (0.5,) * 3,
+                        "mm", "tracked marker offset from the tip, last link's frame")

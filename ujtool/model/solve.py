@@ -6,7 +6,9 @@ taut tendons, slack tendons carrying no tension, joint limits as mechanical stop
 
 Tension scale. ``tension_scale[i]`` is tendon i's tension at its base way point divided by
 the joint stiffness (N / (N mm / rad) = rad/mm): the joint angle it produces per mm of lever
-arm. ``model.stretch`` (mm^2) multiplies it to give the tendon's elongation in mm.
+arm. ``model.stretch`` (mm^2) multiplies it to give the tendon's elongation in mm; a
+per-tendon addition (``Chain.extra_stretch``, the ``segment_stretch`` effect) lets distal
+tendons stretch more than proximal ones.
 """
 
 from __future__ import annotations
@@ -53,6 +55,16 @@ class Chain:
     joint_stiffness: Array | None = None
     link_weight: Array | None = None   # (3,) weight of each link / joint stiffness, rad/mm
     tip_force: Array | None = None     # (3,) tip load / joint stiffness, rad/mm
+    extra_stretch: Array | None = None  # (m,) mm^2 added to ``stretch`` per tendon
+    marker: Array | None = None        # (3,) tracked marker, mm in the last link's frame
+
+    @cached_property
+    def tendon_stretch(self) -> Array:
+        """Each tendon's compliance (m,), mm^2: ``stretch`` plus its extra, never below 0."""
+        c = np.full(self.n_tendons, float(self.stretch))
+        if self.extra_stretch is not None:
+            c = np.maximum(c + np.asarray(self.extra_stretch, dtype=float), 0.0)
+        return c
 
     @property
     def loaded(self) -> bool:
@@ -136,6 +148,9 @@ class Equilibrium:
     residual: float = 0.0
     jacobian: Array | None = field(default=None, repr=False)  # last Newton matrix (fast)
     lu: Factors | None = field(default=None, repr=False)  # its LU factors, when regular
+    # The displacements this shape solves when they differ from ``commanded`` (the closest
+    # feasible shape of an unreachable command); sensitivities are taken there.
+    solved_for: Array | None = field(default=None, repr=False)
 
     @property
     def joint_angles_deg(self) -> Array:
@@ -208,10 +223,12 @@ def initial_guess(chain: Chain, commanded: Array, gamma: Array) -> tuple[Array, 
     ``t >= 0`` from non-negative least squares on ``d_j = grad d_j(0) . q``."""
     st = chain.state(np.zeros(2 * chain.n_joints), gamma, jacobian=False)
     torque = st.torque * chain._compliance
-    gram = st.grad @ torque.T  # (m, m): d_j per unit t_i
+    # (m, m): d_j + stretch_j t_j per unit t_i (pretensioned antagonists are taut at q = 0
+    # only through their stretch, which the diagonal holds)
+    gram = st.grad @ torque.T + np.diag(chain.tendon_stretch)
     if not np.any(commanded > 0):
         return np.zeros(2 * chain.n_joints), np.zeros(chain.n_tendons)
-    t = nnls(gram, np.maximum(commanded, 0.0))
+    t = nnls(gram, np.where(np.isfinite(commanded), np.maximum(commanded, 0.0), 0.0))
     q = np.clip(t @ torque, -chain.bend_limit, chain.bend_limit)
     return q, t
 
@@ -304,7 +321,7 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
     """Residual F(q, t) of the fast formulation and a deferred Jacobian dF/d(q, t)."""
     m, n2 = chain.n_tendons, 2 * chain.n_joints
     sigma, _, t_max = chain._scales
-    comp, lim, c = chain._compliance, chain.bend_limit, chain.stretch
+    comp, lim, c = chain._compliance, chain.bend_limit, chain.tendon_stretch
     st = tendon_state(chain.tendons, q, chain.friction, gamma, jacobian=False)
     load = t @ st.torque
     if chain.loaded:
@@ -391,22 +408,45 @@ def _predict(previous: Equilibrium, commanded: Array, n2: int) -> tuple[Array, A
     return np.minimum(np.maximum(q + dx[:n2], -lim), lim), np.maximum(t + dx[n2:], 0.0)
 
 
-def sensitivities(eq: Equilibrium) -> tuple[Array, Array]:
-    """d(joint angles)/d(friction) and d(joint angles)/d(stretch) at a ``fast`` estimate,
-    (2n,) each, by the implicit function theorem on the Newton system: J dx = -dF/dtheta."""
+def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
+                  extra_stretch: Array | None = None, stiffness: Array | None = None
+                  ) -> tuple[Array, Array, Array]:
+    """d(joint angles)/d(parameter) at a ``fast`` estimate by the implicit function theorem
+    on the Newton system, ``J dx = -dF/dtheta``: one linear solve for every parameter, no
+    new equilibrium.
+
+    Always d/d(friction) and d/d(stretch), (2n,) each; and (2n, k) for further parameters
+    given by how they enter (zero columns when none): ``offsets`` (m, k) d(command reaching
+    tendon i)/dtheta (dead band, pretension), ``extra_stretch`` (m, k) d(compliance of
+    tendon i)/dtheta, ``stiffness`` (n, k) d(log stiffness of joint j)/dtheta.
+    """
     chain, q, t = eq.chain, eq.joint_angles, eq.tension_scale
     m, n2 = chain.n_tendons, 2 * chain.n_joints
-    _, jacobian, st = newton_system(chain, q, t, eq.commanded, eq.gamma)
+    at = eq.commanded if eq.solved_for is None else eq.solved_for
+    _, jacobian, st = newton_system(chain, q, t, at, eq.gamma)
     J = jacobian()
     free, comp = jacobian.free, chain._compliance  # type: ignore[attr-defined]
     taut = jacobian.taut & (t > 0)  # type: ignore[attr-defined]
     assert st.wrap is not None
     dtorque_dmu = (-eq.gamma[:, None] * st.wrap).repeat(2, axis=1) * st.torque  # (m, 2n)
-    rhs = np.zeros((n2 + m, 2))
+    k = sum(0 if a is None else a.shape[1] for a in (offsets, extra_stretch, stiffness))
+    rhs = np.zeros((n2 + m, 2 + k))
     rhs[:n2, 0] = free * comp * (t @ dtorque_dmu)
-    rhs[n2:, 1] = -(taut * t)
+    rhs[n2:, 1] = -(taut * t * (chain.tendon_stretch > 0))
+    col = 2
+    if offsets is not None:  # F_i = d_i(q) - command_i + c_i t_i on taut rows
+        rhs[n2:, col:col + offsets.shape[1]] = taut[:, None] * offsets
+        col += offsets.shape[1]
+    if extra_stretch is not None:
+        rhs[n2:, col:col + extra_stretch.shape[1]] = -(taut * t)[:, None] * extra_stretch
+        col += extra_stretch.shape[1]
+    if stiffness is not None:  # F_q = q - C load, dC/dtheta = -C dlog k/dtheta
+        load = t @ st.torque
+        if chain.loaded:
+            load = load + external_torque(chain, q)[0]
+        rhs[:n2, col:] = -(free * comp * load)[:, None] * np.repeat(stiffness, 2, axis=0)
     dx = np.linalg.lstsq(J, rhs, rcond=None)[0]
-    return dx[:n2, 0], dx[:n2, 1]
+    return dx[:n2, 0], dx[:n2, 1], dx[:n2, 2:]
 
 
 def _result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
@@ -414,7 +454,7 @@ def _result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
     _, _, t_max = chain._scales
     lim = chain.bend_limit
     q = np.minimum(np.maximum(q, -lim), lim)
-    reached = commanded - chain.stretch * t
+    reached = commanded - chain.tendon_stretch * t
     saturated = t >= 0.999 * t_max
     # A pull beyond the limits leaves the tendon short of its command (or at t_max).
     short = st.displacement < reached - 1e-6
@@ -441,7 +481,7 @@ def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = No
     m, n2 = chain.n_tendons, 2 * chain.n_joints
     commanded = _as_vector(commanded, m, 0.0)
     gamma = _as_vector(gamma, m, 1.0)
-    comp, c = chain._compliance, chain.stretch
+    comp, c = chain._compliance, chain.tendon_stretch
     guess_q, guess_t = initial_guess(chain, commanded, gamma)
     if q0 is not None:
         guess_q = np.asarray(q0, dtype=float)
@@ -467,7 +507,7 @@ def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = No
         t[ref] = scale
         t[others] = rel * scale
         violated = [i for i in range(m) if i not in active
-                    and st.displacement[i] < commanded[i] - c * t[i] - 1e-7]
+                    and st.displacement[i] < commanded[i] - c[i] * t[i] - 1e-7]
         dropped = [i for j, i in enumerate(others) if rel[j] < 1e-9 and cost > 1e-10]
         change = None
         if violated:
@@ -486,8 +526,9 @@ def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = No
 def _slsqp(chain: Chain, commanded: Array, gamma: Array, ref: int, others: list[int],
            q0: Array, t0: Array, max_iter: int) -> tuple[Array, Array, float, int]:
     n2 = 2 * chain.n_joints
-    lim, comp, c = chain.bend_limit, chain._compliance, chain.stretch
+    lim, comp = chain.bend_limit, chain._compliance
     taut = [ref] + others
+    c = chain.tendon_stretch[taut]
 
     def split(z: Array) -> tuple[Array, Array]:
         return z[:n2], z[n2:]
@@ -509,7 +550,7 @@ def _slsqp(chain: Chain, commanded: Array, gamma: Array, ref: int, others: list[
         q, mom, st = moments(z)
         scale = float(np.linalg.norm(q)) / max(float(np.linalg.norm(mom)), 1e-300)
         rel = np.concatenate([[1.0], split(z)[1]])
-        return st.displacement[taut] - commanded[taut] + c * scale * rel
+        return st.displacement[taut] - commanded[taut] + c * scale * rel  # c per taut tendon
 
     t_ref = max(t0[ref], 1e-12)
     q_init = np.array(q0, dtype=float)
@@ -578,6 +619,7 @@ def _closest_feasible(chain: Chain, commanded: Array, gamma: ArrayLike | None,
         if not best.converged:
             return failed
     best.feasible = False
+    best.solved_for = best.commanded
     best.commanded = commanded
     return best
 

@@ -1,0 +1,168 @@
+"""The multi-segment and tracked-marker terms of the estimation model: pretension,
+per-segment stiffness and stretch, the tip marker. Checked against the equilibrium's own
+closed forms, the plain model with shifted commands, and finite differences of the
+calibration residuals (the analytic columns)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import ujtool
+from ujtool.calibrate import Calibrator
+from ujtool.data import read_dataset
+from ujtool.errors import DescriptionError
+from ujtool.model import solve, solve_fast
+from ujtool.model.effects import library, segment_index
+from ujtool.model.kinematics import link_frames
+
+ROBOT = "designs/tdcr-3seg.yaml"
+PRE = {"seg1": 0.6, "seg2": 0.4, "seg3": 0.3}
+
+
+@pytest.fixture(scope="module")
+def three() -> ujtool.Robot:
+    return ujtool.load(ROBOT).with_updates({"model.stretch": 5.0})
+
+
+def test_segments_follow_the_tendons_end_links(three):
+    assert [e for e, _ in three.segments] == [10, 20, 30]
+    assert [t for _, t in three.segments] == [[0, 1, 2], [3, 4, 5], [6, 7, 8]]
+    tendon, link = segment_index(three.to_model().end_links, three.n_joints)
+    assert tendon.tolist() == [0, 0, 0, 1, 1, 1, 2, 2, 2]
+    assert (link == np.repeat([0, 1, 2], 10)).all() and (link == three.link_segment).all()
+    one = ujtool.load("designs/ujtdcr-170.yaml")
+    assert len(one.segments) == 1 and (one.link_segment == 0).all()
+
+
+def test_pretension_holds_every_tendon_taut_at_zero_with_preload_over_compliance(three):
+    robot = three.with_updates({"model.effects": {"pretension": PRE}})
+    chain, effects = robot.model_and_commands()
+    eq = solve_fast(chain, effects.single(np.zeros(9), np.ones(9)))
+    assert eq.converged and np.abs(eq.joint_angles).max() < 1e-9     # straight
+    expected = np.repeat([PRE["seg1"], PRE["seg2"], PRE["seg3"]], 3) / 5.0  # p / c
+    np.testing.assert_allclose(eq.tension_scale, expected, rtol=1e-9)
+
+
+def test_pretension_is_the_negative_side_of_the_dead_band(three):
+    """A preload p shifts every command of its segment by +p, exactly as a dead band of -p
+    would: the estimate equals the plain model's at the shifted command."""
+    robot = three.with_updates({"model.effects": {"pretension": PRE}})
+    cmd = np.array([4.0, -2.0, -2.0, 0.0, 0.0, 0.0, 1.0, -0.5, -0.5])
+    shifted = cmd + np.repeat([0.6, 0.4, 0.3], 3)
+    got = ujtool.estimate(robot, dict(zip(robot.tendon_names, cmd, strict=True)))
+    plain = solve(three.to_model(), shifted)
+    np.testing.assert_allclose(got.tip_mm, plain.tip, atol=1e-8)
+
+
+def test_a_pay_out_within_the_preload_leaves_the_tendon_taut(three):
+    robot = three.with_updates({"model.effects": {"pretension": PRE}})
+    chain, effects = robot.model_and_commands()
+    for pay, taut in ((-0.3, True), (-2.0, False)):  # seg1 preload offset 0.6 mm
+        cmd = np.zeros(9)
+        cmd[0] = pay
+        eq = solve_fast(chain, effects.single(cmd, np.ones(9)))
+        assert eq.converged and (eq.tension_scale[0] > 1e-9) == taut, (pay, eq.tension_scale)
+
+
+def test_segment_stiffness_scales_each_segments_joints(three):
+    """Joint angle = torque / stiffness joint by joint: the segments' ratios are the
+    effect's (1 + e_s)."""
+    robot = three.with_updates({"model.effects": {"segment_stiffness": {"seg2": 1.0,
+                                                                        "seg3": -0.5}}})
+    chain = robot.to_model()
+    np.testing.assert_allclose(chain.joint_stiffness, np.repeat([1.0, 2.0, 0.5], 10))
+    eq = solve_fast(chain, np.array([0, 0, 0, 0, 0, 0, 3.0, 0, 0]))
+    torque = eq.tension_scale @ chain.state(eq.joint_angles, eq.gamma).torque
+    np.testing.assert_allclose(eq.joint_angles * np.repeat(chain.joint_stiffness, 2), torque,
+                               atol=1e-10)
+    assert np.abs(eq.joint_angles[40:]).max() > 0.02  # the pulled, softest segment bends
+
+
+def test_segment_stretch_adds_compliance_to_its_tendons(three):
+    robot = three.with_updates({"model.effects": {"segment_stretch": {"seg2": 3.0,
+                                                                      "seg3": 6.0}}})
+    chain = robot.to_model()
+    np.testing.assert_allclose(chain.tendon_stretch, np.repeat([5.0, 8.0, 11.0], 3))
+    cmd = np.array([0, 0, 0, 2.0, 0, 0, 0, 0, 2.0])
+    eq = solve_fast(chain, cmd)
+    taut = eq.tension_scale > 0
+    # what reaches each taut tendon is its command less its own stretch
+    np.testing.assert_allclose(eq.reached[taut], (cmd - chain.tendon_stretch
+                                                  * eq.tension_scale)[taut], atol=1e-9)
+
+
+def test_per_segment_effects_need_segments_and_name_their_keys(three, tmp_path):
+    one = ujtool.load("designs/ujtdcr-170.yaml")
+    with pytest.raises(DescriptionError, match="several segments"):
+        one.with_updates({"model.effects": {"segment_stiffness": {"seg2": 0.1}}})
+    with pytest.raises(DescriptionError, match=r"seg4.*valid: seg1, seg2, seg3"):
+        three.with_updates({"model.effects": {"pretension": {"seg4": 0.1}}})
+    with pytest.raises(DescriptionError, match="pretension.seg1"):
+        three.with_updates({"model.effects": {"pretension": {"seg1": -1.0}}})
+
+
+@pytest.fixture(scope="module")
+def tracked(three, tmp_path_factory) -> Calibrator:
+    """A tip-only calibrator on feasible commands (the numbers of tip.csv do not matter
+    for derivatives)."""
+    rng = np.random.default_rng(0)
+    folder = tmp_path_factory.mktemp("tracked")
+    chain = three.to_model()
+    rows = []
+    while len(rows) < 10:  # keep the commands the model reaches: derivatives are smooth there
+        cmd = rng.uniform(-1.0, 2.5, 9)
+        if solve(chain, cmd).feasible:
+            rows.append(cmd)
+    act = pd.DataFrame(rows, columns=three.tendon_names)
+    act.insert(0, "time", np.arange(10.0))
+    act.insert(0, "sample", np.arange(10))
+    act.to_csv(folder / "actuation.csv", index=False)
+    pd.DataFrame({"sample": np.arange(10), "x": rng.normal(0, 20, 10),
+                  "y": rng.normal(0, 20, 10), "z": 150 + rng.normal(0, 5, 10)}).to_csv(
+        folder / "tip.csv", index=False)
+    lib = library(tuple(three.tendon_names), False, 3, True)
+    effects = [lib[k] for k in ("dead_band", "pretension", "segment_stretch",
+                                "segment_stiffness")]
+    return Calibrator(three, read_dataset(folder, three.tendon_names), effects=effects)
+
+
+def test_tip_only_calibration_fits_the_marker_with_the_registration(tracked):
+    assert tracked.effects[0].name == "tip_marker"
+    assert [n for n in tracked.names if "tip_marker" in n] == [
+        "effects.tip_marker.x", "effects.tip_marker.y", "effects.tip_marker.z"]
+
+
+def test_the_marker_is_carried_by_the_last_link(tracked):
+    theta = tracked.initial.copy()
+    theta[9:12] = [1.0, -2.0, 8.0]
+    k = np.array([3])
+    r = tracked.residuals(theta, k, {})[0]
+    eq = tracked.shapes(theta, k)[0]
+    frames, origins = link_frames(eq.joint_angles, tracked.chain.link_lengths)
+    marker = origins[-1] + frames[-1] @ np.array([1.0, -2.0, 8.0])
+    measured = tracked.dataset.tip[int(tracked.dataset.samples[3])]
+    np.testing.assert_allclose(r, measured - marker, atol=1e-9)  # registration identity
+
+
+def test_analytic_columns_match_finite_differences(tracked):
+    """friction, stretch, the marker, dead band, pretension, segment stretch and stiffness:
+    implicit sensitivities (one linear solve per shape) against central differences of the
+    re-solved residuals."""
+    rng = np.random.default_rng(1)
+    theta = tracked.initial.copy()
+    theta[0], theta[1] = 0.05, 4.0
+    theta[9:] = rng.uniform(0.2, 1.0, len(theta) - 9)
+    idx = np.arange(10)
+    J = tracked.jacobian(theta, idx, {})
+    for j, name in enumerate(tracked.names):
+        if name == "sensor.arc_offset":
+            continue  # no effect on a tracked tip
+        h = 1e-6 * max(1.0, abs(theta[j]))
+        up, down = theta.copy(), theta.copy()
+        up[j] += h
+        down[j] -= h
+        fd = (tracked.residuals(up, idx, {})[0] - tracked.residuals(down, idx, {})[0]) / (2 * h)
+        scale = max(float(np.abs(fd).max()), 1e-9)
+        assert np.abs(fd - J[:, j]).max() <= 1e-3 * scale, name
