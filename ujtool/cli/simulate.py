@@ -16,6 +16,8 @@ from ..simulate import (
     EFFECTS,
     PRESETS,
     Truth,
+    segment_bends,
+    segment_values,
     simulate,
     trajectory_preset,
     truth_with,
@@ -50,12 +52,15 @@ def simulate_cmd(
     steps: int = typer.Option(8, help="Samples per ramp of the presets."),
     gravity: str = typer.Option("0,-1,0", help="Gravity direction in the base frame."),
     seed: int = typer.Option(0, help="Random seed (noise, stiffness scatter)."),
+    tip_only: bool = typer.Option(False, "--tip-only", help="Record a tracked tip marker "
+                                  "(tip.csv, tracker frame) instead of the FBG fibre."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out folder "
                                "(files of the same name are replaced)."),
     json_out: bool = typer.Option(False, "--json",
                                   help="Print a summary as one JSON object on stdout."),
 ) -> None:
-    """Simulate a realistic dataset (actuation.csv, fbg.csv, meta.yaml, truth.yaml)."""
+    """Simulate a realistic dataset (actuation.csv, fbg.csv or tip.csv, meta.yaml,
+    truth.yaml)."""
     inputs = [robot] + ([Path(trajectory)] if Path(trajectory).is_file() else [])
     check_output_dir(out_dir, "--out", inputs, force=force, force_flag="--force")
     if not (math.isfinite(peak) and 0 < abs(peak) <= MAX_PEAK_MM):
@@ -70,29 +75,39 @@ def simulate_cmd(
         g = ()
     if len(g) != 3 or not np.all(np.isfinite(g)) or not np.linalg.norm(g) > 0:
         raise InputError(f"--gravity: expected three numbers gx,gy,gz (not all 0), got {gravity!r}")
-    truth = truth_with(parse_effects(effect), Truth(seed=seed, gravity_direction=g))
+    truth = truth_with(parse_effects(effect), Truth(seed=seed, gravity_direction=g,
+                                                    tip_only=tip_only))
+    segment_values(truth, desc)  # a per-segment effect's count, before any work
     if Path(trajectory).suffix == ".csv" or Path(trajectory).is_file():
         from ..data import read_actuation
 
         table = read_actuation(Path(trajectory), desc.tendon_names).displacement
     else:
-        table = trajectory_preset(trajectory, desc.tendon_names, peak, steps)
+        table = trajectory_preset(trajectory, desc.tendon_names, peak, steps,
+                                  [members for _, members in desc.segments])
     with Progress("simulating", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                   console=err, transient=True) as bar:
         task = bar.add_task("", total=len(table))
         sim = simulate(desc, table, truth, progress=lambda: bar.advance(task))
     write_dataset(sim, out_dir, robot)
     tip = np.abs(sim.joint_angles).max()
+    bends = np.degrees(segment_bends(desc, sim.joint_angles).max(axis=0))
+    fbg_points = 0 if sim.fbg is None else len(sim.fbg)
+    tip_points = 0 if sim.tip is None else len(sim.tip)
     on = {k: v for k, v in truth.__dict__.items() if k != "seed"}
     if json_out:
         print_json({"dataset": str(out_dir), "samples": len(table), "trajectory": trajectory,
-                    "fbg_points": len(sim.fbg),
+                    "fbg_points": fbg_points, "tip_points": tip_points,
                     "max_joint_angle_deg": float(np.degrees(tip)),
+                    "max_segment_bend_deg": [float(b) for b in bends],
                     "max_tension_n": float(sim.tensions_n.max()), "seed": seed,
                     "truth": {k: list(v) if isinstance(v, tuple) else v
                               for k, v in on.items()}})
         return
+    measured = f"{tip_points} tracked tips" if sim.tip is not None else f"{fbg_points} FBG points"
+    segments = (f"; largest segment bends {', '.join(f'{b:.0f}' for b in bends)} deg"
+                if len(bends) > 1 else "")
     out.print(f"wrote {out_dir}: {len(table)} samples ({trajectory}), "
-              f"{len(sim.fbg)} FBG points; largest joint angle {np.degrees(tip):.1f} deg, "
+              f"{measured}; largest joint angle {np.degrees(tip):.1f} deg{segments}, "
               f"largest tendon tension {sim.tensions_n.max():.2f} N")
     out.print("truth: " + ", ".join(f"{k}={v}" for k, v in on.items()))
