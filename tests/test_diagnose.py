@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from diagnose_support import LIBRARY, NEGATIVE_SEEDS
+from diagnose_support import LIBRARY, NEGATIVE_SEEDS, SEGMENTED_LIBRARY, SEGMENTED_PAIR
 from typer.testing import CliRunner
 
 import ujtool
@@ -53,6 +53,45 @@ def test_confusion_matrix_over_the_library(confusion):
     assert all(not v for v in off_diagonal.values()), off_diagonal
     missed = [e for e in LIBRARY if e not in confusion[e]["named"]]
     assert not missed, missed
+
+
+@pytest.mark.parametrize("effect", list(SEGMENTED_LIBRARY))
+def test_multi_segment_effect_is_named_alone_and_reaches_the_noise_floor(confusion, effect):
+    """A pretensioned three-segment robot tracked at the tip: each effect a real robot has
+    and the base model lacks is named alone, with its value, and the held-out error comes
+    down to the measurement's noise."""
+    res = confusion[f"seg:{effect}"]
+    assert res["named"] == [effect], res
+    # the floor: what the model reaches on the same robot with nothing hidden (the tracker's
+    # noise and the joints' stiffness scatter)
+    assert res["after"] <= 1.15 * confusion["seg:none"]["before"], res
+    assert res["after"] <= 0.5 * res["before"], res
+    for name, (fitted_value, true_value, share) in SEGMENTED_LIBRARY[effect][2].items():
+        fitted = fitted_value(res["effects"][name])
+        assert abs(fitted - true_value) <= share * abs(true_value), (name, fitted, true_value)
+
+
+def test_pretension_and_segment_stiffness_are_named_together(confusion):
+    res = confusion["seg:pair"]
+    assert sorted(res["named"]) == sorted(SEGMENTED_PAIR[1]), res
+    assert res["after"] <= 1.15 * confusion["seg:none"]["before"], res
+
+
+def test_multi_segment_negative_control_names_nothing_and_finds_no_structure(confusion):
+    res = confusion["seg:none"]
+    assert res["named"] == [] and res["unexplained"] is None, res
+    marker = res["effects"]["tip_marker"]  # fitted with the registration: none on the robot
+    assert np.linalg.norm([marker["x"], marker["y"], marker["z"]]) < 3.0, marker
+
+
+def test_an_effect_outside_the_library_is_reported_as_unexplained(confusion):
+    """Friction that grows with the wrap angle: no candidate is its physics. The verdict is
+    "unexplained structured residual" with where it sits, never a wrong named effect."""
+    res = confusion["seg:outside"]
+    assert res["named"] == [], res
+    u = res["unexplained"]
+    assert u is not None and u["test_tip_error_mm"] > 2 * u["noise_floor_tip_mm"], res
+    assert u["where"], u   # it says where: direction of motion, tendon, segment or bend
 
 
 def test_gravity_and_payload_look_alike_from_one_orientation(confusion):

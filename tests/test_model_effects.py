@@ -124,7 +124,7 @@ def tracked(three, tmp_path_factory) -> Calibrator:
         folder / "tip.csv", index=False)
     lib = library(tuple(three.tendon_names), False, 3, True)
     effects = [lib[k] for k in ("dead_band", "pretension", "segment_stretch",
-                                "segment_stiffness")]
+                                "segment_stiffness", "gravity", "payload")]
     return Calibrator(three, read_dataset(folder, three.tendon_names), effects=effects)
 
 
@@ -147,22 +147,66 @@ def test_the_marker_is_carried_by_the_last_link(tracked):
 
 
 def test_analytic_columns_match_finite_differences(tracked):
-    """friction, stretch, the marker, dead band, pretension, segment stretch and stiffness:
+    """friction, stretch, the marker, dead band, pretension, segment stretch and stiffness,
+    gravity and a tip load (as vectors):
     implicit sensitivities (one linear solve per shape) against central differences of the
     re-solved residuals."""
     rng = np.random.default_rng(1)
     theta = tracked.initial.copy()
     theta[0], theta[1] = 0.05, 4.0
     theta[9:] = rng.uniform(0.2, 1.0, len(theta) - 9)
-    idx = np.arange(10)
-    J = tracked.jacobian(theta, idx, {})
+    theta[-6:] = rng.uniform(-2e-4, 2e-4, 6)  # link weight and tip load, rad/mm
+    # shapes the model reaches at these parameters (a closest-feasible shape is not smooth)
+    idx = np.array([k for k, e in enumerate(tracked.shapes(theta, np.arange(10)))
+                    if e.feasible])
+    assert len(idx) >= 6
+    J = tracked.forget().jacobian(theta, idx, {})  # each shape continued from the one before
     for j, name in enumerate(tracked.names):
         if name == "sensor.arc_offset":
             continue  # no effect on a tracked tip
-        h = 1e-6 * max(1.0, abs(theta[j]))
+        h = 1e-10 if ("gravity" in name or "payload" in name) else 1e-6 * max(1.0, abs(theta[j]))
         up, down = theta.copy(), theta.copy()
         up[j] += h
         down[j] -= h
         fd = (tracked.residuals(up, idx, {})[0] - tracked.residuals(down, idx, {})[0]) / (2 * h)
         scale = max(float(np.abs(fd).max()), 1e-9)
         assert np.abs(fd - J[:, j]).max() <= 1e-3 * scale, name
+
+
+def test_the_load_jacobian_is_the_derivative_of_the_load_torques(three):
+    """Closed-form d(load torques)/dq against central differences, at a random large bend
+    with both a link weight and a tip force; and symmetric, as a Hessian must be."""
+    from ujtool.model.effects import _load_torques, load_jacobian
+
+    chain = three.to_model().replace(link_weight=np.array([1e-4, -3e-4, 2e-4]),
+                                     tip_force=np.array([-2e-4, 1e-4, 5e-4]))
+    q = np.random.default_rng(3).uniform(-0.3, 0.3, 2 * three.n_joints)
+    J = load_jacobian(chain, q)
+    h = 1e-6
+    eye = np.eye(len(q)) * h
+    fd = ((_load_torques(chain, q + eye) - _load_torques(chain, q - eye)) / (2 * h)).T
+    np.testing.assert_allclose(J, fd, atol=1e-8 * np.abs(fd).max())
+    np.testing.assert_allclose(J, J.T, atol=1e-12)
+
+
+def test_a_recorded_sequence_keeps_its_branch(tmp_path):
+    """Large bends of a pretensioned three-segment robot, followed sample by sample
+    (``estimate --input``): each shape equals the one reached by creeping to it in ten
+    small steps from the shape before, so no sample jumps to another equilibrium."""
+    from ujtool.api import Estimator
+    from ujtool.simulate import trajectory_preset
+
+    robot = ujtool.load(ROBOT).with_updates({"model.stretch": 30.0, "model.friction": 0.1,
+                                             "model.effects": {"pretension": PRE}})
+    table = trajectory_preset("segments", robot.tendon_names, 8.0, steps=3,
+                              segments=[t for _, t in robot.segments])
+    shapes = list(Estimator(robot).estimate_sequence(table))
+    bends = [float(np.degrees(np.hypot(*s.equilibrium.joint_angles.reshape(-1, 2).T)).sum())
+             for s in shapes]
+    assert max(bends) > 90.0
+    creep = Estimator(robot)
+    fine = np.concatenate([table[:1]] + [np.linspace(a, b, 11)[1:]
+                                         for a, b in zip(table[:-1], table[1:], strict=True)])
+    crept = list(creep.estimate_sequence(fine))[::10]
+    for k, (a, b) in enumerate(zip(shapes, crept, strict=True)):
+        np.testing.assert_allclose(a.tip_mm, b.tip_mm, atol=1e-5, err_msg=f"sample {k}")

@@ -22,7 +22,7 @@ from .api import motion_direction
 from .description import Robot
 from .errors import ArgumentError, InputError
 from .model import Chain, Equilibrium, solve, solve_fast
-from .model.effects import TIP_MARKER, EffectSpec, apply, segment_index
+from .model.effects import TIP_MARKER, EffectSpec, _load_torques, apply, segment_index
 from .model.kinematics import (
     arc_lengths,
     cross,
@@ -53,7 +53,10 @@ BASE_LOWER = np.array([0.0, 0.0, -100, -100, -100, -180, -180, -180, -50])
 BASE_UPPER = np.array([2.0, 1e5, 100, 100, 100, 180, 180, 180, 50])
 #: Effects whose residual columns come from the implicit sensitivities (one linear solve
 #: per sample) rather than from re-solving every shape with the parameter nudged.
-ANALYTIC = ("dead_band", "pretension", "segment_stretch", "segment_stiffness", "tip_marker")
+ANALYTIC = ("dead_band", "pretension", "segment_stretch", "segment_stiffness", "tip_marker",
+            "gravity", "payload")
+#: Stretch values (mm^2) the fit is started from besides the description's own.
+STRETCH_STARTS = (0.0, 1.0, 10.0, 100.0)
 LARGE_BEND_DEG = 90.0  # a fit on shapes bent further starts from the gentler ones
 END_MARGIN_MM = 2.0   # FBG points this close to the backbone's base are not compared
 BEYOND_TIP_MM = 15.0  # fibre compared this far past the described tip
@@ -107,10 +110,11 @@ class Parameters:
 @dataclass(frozen=True)
 class Model:
     """The model at one parameter vector: the chain (effects applied) and the commands
-    (N, m) that reach the robot after the command-side effects."""
+    (N, m) that reach the robot after the command-side effects; ``key`` names the vector."""
 
     chain: Chain
     commands: Array
+    key: bytes = b""
 
 
 class CalibrationWarning(UserWarning):
@@ -211,9 +215,13 @@ class Calibrator:
         self.gamma = motion_direction(act.displacement)
         g = dataset.meta.get("gravity")
         self.gravity = None if g is None else np.asarray(g, float) / np.linalg.norm(g)
-        # Warm starts: the last equilibrium of every sample (results agree to the solver's
-        # tolerance whatever the start; the cache only saves Newton iterations).
-        self._cache: dict[int, Equilibrium] = {}
+        # The equilibria at the last parameters evaluated, by sample. Shapes follow the
+        # recorded sequence (each solved from the one before it at the same parameters, as
+        # the robot went through them), so that the model is a function of the parameters
+        # alone: with friction a robot may rest in more than one shape for one command, and
+        # starting each sample from wherever the last fit step left it would make the
+        # residuals depend on the optimizer's path.
+        self._memo: tuple[bytes, dict[int, Equilibrium]] = (b"", {})
         self._scaled: dict[float, Chain] = {}
         s = robot.sensor
         start = dict(effect_start or {})
@@ -256,7 +264,8 @@ class Calibrator:
                                 rescale=self._rescaled)
         chain = chain.replace(friction=float(max(theta[FRICTION], 0.0)),
                               stretch=float(max(theta[STRETCH], 0.0)))
-        return Model(chain, commands.sequence(self.commanded))
+        return Model(chain, commands.sequence(self.commanded),
+                     np.asarray(theta, dtype=float).tobytes())
 
     def _rescaled(self, factor: float) -> Chain:
         """The base chain with links ``factor`` times as long (memoized: a fit asks for the
@@ -274,18 +283,26 @@ class Calibrator:
         return self.gravity
 
     def _estimate(self, model: Model, k: int, previous: Equilibrium | None) -> Equilibrium:
-        warm = self._cache.get(k, previous)
-        eq = solve_fast(model.chain, model.commands[k], self.gamma[k],
-                        q0=None if warm is None else warm.joint_angles,
-                        t0=None if warm is None else warm.tension_scale)
-        if not eq.converged and warm is not None:
+        """Sample k's equilibrium at these parameters, continued from the shape before it
+        (``previous``, or sample k-1's at the same parameters) like the robot's own path."""
+        if self._memo[0] != model.key:
+            self._memo = (model.key, {})
+        memo = self._memo[1]
+        if k in memo:
+            return memo[k]
+        prior = previous if previous is not None else memo.get(k - 1)
+        eq = solve_fast(model.chain, model.commands[k], self.gamma[k], previous=prior)
+        if not eq.converged and prior is not None:
+            eq = solve_fast(model.chain, model.commands[k], self.gamma[k],
+                            q0=prior.joint_angles, t0=prior.tension_scale)
+        if not eq.converged and prior is not None:
             eq = solve_fast(model.chain, model.commands[k], self.gamma[k])
         if not eq.converged:
             # A command beyond the model's reach (joint stops, antagonists held against each
             # other) or far from every start: the continuation of ``solve`` finds the shape
             # (or the closest feasible one) from the straight robot.
             eq = solve(model.chain, model.commands[k], self.gamma[k])
-        self._cache[k] = eq
+        memo[k] = eq
         return eq
 
     def shapes(self, theta: Array, idx: Array) -> list[Equilibrium]:
@@ -296,9 +313,16 @@ class Calibrator:
             out.append(self._estimate(model, int(k), out[-1] if out else None))
         return out
 
+    def forget(self) -> Calibrator:
+        """Drop the equilibria kept from the last evaluation (the next one solves its
+        sequence afresh)."""
+        self._memo = (b"", {})
+        return self
+
     def warm_start_from(self, other: Calibrator) -> Calibrator:
-        """Start this calibrator's solves from another's last equilibria (same dataset)."""
-        self._cache = dict(other._cache)
+        """Share another calibrator's equilibria at its last parameters (same dataset): a
+        refit that starts there does not solve them again."""
+        self._memo = other._memo
         return self
 
     def _points(self, k: int, arc_offset: float) -> tuple[Array, Array]:
@@ -335,7 +359,7 @@ class Calibrator:
         previous = None
         d_rot = _euler_derivatives(np.radians(theta[ROTATION])) if jacobian else None
         marker = model.chain.marker if self.tip_only else None
-        how = self._analytic_directions(theta) if jacobian else None
+        how = self._analytic_directions(theta, model.chain) if jacobian else None
         width = len(theta)
         for k in idx:
             eq = self._estimate(model, int(k), previous)
@@ -366,9 +390,11 @@ class Calibrator:
                 axis_a, axis_b = joint_axes(eq.joint_angles, frames)
                 dpt[:, :, 0::2] += cross(axis_a, stalk).T[None]
                 dpt[:, :, 1::2] += cross(axis_b, stalk).T[None]
+            loads = (np.stack([_load_torques(unit, eq.joint_angles[None])[0]
+                               for unit in how["loads"]], axis=1) if how["loads"] else None)
             dq_mu, dq_c, dq_more = sensitivities(eq, offsets=how["offsets"],
                                                  extra_stretch=how["extra_stretch"],
-                                                 stiffness=how["stiffness"])
+                                                 stiffness=how["stiffness"], loads=loads)
             J[:, :, FRICTION] = -dpt @ dq_mu
             J[:, :, STRETCH] = -dpt @ dq_c
             for cols, start in how["columns"]:
@@ -386,7 +412,7 @@ class Calibrator:
         out = np.concatenate(res)
         return out, (np.vstack(jac) if jacobian else None)
 
-    def _analytic_directions(self, theta: Array) -> dict[str, Any]:
+    def _analytic_directions(self, theta: Array, chain: Chain) -> dict[str, Any]:
         """How each ANALYTIC effect parameter enters the equilibrium (``sensitivities``'s
         offsets, extra_stretch and stiffness matrices), and which parameter columns the
         results fill."""
@@ -397,6 +423,9 @@ class Calibrator:
         columns: list[tuple[list[int], int]] = []
         groups: dict[str, list[tuple[int, Array]]] = {"o": [], "s": [], "k": []}
         marker = None
+        loads: list[Chain] = []   # per load parameter: the chain with that unit load alone
+        load_cols: list[int] = []
+        bare = chain.replace(link_weight=None, tip_force=None)
         i = N_BASE
         for e in self.effects:
             idx = list(range(i, i + e.size))
@@ -414,6 +443,11 @@ class Calibrator:
                                 for p, j in enumerate(idx)]
             elif e.name == "tip_marker":
                 marker = idx
+            elif e.name in ("gravity", "payload"):
+                key = "link_weight" if e.name == "gravity" else "tip_force"
+                units = ([self.gravity_direction()] if e.size == 1 else list(np.eye(3)))
+                loads += [bare.replace(**{key: u}) for u in units]
+                load_cols += idx
         start = 0
         for key, store in (("o", offsets), ("s", stretch), ("k", stiff)):
             if groups[key]:
@@ -421,12 +455,15 @@ class Calibrator:
                 store.extend(v for _, v in groups[key])
                 columns.append((cols, start))
                 start += len(cols)
+        if load_cols:
+            columns.append((load_cols, start))
 
         def stack(vs: list[Array], rows: int) -> Array | None:
             return np.stack(vs, axis=1) if vs else None
 
         return {"offsets": stack(offsets, m), "extra_stretch": stack(stretch, m),
-                "stiffness": stack(stiff, n), "columns": columns, "marker": marker}
+                "stiffness": stack(stiff, n), "columns": columns, "marker": marker,
+                "loads": loads}
 
     # -- fit and score --------------------------------------------------------------------
     def free_mask(self) -> NDArray[np.bool_]:
@@ -490,7 +527,7 @@ class Calibrator:
                              f"fit {free.sum()} parameters (need at least {free.sum()}); "
                              "record more shapes")
         if start is None:
-            theta0 = self._register(theta0, idx, masks)
+            theta0 = self._multi_start(theta0, idx, masks)
             small = self._small_bends(theta0, idx)
             if small is not None:
                 # Large bends far from the start: fit the gentle shapes first (the registration
@@ -531,10 +568,36 @@ class Calibrator:
             "fit": str(result.message), "evaluations": int(result.nfev),
             "converged": bool(result.status > 0),
             "stages": getattr(self, "stages_", [int(len(idx))]),
+            "start": getattr(self, "start_", None),
             "shapes_not_converged": int(sum(not e.converged for e in shapes)),
             "shapes_beyond_reach": int(sum(not e.feasible for e in shapes)),
         }
         return self
+
+    def _multi_start(self, theta: Array, idx: Array, masks: dict) -> Array:
+        """The best of a few starts: the description's friction and stretch, and a grid over
+        the decades a tendon's stretch may lie in (its scale depends on the joint stiffness,
+        which nobody measures) with and without friction, each registered to the data
+        (rigid alignment); the one with the smallest residual wins. A far start otherwise
+        lets the fit settle in a basin where friction and stretch stand in for each other."""
+        free = self.free_mask()
+        starts = [theta]
+        if free[STRETCH] or free[FRICTION]:
+            for c in (STRETCH_STARTS if free[STRETCH] else (theta[STRETCH],)):
+                for mu in ((0.0, 0.1) if free[FRICTION] else (theta[FRICTION],)):
+                    t = theta.copy()
+                    t[STRETCH], t[FRICTION] = c, mu
+                    starts.append(t)
+        best, best_cost = theta, math.inf
+        for t in starts:
+            t = self._register(t, idx, masks)
+            r = self.residuals(t, idx, masks)[0]
+            cost = float(r @ r)
+            if cost < best_cost:
+                best, best_cost = t, cost
+        self.start_ = {"model.friction": float(best[FRICTION]),
+                       "model.stretch": float(best[STRETCH])}
+        return best
 
     def _small_bends(self, theta: Array, idx: Array) -> Array | None:
         """The gentler half of the training shapes when the data bends the model far (some
@@ -572,7 +635,7 @@ class Calibrator:
         out = theta.copy()
         out[ROTATION] = turn.as_euler("xyz", degrees=True)
         out[POSITION] = cb - rot @ ca
-        self._cache.clear()
+        self.forget()
         return out
 
     def _uncertainty(self, result: object, free: NDArray[np.bool_]) -> tuple[Array, Array]:

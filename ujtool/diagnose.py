@@ -46,8 +46,9 @@ MIN_PAIRED_T = 3.0         # ... and the per-sample improvement must be 3 standa
 MAX_DELTA_BIC = -10.0      # BIC must fall by at least 10
 MIN_SIGNATURE = 0.30       # correlation of the effect's change with the held-out residual
 MIN_SNR = 3.0              # fitted parameters at least 3 sigma from zero
-SCREEN_KEEP = 3            # candidates refitted per round (at most) ...
+SCREEN_KEEP = 4            # candidates refitted per round (at most) ...
 SCREEN_FLOOR = 0.01        # ... and only those scoring at least 1 % of the best
+COLLINEAR = 1e-6           # share of a candidate's column left after projection: new evidence
 MIN_GRADIENT = 0.25        # a stiffness gradient below 25 % base to tip is joint scatter
 MIN_LATERAL = 0.3          # a fitted load vector must bend the robot: lateral share
 ALIKE = 0.10               # refits within 10 % of the best held-out error look alike
@@ -298,13 +299,24 @@ def _screen(cal: Calibrator, theta: Array, train: Array, candidates: dict[str, E
         g = perp.T @ r
         # A parameter that can only grow from zero helps only if the cost falls that way.
         g = np.where(np.array(one_sided) & (g > 0), 0.0, g)
-        info = perp.T @ perp
-        try:
-            stat = float(g @ np.linalg.solve(info + 1e-12 * np.eye(len(g)) * np.trace(info), g))
-        except np.linalg.LinAlgError:
-            stat = 0.0
-        scores[name] = stat / sigma2
+        scores[name] = _score_statistic(perp, g, cols) / sigma2
     return scores
+
+
+def _score_statistic(perp: Array, g: Array, cols: Array) -> float:
+    """``g' (perp' perp)^+ g`` over the directions the fitted parameters leave open: a
+    direction whose projected column keeps less than COLLINEAR of its own size (the
+    candidate nearly repeats a fitted parameter, e.g. a dead band beside a pretension) is
+    no new evidence, however large its gradient looks once divided by almost nothing."""
+    info = perp.T @ perp
+    own = float(np.trace(cols.T @ cols))
+    try:
+        values, vectors = np.linalg.eigh(info)
+    except np.linalg.LinAlgError:
+        return 0.0
+    keep = values > COLLINEAR * max(own, 1e-300)
+    proj = vectors[:, keep].T @ g
+    return float(np.sum(proj ** 2 / values[keep]))
 
 
 def _plausible(name: str, vals: Array, lo: Array, hi: Array) -> bool:
@@ -346,8 +358,10 @@ def noise_floor(cal: Calibrator, theta: Array, idx: Array) -> float:
     """Expected mean tip error (mm) of a perfect model on this measurement: the noise of one
     measured coordinate near the tip, estimated from the residuals' second differences
     (along the fibre's last third, or from sample to sample for a tracked tip), which remove
-    a smooth model error and keep independent noise (var of a second difference of white
-    noise = 6 sigma^2); the mean length of 3-D Gaussian noise is sigma sqrt(8 / pi)."""
+    a smooth model error and keep independent noise (a second difference of white noise
+    has variance 6 sigma^2). Robustly, from their median absolute value (the jumps of a
+    structured residual at reversals are outliers there); the mean length of 3-D Gaussian
+    noise is sigma sqrt(8 / pi)."""
     theta = cal.tied(theta)
     masks = cal.measured_points(idx, cal.view(theta).arc_offset)
     r = cal.residuals(theta, idx, masks)[0].reshape(-1, 3)
@@ -366,7 +380,7 @@ def noise_floor(cal: Calibrator, theta: Array, idx: Array) -> float:
         d2 = np.vstack(parts) if parts else np.zeros((0, 3))
     if len(d2) < 3:
         return math.nan
-    sigma = float(np.sqrt(np.mean(d2 ** 2) / 6.0))
+    sigma = 1.4826 * float(np.median(np.abs(d2))) / math.sqrt(6.0)
     return sigma * math.sqrt(8.0 / math.pi)
 
 
@@ -418,7 +432,7 @@ def _bic(rss: float, count: int, params: int) -> float:
 
 
 def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
-             loss: str = "soft_l1", without: tuple[str, ...] = (), max_effects: int = 3,
+             loss: str = "soft_l1", without: tuple[str, ...] = (), max_effects: int = 5,
              progress: Callable[[str], None] | None = None) -> DiagnoseReport:
     """Run the workflow; ``without``: base groups (friction, stretch, sensor_pose) to leave
     out of the base calibration (they then become candidates)."""
@@ -443,7 +457,11 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
     named: list[str] = []
     effects: list[EffectSpec] = []
     while len(named) < max_effects:
-        remaining = {k: v for k, v in lib.items() if k not in named}
+        # One offset per tendon: slack taken up (dead band) or a preload (pretension), the
+        # two sides of one parameter; once one is in the model the other would only repeat it.
+        exclusive = {"dead_band": "pretension", "pretension": "dead_band"}
+        remaining = {k: v for k, v in lib.items() if k not in named
+                     and exclusive.get(k) not in named}
         if not remaining:
             break
         before = cal.score(theta, test)
@@ -512,7 +530,8 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
                 sds = trial.std_[len(theta):]
                 cand.params = {p: float(v) for p, v in zip(spec.params, vals, strict=True)}
                 lo, hi = np.array(spec.lower), np.array(spec.upper)
-            cand.snr = float(np.nanmax(np.abs(vals) / np.maximum(sds, 1e-300)))
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                cand.snr = float(np.nanmax(np.abs(vals) / np.maximum(sds, 1e-300)))
             if name not in BASE_GROUPS:
                 cand.trades_off = trade_offs(trial, name, len(theta))
             cand.plausible = _plausible(name, vals, lo, hi)
@@ -550,7 +569,7 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
         cal, theta = best_cal, best_cal.params_
         steps.append(Step(scores, [c for c, _ in results], best, alike, residuals, before,
                           cal.score(theta, test)))
-    floor = noise_floor(cal, theta, test)
+    floor = noise_floor(cal, theta, np.arange(len(dataset.samples)))
     report = DiagnoseReport(robot, split, named, steps, base, cal, effects, floor,
                             settling=settling_summary(dataset))
     last = steps[-1] if steps else None

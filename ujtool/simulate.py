@@ -616,7 +616,8 @@ def write_dataset(sim: Simulation, out: str | Path, robot_path: str | Path | Non
         meta["gravity"] = [float(v) for v in t.gravity_direction]
     if sim.tip is None:
         meta["fibre_ends_at_tip"] = True  # the simulated fibre's last grating is at the tip
-    what = "tip.csv: a tracked marker at the tip, tracker frame; " if sim.tip is not None else ""
+    what = ("tip.csv: a tracked marker on a stalk (marker_offset_mm from the tip, last link's "
+            "frame), tracker frame; ") if sim.tip is not None else ""
     meta["notes"] = (f"simulated by ujtool simulate (seed {t.seed}); {what}true parameters "
                      "in truth.yaml")
     truth = {k: (list(v) if isinstance(v, tuple) else v) for k, v in t.__dict__.items()}

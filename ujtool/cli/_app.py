@@ -33,6 +33,40 @@ out = Console(highlight=False, soft_wrap=True, markup=False,
               width=None if sys.stdout.isatty() else 160)
 err = Console(stderr=True, highlight=False, soft_wrap=True, markup=False)
 
+class Status:
+    """Progress of a long job on stderr: a live status line on a terminal; off one (a log,
+    CI, a pipe) a plain line for each new stage and at most one every ``every`` seconds
+    within a stage, so that a run of minutes still shows where it is."""
+
+    def __init__(self, label: str, every: float = 15.0) -> None:
+        self.label, self.every = label, every
+        self._live: Any = None
+        self._stage, self._last = "", -math.inf
+
+    def __enter__(self) -> Status:
+        if err.is_terminal:
+            self._live = err.status(self.label)
+            self._live.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._live is not None:
+            self._live.__exit__(*exc)
+
+    def update(self, message: str, stage: str | None = None) -> None:
+        """Show ``message``; ``stage`` (default: the message) marks a new step."""
+        import time
+
+        if self._live is not None:
+            self._live.update(message)
+            return
+        stage = message if stage is None else stage
+        now = time.monotonic()
+        if stage != self._stage or now - self._last >= self.every:
+            self._stage, self._last = stage, now
+            err.print(message)
+
+
 # -h as well as --help, on every command.
 CONTEXT = {"help_option_names": ["-h", "--help"]}
 

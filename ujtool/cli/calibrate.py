@@ -8,7 +8,7 @@ import typer
 
 from ..api import load
 from ..calibrate import LOSSES, CalibrationReport, calibrate
-from ._app import check_outcome, command, err, out, print_json, write_outcome
+from ._app import Status, check_outcome, command, out, print_json, write_outcome
 
 
 @command("calibrate")
@@ -31,9 +31,10 @@ def calibrate_cmd(
 
     desc = load(robot)
     data = read_dataset(dataset, desc.tendon_names)
-    with err.status("calibrating") as status:
+    with Status("calibrating") as status:
         def progress(stage: str, k: int, cost: float) -> None:
-            status.update(f"calibrating ({stage}): evaluation {k}, cost {cost:.4g} mm^2")
+            status.update(f"calibrating ({stage}): evaluation {k}, cost {cost:.4g} mm^2",
+                          stage)
 
         result = calibrate(desc, data, test_fraction=test_fraction, seed=seed, loss=loss,
                            baseline=baseline, progress=progress)

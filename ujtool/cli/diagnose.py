@@ -9,7 +9,7 @@ import typer
 from ..api import load
 from ..diagnose import LEFT_OUT, DiagnoseReport, diagnose
 from ..errors import InputError
-from ._app import check_outcome, command, err, out, print_json, write_outcome
+from ._app import Status, check_outcome, command, out, print_json, write_outcome
 
 
 @command("diagnose")
@@ -36,7 +36,7 @@ def diagnose_cmd(
     from ..data import read_dataset
 
     data = read_dataset(dataset, desc.tendon_names)
-    with err.status("diagnosing") as status:
+    with Status("diagnosing") as status:
         result = diagnose(desc, data, test_fraction=test_fraction, seed=seed,
                           without=tuple(without),
                           progress=lambda msg: status.update(f"diagnosing: {msg}"))

@@ -409,8 +409,8 @@ def _predict(previous: Equilibrium, commanded: Array, n2: int) -> tuple[Array, A
 
 
 def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
-                  extra_stretch: Array | None = None, stiffness: Array | None = None
-                  ) -> tuple[Array, Array, Array]:
+                  extra_stretch: Array | None = None, stiffness: Array | None = None,
+                  loads: Array | None = None) -> tuple[Array, Array, Array]:
     """d(joint angles)/d(parameter) at a ``fast`` estimate by the implicit function theorem
     on the Newton system, ``J dx = -dF/dtheta``: one linear solve for every parameter, no
     new equilibrium.
@@ -418,7 +418,9 @@ def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
     Always d/d(friction) and d/d(stretch), (2n,) each; and (2n, k) for further parameters
     given by how they enter (zero columns when none): ``offsets`` (m, k) d(command reaching
     tendon i)/dtheta (dead band, pretension), ``extra_stretch`` (m, k) d(compliance of
-    tendon i)/dtheta, ``stiffness`` (n, k) d(log stiffness of joint j)/dtheta.
+    tendon i)/dtheta, ``stiffness`` (n, k) d(log stiffness of joint j)/dtheta, ``loads``
+    (2n, k) d(generalized load torques)/dtheta at this shape (gravity, payload: the torques
+    of a unit load, the loads being linear in their size).
     """
     chain, q, t = eq.chain, eq.joint_angles, eq.tension_scale
     m, n2 = chain.n_tendons, 2 * chain.n_joints
@@ -429,7 +431,8 @@ def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
     taut = jacobian.taut & (t > 0)  # type: ignore[attr-defined]
     assert st.wrap is not None
     dtorque_dmu = (-eq.gamma[:, None] * st.wrap).repeat(2, axis=1) * st.torque  # (m, 2n)
-    k = sum(0 if a is None else a.shape[1] for a in (offsets, extra_stretch, stiffness))
+    k = sum(0 if a is None else a.shape[1] for a in (offsets, extra_stretch, stiffness,
+                                                     loads))
     rhs = np.zeros((n2 + m, 2 + k))
     rhs[:n2, 0] = free * comp * (t @ dtorque_dmu)
     rhs[n2:, 1] = -(taut * t * (chain.tendon_stretch > 0))
@@ -444,8 +447,14 @@ def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
         load = t @ st.torque
         if chain.loaded:
             load = load + external_torque(chain, q)[0]
-        rhs[:n2, col:] = -(free * comp * load)[:, None] * np.repeat(stiffness, 2, axis=0)
-    dx = np.linalg.lstsq(J, rhs, rcond=None)[0]
+        rhs[:n2, col:col + stiffness.shape[1]] = (-(free * comp * load)[:, None]
+                                                  * np.repeat(stiffness, 2, axis=0))
+        col += stiffness.shape[1]
+    if loads is not None:  # F_q = q - C (t tau + load)
+        rhs[:n2, col:] = (free * comp)[:, None] * loads
+    _, _, dx, info = _gesv(J, rhs)
+    if info != 0 or not np.isfinite(dx).all():  # singular (e.g. on a switch): least squares
+        dx = np.linalg.lstsq(J, rhs, rcond=None)[0]
     return dx[:n2, 0], dx[:n2, 1], dx[:n2, 2:]
 
 
