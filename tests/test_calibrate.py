@@ -244,3 +244,29 @@ def test_cli_keeps_a_crlf_description_crlf(tmp_path):
     data = out.read_bytes()
     assert data.count(b"\r\n") == data.count(b"\n") > 20
     assert ujtool.load(out).model.friction > 0
+
+
+def test_samples_logged_before_the_servos_settled_are_reported(tmp_path, mixed):
+    """Servo positions beside the commands (as actuate logs them): a sample whose measured
+    position lags its command by more than 0.2 mm was taken while the robot moved."""
+    folder = tmp_path / "lagging"
+    folder.mkdir()
+    for name in ("fbg.csv", "meta.yaml"):
+        (folder / name).write_text((mixed / name).read_text())
+    act = pd.read_csv(mixed / "actuation.csv")
+    lag = np.zeros(len(act))
+    lag[[10, 11, 40]] = [0.5, 0.3, 0.9]               # three samples still moving
+    for t in ("p0", "h1", "h2"):
+        act[f"{t}.position"] = act[t] - (lag if t == "h1" else 0.0)
+    act.to_csv(folder / "actuation.csv", index=False)
+    robot = ujtool.load(ROBOT)
+    with pytest.warns(CalibrationWarning, match=r"3 of \d+ samples were not settled.*0\.90 mm"):
+        result = calibrate(robot, read_dataset(folder, robot.tendon_names), baseline=False)
+    js = result.to_json()
+    assert js["settling"] == {"tolerance_mm": 0.2, "unsettled": 3, "max_lag_mm": 0.9,
+                              "first": 10}
+    assert js["convergence"]["converged"] and js["convergence"]["shapes_not_converged"] == 0
+
+
+def test_a_dataset_without_servo_positions_says_nothing_of_settling(fitted):
+    assert fitted.to_json()["settling"] is None

@@ -210,3 +210,25 @@ def test_a_recorded_sequence_keeps_its_branch(tmp_path):
     crept = list(creep.estimate_sequence(fine))[::10]
     for k, (a, b) in enumerate(zip(shapes, crept, strict=True)):
         np.testing.assert_allclose(a.tip_mm, b.tip_mm, atol=1e-5, err_msg=f"sample {k}")
+
+
+def test_trade_offs_name_the_pair_and_what_would_separate_them():
+    """A candidate's parameter that the fit cannot tell from a registration one is named
+    with that partner and the measurement that would separate them."""
+    from types import SimpleNamespace
+
+    from ujtool.diagnose import trade_offs
+    from ujtool.model.effects import library
+
+    spec = library(("a",), True)["link_length"]
+    names = ("model.friction", "model.stretch", "sensor.position.x", "sensor.position.y",
+             "sensor.position.z", "sensor.rotation.x", "sensor.rotation.y",
+             "sensor.rotation.z", "sensor.arc_offset", "effects.link_length.e")
+    corr = np.eye(10)
+    corr[9, 4] = corr[4, 9] = -0.97       # e against the sensor's axial position
+    corr[9, 1] = corr[1, 9] = 0.5         # weakly with stretch: not a trade-off
+    trial = SimpleNamespace(corr_=corr, names=names, effects=[spec])
+    pairs = trade_offs(trial, "link_length", 9)
+    assert [(p["parameter"], p["with"]) for p in pairs] == [
+        ("effects.link_length.e", "sensor.position.z")]
+    assert "fibre_ends_at_tip" in pairs[0]["separate_by"]

@@ -56,7 +56,11 @@ BASE_UPPER = np.array([2.0, 1e5, 100, 100, 100, 180, 180, 180, 50])
 ANALYTIC = ("dead_band", "pretension", "segment_stretch", "segment_stiffness", "tip_marker",
             "gravity", "payload")
 #: Stretch values (mm^2) the fit is started from besides the description's own.
-STRETCH_STARTS = (0.0, 1.0, 10.0, 100.0)
+STRETCH_STARTS = (1.0, 10.0, 100.0)
+#: Samples (at most, evenly spread) on which the starts are compared.
+START_SAMPLES = 60
+#: Share of a pull to which the closest reachable shape of an unreachable one is searched.
+REACH_PRECISION = 1e-4
 LARGE_BEND_DEG = 90.0  # a fit on shapes bent further starts from the gentler ones
 END_MARGIN_MM = 2.0   # FBG points this close to the backbone's base are not compared
 BEYOND_TIP_MM = 15.0  # fibre compared this far past the described tip
@@ -301,7 +305,7 @@ class Calibrator:
             # A command beyond the model's reach (joint stops, antagonists held against each
             # other) or far from every start: the continuation of ``solve`` finds the shape
             # (or the closest feasible one) from the straight robot.
-            eq = solve(model.chain, model.commands[k], self.gamma[k])
+            eq = solve(model.chain, model.commands[k], self.gamma[k], precision=REACH_PRECISION)
         memo[k] = eq
         return eq
 
@@ -588,13 +592,17 @@ class Calibrator:
                     t = theta.copy()
                     t[STRETCH], t[FRICTION] = c, mu
                     starts.append(t)
+        if len(starts) == 1:
+            return self._register(theta, idx, masks)
+        few = idx[np.unique(np.linspace(0, len(idx) - 1, START_SAMPLES).round().astype(int))]
         best, best_cost = theta, math.inf
         for t in starts:
-            t = self._register(t, idx, masks)
-            r = self.residuals(t, idx, masks)[0]
+            t = self._register(t, few, masks)
+            r = self.residuals(t, few, masks)[0]
             cost = float(r @ r)
             if cost < best_cost:
                 best, best_cost = t, cost
+        best = self._register(best, idx, masks)
         self.start_ = {"model.friction": float(best[FRICTION]),
                        "model.stretch": float(best[STRETCH])}
         return best

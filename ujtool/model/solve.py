@@ -584,13 +584,14 @@ def _slsqp(chain: Chain, commanded: Array, gamma: Array, ref: int, others: list[
 
 
 def solve(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
-          solver: Solver = "fast", **kwargs: object) -> Equilibrium:
+          solver: Solver = "fast", precision: float = 1e-9, **kwargs: object) -> Equilibrium:
     """Estimate the shape for commanded displacements (mm); see ``solve_fast``/``solve_paper``.
 
     When the displacements cannot all be reached (joint limits, or tendons held against
     the pull) the ``fast`` result is the closest feasible shape (every commanded pull scaled
     back until it is reachable); ``paper`` returns SLSQP's closest point. ``feasible`` is
-    False in both cases.
+    False in both cases. ``precision``: how closely (as a share of the pulls) the closest
+    feasible shape is searched.
     """
     if solver not in SOLVERS:
         raise ValueError(f"solver must be 'fast' or 'paper', got {solver!r}")
@@ -600,11 +601,12 @@ def solve(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
     eq = solve_fast(chain, commanded, gamma, **kwargs)  # type: ignore[arg-type]
     if eq.feasible and eq.converged:
         return eq
-    return _closest_feasible(chain, np.asarray(commanded, dtype=float), gamma, solve_fast, eq)
+    return _closest_feasible(chain, np.asarray(commanded, dtype=float), gamma, solve_fast, eq,
+                             precision)
 
 
 def _closest_feasible(chain: Chain, commanded: Array, gamma: ArrayLike | None,
-                      fn: object, failed: Equilibrium) -> Equilibrium:
+                      fn: object, failed: Equilibrium, precision: float = 1e-9) -> Equilibrium:
     lo, hi, best = 0.0, 1.0, None
     pulls = np.maximum(commanded, 0.0)
     base = np.minimum(commanded, 0.0)
@@ -615,9 +617,9 @@ def _closest_feasible(chain: Chain, commanded: Array, gamma: ArrayLike | None,
             lo, best = mid, eq
         else:
             hi = mid
-        if hi - lo < 1e-9:
+        if hi - lo < precision:
             break
-    if best is not None and lo > 1.0 - 1e-6:
+    if best is not None and lo > 1.0 - max(1e-6, 2 * precision):
         # The whole command is reachable: only the cold start failed, which the
         # continuation up to it has now warm-started.
         full = fn(chain, commanded, gamma, previous=best)  # type: ignore[operator]
