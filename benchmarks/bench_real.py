@@ -44,11 +44,18 @@ def main() -> None:
           f"({100 * report.test_after / length:.2f}%), noise floor "
           f"{report.noise_floor_mm:.2f} mm", flush=True)
     truth = yaml.safe_load((folder / "truth.yaml").read_text())["estimator_equivalent"]
+    true_effects = truth["model.effects"]
     fitted = report.model_effects()
-    print("fitted (true, estimator units):")
+    print("fitted model.effects (the truth in the same keys):")
     for name, values in fitted.items():
-        true = truth.get(name)
-        print(f"  {name}: {values}" + (f"  (true {true})" if true is not None else ""))
+        true = true_effects.get(name)
+        print(f"  {name}: {_round(values)}" + (f"  (true {_round(true)})" if true else ""))
+    missed = [name for name in true_effects if name not in fitted]
+    print(f"  true effects not named: {', '.join(missed) or 'none'}")
+
+
+def _round(values: dict[str, float]) -> dict[str, float]:
+    return {k: float(f"{v:.3g}") for k, v in values.items()}
 
 
 if __name__ == "__main__":

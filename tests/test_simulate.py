@@ -242,7 +242,8 @@ def test_tip_only_writes_the_tracked_marker_in_the_tracker_frame(prototype, tmp_
         np.testing.assert_allclose(R @ data.tip[int(sample)] + p, marker, atol=1e-4)
     truth_file = yaml.safe_load((folder / "truth.yaml").read_text())
     assert truth_file["tip_only"] is True
-    assert truth_file["estimator_equivalent"]["tip_marker"] == [2.0, -1.0, 10.0]
+    assert truth_file["estimator_equivalent"]["model.effects"]["tip_marker"] == {
+        "x": 2.0, "y": -1.0, "z": 10.0}
     noisy = simulate(prototype, table, replace(truth, mocap_noise_mm=0.3))
     spread = (noisy.tip[["x", "y", "z"]] - sim.tip[["x", "y", "z"]]).to_numpy().std()
     assert 0.2 < spread < 0.4

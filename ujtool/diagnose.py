@@ -434,8 +434,9 @@ def _bic(rss: float, count: int, params: int) -> float:
 def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
              loss: str = "soft_l1", without: tuple[str, ...] = (), max_effects: int = 5,
              progress: Callable[[str], None] | None = None) -> DiagnoseReport:
-    """Run the workflow; ``without``: base groups (friction, stretch, sensor_pose) to leave
-    out of the base calibration (they then become candidates)."""
+    """Run the workflow; ``without``: base groups (friction, stretch, sensor_pose, and on
+    tip-only data tip_marker) to leave out of the base calibration (they then become
+    candidates); at most ``max_effects`` are named."""
     say = progress or (lambda msg: None)
     split = block_split(len(dataset.samples), test_fraction, seed)
     train, test = split.train, split.test

@@ -565,9 +565,10 @@ def simulate(robot: Robot, commanded: Array, truth: Truth, *, time_step: float =
 
 
 def _equivalent(t: Truth, sim: TruthRobot | None = None) -> dict[str, Any]:
-    """The estimator's parameters that reproduce the truth where a closed form exists (its
-    stretch is per unit of the base joint stiffness); the per-segment ones need the robot."""
-    k = t.joint_stiffness_nmm_per_rad
+    """The estimator's parameters that reproduce the truth where a closed form exists, in
+    the description's own keys (``model.effects.<name>``: what ``diagnose`` should find).
+    Tension and loads are per unit of the base segment's joint stiffness."""
+    k = t.joint_stiffness_nmm_per_rad * (t.segment_stiffness[0] if t.segment_stiffness else 1.0)
     out: dict[str, Any] = {
         "model.friction": t.friction,
         "model.stretch_mm2": t.stretch_mm_per_n * k,
@@ -582,16 +583,36 @@ def _equivalent(t: Truth, sim: TruthRobot | None = None) -> dict[str, Any]:
     def per_segment(values: Array) -> list[float]:
         return [float(f"{values[idx].mean():.12g}") for idx in members]
 
+    def named(values: list[float], first: int) -> dict[str, float]:
+        return {f"seg{s + first}": float(f"{v:.6g}") for s, v in enumerate(values)}
+
+    effects: dict[str, Any] = {}
+    g = np.asarray(t.gravity_direction, dtype=float)
+    g = g / max(float(np.linalg.norm(g)), 1e-12)
+    if t.gravity_link_mass_g > 0:
+        effects["gravity"] = {f"w{a}": float(f"{v:.6g}") for a, v in
+                              zip("xyz", t.gravity_link_mass_g * G / k * g, strict=True)}
+    if t.payload_n > 0:
+        effects["payload"] = {f"p{a}": float(f"{v:.6g}") for a, v in
+                              zip("xyz", t.payload_n / k * g, strict=True)}
     if t.stretch_by_length:
-        # Per segment (its tendons share a length): the segment's compliance x stiffness.
-        out["model.stretch_mm2"] = per_segment(sim.compliance * k)
+        # Per segment (its tendons share a length): segment 1's is model.stretch, the
+        # others' excess over it is segment_stretch.
+        c = per_segment(sim.compliance * k)
+        out["model.stretch_mm2"] = c[0]
+        if len(c) > 1:
+            effects["segment_stretch"] = named([v - c[0] for v in c[1:]], 2)
     if t.pretension_n:
         # The length the preload takes up, mm per segment (a pull the tendon starts with).
-        out["pretension"] = per_segment(sim.take_up)
-    if t.segment_stiffness:
-        out["segment_stiffness"] = [float(v) for v in t.segment_stiffness]
+        effects["pretension"] = named(per_segment(sim.take_up), 1)
+    if t.segment_stiffness and len(t.segment_stiffness) > 1:
+        base = t.segment_stiffness[0]
+        effects["segment_stiffness"] = named([v / base - 1.0 for v in t.segment_stiffness[1:]],
+                                             2)
     if t.tip_only:
-        out["tip_marker"] = [float(v) for v in t.marker_offset_mm]
+        effects["tip_marker"] = dict(zip("xyz", (float(v) for v in t.marker_offset_mm),
+                                         strict=True))
+    out["model.effects"] = effects
     if t.bend_friction:
         out["outside_library"] = ["bend_friction"]  # deliberately: a diagnosis must say so
     return out

@@ -41,10 +41,7 @@ bend_friction: 0.0
 seed: 5
 estimator_equivalent:
   model.friction: 0.12
-  model.stretch_mm2:
-  - 50.0
-  - 62.5
-  - 75.0
+  model.stretch_mm2: 50.0
   sensor.position:
   - 1.5
   - -1.0
@@ -54,15 +51,22 @@ estimator_equivalent:
   - -1.5
   - 12.0
   sensor.arc_offset: 2.0
-  pretension:
-  - 0.1
-  - 0.125
-  - 0.15
-  segment_stiffness:
-  - 1.0
-  - 0.7
-  - 0.5
-  tip_marker:
-  - 3.0
-  - 0.0
-  - 12.0
+  model.effects:
+    gravity:
+      wx: 0.0
+      wy: -1.962e-05
+      wz: 0.0
+    segment_stretch:
+      seg2: 12.5
+      seg3: 25.0
+    pretension:
+      seg1: 0.1
+      seg2: 0.125
+      seg3: 0.15
+    segment_stiffness:
+      seg2: -0.3
+      seg3: -0.5
+    tip_marker:
+      x: 3.0
+      y: 0.0
+      z: 12.0
