@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -69,7 +70,8 @@ def calibration_tables(result: CalibrationReport) -> list[Table]:
                             f"{te.tip_mm.mean():.2f} ± {te.tip_mm.std():.2f}",
                             f"{100 * te.tip_mm.mean() / length:.2f} ± "
                             f"{100 * te.tip_mm.std() / length:.2f}",
-                            f"{te.shape_rms_mm:.2f}"])
+                            f"{te.shape_rms_mm:.2f}" if math.isfinite(te.shape_rms_mm)
+                            else "- (tip only)"])
     return [params, errors]
 
 
@@ -145,18 +147,22 @@ def unexplained_lines(result: DiagnoseReport) -> list[str]:
     return lines
 
 
+def trade_off_lines(candidate: Any) -> list[str]:
+    """A sentence per parameter pair of a candidate that the fit cannot separate."""
+    return [f"{candidate.name}: {p['parameter']} trades off with {p['with']} "
+            f"(r = {p['correlation']}); {p['separate_by']} would separate them"
+            for p in candidate.trades_off]
+
+
 def diagnose_summary(result: DiagnoseReport) -> list[str]:
-    named = ", ".join(result.named) or ("nothing named" if result.unexplained else
+    named = ", ".join(result.named) or ("nothing" if result.unexplained else
                                         "nothing missing")
     lines = [f"named: {named}; held-out tip error {result.test_before:.2f} -> "
              f"{result.test_after:.2f} mm (noise floor about {result.noise_floor_mm:.2f} mm)"]
     lines += unexplained_lines(result)
-    for step in result.steps:
-        for c in step.candidates:
-            for pair in c.trades_off:
-                lines.append(f"  {c.name}: {pair['parameter']} trades off with {pair['with']} "
-                             f"(r = {pair['correlation']}); {pair['separate_by']} would "
-                             "separate them")
+    for step in result.steps:  # the named effects' trade-offs (every candidate's: report.md)
+        if step.accepted is not None:
+            lines += [f"  {line}" for line in trade_off_lines(step.accepted)]
     s = result.settling
     if s is not None and s["unsettled"]:
         lines.append(f"  {s['unsettled']} samples were not settled (servo lag up to "
@@ -186,6 +192,10 @@ def diagnose_markdown(result: DiagnoseReport, robot: Path | str, dataset: Path |
         sentence = look_alike(step)
         if sentence:
             lines += ["", sentence[0].upper() + sentence[1:] + "."]
+        trades = [line for c in step.candidates for line in trade_off_lines(c)]
+        if trades:
+            lines += ["", "Parameters the fit could not separate:", "",
+                      *[f"- {line}" for line in trades]]
         lines.append("")
     lines += ["## Pictures", "", *[f"![{p.stem}]({p.name})" for p in pictures]]
     return "\n".join(lines) + "\n"
