@@ -32,6 +32,7 @@ def test_segments_follow_the_tendons_end_links(three):
     tendon, link = segment_index(three.to_model().end_links, three.n_joints)
     assert tendon.tolist() == [0, 0, 0, 1, 1, 1, 2, 2, 2]
     assert (link == np.repeat([0, 1, 2], 10)).all() and (link == three.link_segment).all()
+    assert (three.tendon_segment == tendon).all()
     one = ujtool.load("designs/ujtdcr-170.yaml")
     assert len(one.segments) == 1 and (one.link_segment == 0).all()
 
@@ -176,7 +177,7 @@ def test_analytic_columns_match_finite_differences(tracked):
 def test_the_load_jacobian_is_the_derivative_of_the_load_torques(three):
     """Closed-form d(load torques)/dq against central differences, at a random large bend
     with both a link weight and a tip force; and symmetric, as a Hessian must be."""
-    from ujtool.model.effects import _load_torques, load_jacobian
+    from ujtool.model.effects import load_jacobian, load_torques
 
     chain = three.to_model().replace(link_weight=np.array([1e-4, -3e-4, 2e-4]),
                                      tip_force=np.array([-2e-4, 1e-4, 5e-4]))
@@ -184,7 +185,7 @@ def test_the_load_jacobian_is_the_derivative_of_the_load_torques(three):
     J = load_jacobian(chain, q)
     h = 1e-6
     eye = np.eye(len(q)) * h
-    fd = ((_load_torques(chain, q + eye) - _load_torques(chain, q - eye)) / (2 * h)).T
+    fd = ((load_torques(chain, q + eye) - load_torques(chain, q - eye)) / (2 * h)).T
     np.testing.assert_allclose(J, fd, atol=1e-8 * np.abs(fd).max())
     np.testing.assert_allclose(J, J.T, atol=1e-12)
 
@@ -201,8 +202,7 @@ def test_a_recorded_sequence_keeps_its_branch(tmp_path):
     table = trajectory_preset("segments", robot.tendon_names, 8.0, steps=3,
                               segments=[t for _, t in robot.segments])
     shapes = list(Estimator(robot).estimate_sequence(table))
-    bends = [float(np.degrees(np.hypot(*s.equilibrium.joint_angles.reshape(-1, 2).T)).sum())
-             for s in shapes]
+    bends = [s.equilibrium.total_bend_deg for s in shapes]
     assert max(bends) > 90.0
     creep = Estimator(robot)
     fine = np.concatenate([table[:1]] + [np.linspace(a, b, 11)[1:]

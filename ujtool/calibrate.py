@@ -22,7 +22,7 @@ from .api import motion_direction
 from .description import Robot
 from .errors import ArgumentError, InputError
 from .model import Chain, Equilibrium, solve, solve_fast
-from .model.effects import TIP_MARKER, EffectSpec, _load_torques, apply, segment_index
+from .model.effects import TIP_MARKER, EffectSpec, apply, load_torques, segment_index
 from .model.kinematics import (
     arc_lengths,
     cross,
@@ -394,7 +394,7 @@ class Calibrator:
                 axis_a, axis_b = joint_axes(eq.joint_angles, frames)
                 dpt[:, :, 0::2] += cross(axis_a, stalk).T[None]
                 dpt[:, :, 1::2] += cross(axis_b, stalk).T[None]
-            loads = (np.stack([_load_torques(unit, eq.joint_angles[None])[0]
+            loads = (np.stack([load_torques(unit, eq.joint_angles[None])[0]
                                for unit in how["loads"]], axis=1) if how["loads"] else None)
             dq_mu, dq_c, dq_more = sensitivities(eq, offsets=how["offsets"],
                                                  extra_stretch=how["extra_stretch"],
@@ -418,56 +418,47 @@ class Calibrator:
 
     def _analytic_directions(self, theta: Array, chain: Chain) -> dict[str, Any]:
         """How each ANALYTIC effect parameter enters the equilibrium (``sensitivities``'s
-        offsets, extra_stretch and stiffness matrices), and which parameter columns the
-        results fill."""
-        m, n = self.chain.n_tendons, self.chain.n_joints
-        offsets: list[Array] = []
-        stretch: list[Array] = []
-        stiff: list[Array] = []
-        columns: list[tuple[list[int], int]] = []
-        groups: dict[str, list[tuple[int, Array]]] = {"o": [], "s": [], "k": []}
+        offsets, extra_stretch and stiffness matrices, and the chains with a unit load whose
+        torques make its loads), and which parameter columns the results fill, in that
+        order."""
+        m = self.chain.n_tendons
+        # per kind: (parameter column, how it enters) for every parameter of that kind
+        enters: dict[str, list[tuple[int, Any]]] = {
+            "offsets": [], "extra_stretch": [], "stiffness": [], "loads": []}
         marker = None
-        loads: list[Chain] = []   # per load parameter: the chain with that unit load alone
-        load_cols: list[int] = []
         bare = chain.replace(link_weight=None, tip_force=None)
         i = N_BASE
         for e in self.effects:
             idx = list(range(i, i + e.size))
             i += e.size
             if e.name == "dead_band":
-                groups["o"] += [(j, -np.eye(m)[p]) for p, j in enumerate(idx)]
+                enters["offsets"] += [(j, -np.eye(m)[p]) for p, j in enumerate(idx)]
             elif e.name == "pretension":
-                groups["o"] += [(j, (self._tendon_seg == p).astype(float))
-                                for p, j in enumerate(idx)]
+                enters["offsets"] += [(j, (self._tendon_seg == p).astype(float))
+                                      for p, j in enumerate(idx)]
             elif e.name == "segment_stretch":
-                groups["s"] += [(j, (self._tendon_seg == p + 1).astype(float))
-                                for p, j in enumerate(idx)]
+                enters["extra_stretch"] += [(j, (self._tendon_seg == p + 1).astype(float))
+                                            for p, j in enumerate(idx)]
             elif e.name == "segment_stiffness":
-                groups["k"] += [(j, (self._link_seg == p + 1) / (1.0 + theta[j]))
-                                for p, j in enumerate(idx)]
+                enters["stiffness"] += [(j, (self._link_seg == p + 1) / (1.0 + theta[j]))
+                                        for p, j in enumerate(idx)]
             elif e.name == "tip_marker":
                 marker = idx
             elif e.name in ("gravity", "payload"):
                 key = "link_weight" if e.name == "gravity" else "tip_force"
-                units = ([self.gravity_direction()] if e.size == 1 else list(np.eye(3)))
-                loads += [bare.replace(**{key: u}) for u in units]
-                load_cols += idx
+                units = [self.gravity_direction()] if e.size == 1 else list(np.eye(3))
+                enters["loads"] += [(j, bare.replace(**{key: u}))
+                                    for j, u in zip(idx, units, strict=True)]
+        out: dict[str, Any] = {"columns": [], "marker": marker,
+                               "loads": [c for _, c in enters["loads"]]}
         start = 0
-        for key, store in (("o", offsets), ("s", stretch), ("k", stiff)):
-            if groups[key]:
-                cols = [j for j, _ in groups[key]]
-                store.extend(v for _, v in groups[key])
-                columns.append((cols, start))
-                start += len(cols)
-        if load_cols:
-            columns.append((load_cols, start))
-
-        def stack(vs: list[Array], rows: int) -> Array | None:
-            return np.stack(vs, axis=1) if vs else None
-
-        return {"offsets": stack(offsets, m), "extra_stretch": stack(stretch, m),
-                "stiffness": stack(stiff, n), "columns": columns, "marker": marker,
-                "loads": loads}
+        for kind, pairs in enters.items():
+            if kind != "loads":
+                out[kind] = np.stack([v for _, v in pairs], axis=1) if pairs else None
+            if pairs:
+                out["columns"].append(([j for j, _ in pairs], start))
+                start += len(pairs)
+        return out
 
     # -- fit and score --------------------------------------------------------------------
     def free_mask(self) -> NDArray[np.bool_]:
@@ -530,14 +521,17 @@ class Calibrator:
             raise InputError(f"{self.dataset.path}: {len(idx)} training samples are too few to "
                              f"fit {free.sum()} parameters (need at least {free.sum()}); "
                              "record more shapes")
+        stages, chosen = [int(len(idx))], None
         if start is None:
             theta0 = self._multi_start(theta0, idx, masks)
+            chosen = {"model.friction": float(theta0[FRICTION]),
+                      "model.stretch": float(theta0[STRETCH])}
             small = self._small_bends(theta0, idx)
             if small is not None:
                 # Large bends far from the start: fit the gentle shapes first (the registration
                 # and the base parameters settle where the model is nearly linear), then go on
                 # from there with every shape (continuation).
-                self.stages_ = [int(len(small)), int(len(idx))]
+                stages = [int(len(small)), int(len(idx))]
                 self.fit(small, start=theta0, max_nfev=max(20, max_nfev // 4))
                 theta0 = np.asarray(self.params_)  # type: ignore[has-type]
         calls = [0]
@@ -571,8 +565,8 @@ class Calibrator:
         self.convergence_ = {
             "fit": str(result.message), "evaluations": int(result.nfev),
             "converged": bool(result.status > 0),
-            "stages": getattr(self, "stages_", [int(len(idx))]),
-            "start": getattr(self, "start_", None),
+            "stages": stages,
+            "start": chosen,
             "shapes_not_converged": int(sum(not e.converged for e in shapes)),
             "shapes_beyond_reach": int(sum(not e.feasible for e in shapes)),
         }
@@ -602,18 +596,14 @@ class Calibrator:
             cost = float(r @ r)
             if cost < best_cost:
                 best, best_cost = t, cost
-        best = self._register(best, idx, masks)
-        self.start_ = {"model.friction": float(best[FRICTION]),
-                       "model.stretch": float(best[STRETCH])}
-        return best
+        return self._register(best, idx, masks)
 
     def _small_bends(self, theta: Array, idx: Array) -> Array | None:
         """The gentler half of the training shapes when the data bends the model far (some
         shape past LARGE_BEND_DEG at the start), else None."""
         if len(idx) < 4 * self.free_mask().sum():
             return None
-        bend = np.array([np.degrees(np.hypot(*e.joint_angles.reshape(-1, 2).T).sum())
-                         for e in self.shapes(theta, idx)])
+        bend = np.array([e.total_bend_deg for e in self.shapes(theta, idx)])
         if bend.max(initial=0.0) < LARGE_BEND_DEG:
             return None
         return np.sort(idx[np.argsort(bend, kind="stable")[: len(idx) // 2]])

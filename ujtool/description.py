@@ -323,13 +323,21 @@ class Robot(_Strict):
         return [(e, [i for i, x in enumerate(ends) if x == e]) for e in sorted(set(ends))]
 
     @property
+    def tendon_segment(self) -> np.ndarray:
+        """Segment index (0-based) of every tendon (m,)."""
+        return self._segment_index()[0]
+
+    @property
     def link_segment(self) -> np.ndarray:
         """Segment index (0-based) of every link (n,): a link belongs to the first segment
         that ends at or beyond it (links past the last tendon end belong to the last)."""
+        return self._segment_index()[1]
+
+    def _segment_index(self) -> tuple[np.ndarray, np.ndarray]:
         from .model.effects import segment_index
 
         ends = [_end_link(t, self.n_joints) for t in self.tendons]
-        return segment_index(np.array(ends), self.n_joints)[1]
+        return segment_index(np.array(ends), self.n_joints)
 
     def to_model(self) -> Chain:
         """The plain-array model (``ujtool.model.Chain``) this description defines, with the

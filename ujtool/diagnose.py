@@ -8,8 +8,8 @@ physical effect, add it to the model, recalibrate, and show the held-out error s
    sensitivity, projected off what the calibrated parameters already explain.
 4. Refit the promising ones, and accept one only when all tests agree: the held-out tip
    error drops by a clear share, the gain over the whole held-out measurement (every
-   compared point of every sample, paired per sample, corrected for the samples'
-   serial correlation) stands beyond its noise, BIC agrees, its parameters are plausible,
+   compared point of every sample, paired per sample) stands beyond its noise, BIC
+   agrees, its parameters are plausible,
    and its signature matches the held-out residuals.
 5. Repeat until nothing passes. Candidates that explain the data as well as the accepted
    one are reported as indistinguishable instead of being picked at random; parameters
@@ -221,7 +221,7 @@ def _residual_summary(cal: Calibrator, theta: Array, idx: Array) -> dict[str, ob
                      "releasing": releasing, "tendon": int(np.argmax(pulled)),
                      "segment": int(tendon_seg[int(np.argmax(pulled))]),
                      "tension": float(eq.tension_scale.max()),
-                     "bend": float(np.degrees(np.hypot(*eq.joint_angles.reshape(-1, 2).T).sum())),
+                     "bend": eq.total_bend_deg,
                      "down": float((r[arc > 0.5 * cal.length] @ cal.gravity).mean())
                      if cal.gravity is not None else math.nan})
     err = np.array([r["err"] for r in rows])
@@ -363,13 +363,13 @@ def noise_floor(cal: Calibrator, theta: Array, idx: Array) -> float:
     structured residual at reversals are outliers there); the mean length of 3-D Gaussian
     noise is sigma sqrt(8 / pi)."""
     theta = cal.tied(theta)
-    masks = cal.measured_points(idx, cal.view(theta).arc_offset)
+    arc_offset = cal.view(theta).arc_offset
+    masks = cal.measured_points(idx, arc_offset)
     r = cal.residuals(theta, idx, masks)[0].reshape(-1, 3)
     if cal.tip_only:
         d2 = np.diff(r, n=2, axis=0)
     else:
         parts, start = [], 0
-        arc_offset = cal.view(theta).arc_offset
         for k, c in zip(idx, cal.point_counts(idx, masks), strict=True):
             pts = r[start:start + c]
             start += c
@@ -391,10 +391,10 @@ def trade_offs(trial: Calibrator, spec_name: str, first: int) -> list[dict[str, 
     out: list[dict[str, object]] = []
     for i in range(first, first + sum(e.size for e in trial.effects if e.name == spec_name)):
         for j in range(len(trial.names)):
-            if j == i or not (np.isfinite(corr[i, j]) and abs(corr[i, j]) >= TRADE_OFF):
+            if first <= j <= i:
+                continue  # itself, or a pair within the candidate already reported
+            if not (np.isfinite(corr[i, j]) and abs(corr[i, j]) >= TRADE_OFF):
                 continue
-            if first <= j < i + 1 and j < i:
-                continue  # within the candidate: reported once, from its lower index
             other = trial.names[j]
             advice = next((v for (e, prefix), v in SEPARATE_BY.items()
                            if e == spec_name and other.startswith(prefix)),
@@ -508,8 +508,7 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
             gain = before.tip_mm - after.tip_mm
             cand.test_before, cand.test_after = float(before.tip_mm.mean()), float(
                 after.tip_mm.mean())
-            cand.tip_t = float(gain.mean() / max(gain.std(ddof=1) / math.sqrt(len(gain)),
-                                                 1e-12))
+            cand.tip_t = paired_t(gain)
             cand.delta_bic = _bic(float(r1 @ r1), count, int(trial.free_mask().sum())) - _bic(
                 rss0, count, p0)
             r_test1 = trial.residuals(trial.params_, test, test_masks)[0]

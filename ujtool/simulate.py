@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from .description import Robot, tendon_way_points
 from .errors import ArgumentError, ConvergenceError, OutputError, show
-from .model.kinematics import cross, euler_xyz, joint_torques, link_frames
+from .model.kinematics import cross, euler_xyz, joint_torques, link_frames, world_way_points
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -323,9 +323,7 @@ class TruthRobot:
         self.rest_lengths = self._paths(np.zeros(2 * len(true)),
                                         np.ones(len(self.way_points)))[1]
         self.compliance = tendon_compliance(self.truth, self.rest_lengths)
-        self.tendon_segment = np.zeros(len(self.way_points), dtype=int)
-        for s, (_, members) in enumerate(self.robot.segments):
-            self.tendon_segment[members] = s
+        self.tendon_segment = self.robot.tendon_segment
         # The preload shortens each tendon's free length by the stretch it causes, so at
         # the straight robot (parallel tendons: no wrap) every tendon carries its preload
         # and a pay-out leaves it taut until that stretch is used up.
@@ -347,14 +345,7 @@ class TruthRobot:
         """World-frame way points (m, 2n+1, 3), path lengths (m,), mean relative tension
         (m,), relative segment tensions (m, 2n) and unit segment directions (m, 2n, 3);
         ``frames``, ``origins``: ``link_frames`` of q when the caller has them."""
-        if frames is None or origins is None:
-            frames, origins = link_frames(q, self.link_lengths)
-        wp = self.way_points  # world_way_points, on the frames at hand
-        world = np.empty_like(wp)
-        world[:, 0] = wp[:, 0]
-        local = wp[:, 1:].reshape(wp.shape[0], -1, 2, 3)
-        world[:, 1:] = (np.einsum("kab,mkpb->mkpa", frames, local)
-                        + origins[None, :-1, None, :]).reshape(wp.shape[0], -1, 3)
+        world = world_way_points(q, self.link_lengths, self.way_points, frames, origins)
         seg = np.diff(world, axis=1)                              # NaN past a tendon's end
         valid = np.asarray(~np.isnan(seg).any(axis=2), dtype=bool)
         seg = np.where(valid[..., None], seg, 0.0)

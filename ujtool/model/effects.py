@@ -45,7 +45,7 @@ from .kinematics import cross, joint_axes, joint_torques, link_frames
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 
 
-def _load_torques(chain: object, qs: Array) -> Array:
+def load_torques(chain: object, qs: Array) -> Array:
     """Generalized torques of the external loads for a batch of states (B, 2n) -> (B, 2n)."""
     lengths: Array = np.asarray(chain.link_lengths, dtype=np.float64)  # type: ignore[attr-defined]
     B, n = qs.shape[0], len(lengths)
@@ -71,9 +71,9 @@ def _load_torques(chain: object, qs: Array) -> Array:
 
 def external_torque(chain: object, q: Array) -> tuple[Array, Callable[[], Array]]:
     """Generalized torques (2n,) of the link weights and tip force (rad, per stiffness), and
-    a deferred analytic Jacobian d/dq (see ``load_hessian``)."""
+    a deferred analytic Jacobian d/dq (see ``load_jacobian``)."""
     q = np.asarray(q, dtype=float)
-    return _load_torques(chain, q[None, :])[0], lambda: load_jacobian(chain, q)
+    return load_torques(chain, q[None, :])[0], lambda: load_jacobian(chain, q)
 
 
 @lru_cache(maxsize=8)

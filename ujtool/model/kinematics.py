@@ -154,9 +154,14 @@ def arc_lengths(link_lengths: ArrayLike) -> Array:
     return np.concatenate([[0.0], np.cumsum(np.asarray(link_lengths, dtype=float))])
 
 
-def world_way_points(q: ArrayLike, link_lengths: ArrayLike, way_points: ArrayLike) -> Array:
-    """Tendon way points in the base frame, shape (m, 2n+1, 3) (NaN past a tendon's end)."""
-    frames, origins = link_frames(q, link_lengths)
+def world_way_points(q: ArrayLike, link_lengths: ArrayLike, way_points: ArrayLike,
+                     frames: ArrayLike | None = None, origins: ArrayLike | None = None
+                     ) -> Array:
+    """Tendon way points in the base frame, shape (m, 2n+1, 3) (NaN past a tendon's end);
+    ``frames``, ``origins``: ``link_frames`` of q when the caller has them already."""
+    if frames is None or origins is None:
+        frames, origins = link_frames(q, link_lengths)
+    frames, origins = np.asarray(frames, dtype=float), np.asarray(origins, dtype=float)
     wp = np.asarray(way_points, dtype=float)
     out = np.empty_like(wp)
     out[:, 0] = wp[:, 0]

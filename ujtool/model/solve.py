@@ -172,6 +172,12 @@ class Equilibrium:
         return self.chain.backbone(self.joint_angles)
 
     @property
+    def total_bend_deg(self) -> float:
+        """How far the robot curls, deg: the sum over the joints of each joint's bend angle
+        hypot(alpha, beta), whatever the direction."""
+        return float(np.degrees(np.hypot(self.joint_angles[0::2], self.joint_angles[1::2]).sum()))
+
+    @property
     def at_limit(self) -> Array:
         """(2n,) bool: joint axes resting on their mechanical stop."""
         return np.abs(self.joint_angles) >= self.chain.bend_limit - 1e-6
