@@ -158,3 +158,15 @@ def test_cli_bad_without_is_one_line(tmp_path):
     result = CliRunner().invoke(app, ["diagnose", ROBOT, str(folder), "--out",
                                       str(tmp_path / "o.yaml"), "--without", "gravity"])
     assert result.exit_code == 2 and "--without gravity: expected one of" in result.stderr
+
+
+def test_leaving_out_a_marker_the_data_does_not_have_is_refused(tmp_path):
+    """--without tip_marker on FBG data would silently do nothing: one line instead, before
+    any fit."""
+    out = tmp_path / "aug.yaml"
+    result = CliRunner().invoke(app, ["diagnose", ROBOT, "calibration/example", "--out",
+                                      str(out), "--without", "tip_marker"])
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "--without tip_marker" in lines[0] and "tip.csv" in lines[0]
+    assert not out.exists()

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from .calibrate import BASE_GROUPS, Calibrator, Scores, Split, block_split, settling_summary
 from .description import Robot
-from .errors import UjtoolError
+from .errors import ArgumentError, UjtoolError
 from .model.effects import TIP_MARKER, EffectSpec, library, segment_index
 from .model.kinematics import arc_lengths
 
@@ -445,8 +445,11 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
                                               len(robot.segments)))
     for group in without:
         if group == "tip_marker":
-            if dataset.fbg is None:  # only a tracked tip has a marker
-                lib[group] = TIP_MARKER
+            if dataset.fbg is not None:
+                raise ArgumentError("without", "only a tracked tip (tip.csv alone) has a "
+                                    f"marker; {dataset.path} is calibrated on fbg.csv",
+                                    "tip_marker")
+            lib[group] = TIP_MARKER
             continue
         lib[group] = EffectSpec(group, (), (), (), (), "", "base parameter left out")
     fixed = set(without)
