@@ -71,6 +71,69 @@ def test_sequence_reaches_the_commanded_ticks_and_the_log_matches(emu, seq, tmp_
     assert emu.instructions(SYNC_WRITE) >= 121
 
 
+def test_every_cycle_has_its_utc_wallclock_and_meta_the_start(emu, seq, tmp_path) -> None:
+    """The log's wallclock is the host's UTC time of each read: increasing, on the run's
+    clock (start_utc + time, within a cycle's jitter) and during the test."""
+    import time as _time
+
+    from ujtool.data import parse_utc
+
+    robot = robot_file(tmp_path, emu.port)
+    log = tmp_path / "log"
+    before = _time.time()
+    code, out = run_cli("actuate", robot, seq, "--rate", RATE, "--log", log)
+    after = _time.time()
+    assert code == 0, out
+    table = read_actuation(log / "actuation.csv", NAMES)
+    wall = table.extras["wallclock"].to_numpy()
+    assert np.all(np.diff(wall) > 0) and before <= wall[0] and wall[-1] <= after
+    start = parse_utc(yaml.safe_load((log / "meta.yaml").read_text())["start_utc"])
+    assert start is not None and before <= start <= wall[0]
+    np.testing.assert_allclose(wall - start, table.time, atol=0.02)
+    assert "." in (log / "actuation.csv").read_text().splitlines()[1].split(",")[2]
+
+
+def test_a_preset_with_holds_holds_every_pose_and_runs(emu, tmp_path) -> None:
+    """--trajectory PRESET --hold S: each of the preset's poses held S seconds, moves at
+    actuators.approach_speed, equal neighbours one hold; the servos get there."""
+    from ujtool.actuate.plan import hold_plan
+    from ujtool.simulate import trajectory_preset
+
+    robot = ujtool.load(robot_file(tmp_path, emu.port))
+    plan = hold_plan(robot, "single", peak_mm=1.0, hold_s=0.3, rate_hz=200, steps=3)
+    poses = trajectory_preset("single", list(NAMES), 1.0, 3)
+    poses = poses[np.r_[True, np.any(np.diff(poses, axis=0) != 0, axis=1)]]
+    change = np.r_[True, np.any(np.diff(plan.displacement, axis=0) != 0, axis=1)]
+    runs = np.split(np.arange(len(plan.time)), np.flatnonzero(change))
+    held = [r for r in runs if len(r) > 1]
+    assert len(held) == len(poses)
+    for r, pose in zip(held, poses, strict=True):
+        np.testing.assert_allclose(plan.displacement[r[0]], pose)
+        assert plan.time[r[-1]] - plan.time[r[0]] == pytest.approx(0.3, abs=1 / 200 + 1e-9)
+    speed = np.abs(np.diff(plan.displacement, axis=0)).max(axis=1) / np.diff(plan.time)
+    assert speed.max() <= robot.actuators.approach_speed * 1.0001
+    log = tmp_path / "log"
+    code, out = run_cli("actuate", robot_file(tmp_path, emu.port), "--trajectory", "single",
+                        "--peak", "1", "--hold", "0.3", "--steps", "3", "--rate", RATE,
+                        "--log", log)
+    assert code == 0, out
+    assert f"preset single, peak 1 mm, {len(poses)} poses held 0.3 s" in out
+    assert _torque_off_everywhere(emu)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--hold", "0"], "--hold: expected a hold of 0 to 600 s"),
+    (["--peak", "0"], "--peak: expected a non-zero pull"),
+    (["--steps", "1"], "--steps: expected 2 to 1000 poses"),
+])
+def test_bad_hold_plans_are_one_line(tmp_path, args, message) -> None:
+    code, out, err = ujtool_streams("actuate", robot_file(tmp_path), "--trajectory", "mixed",
+                                    *args, "--dry-run")
+    assert code == 2 and out == ""
+    (line,) = error_lines(err)
+    assert message in line
+
+
 def test_gait_run_moves_the_tendons_a_third_of_a_period_apart(emu, tmp_path) -> None:
     robot = ujtool.load(robot_file(tmp_path, emu.port))
     f = 2.0
@@ -454,13 +517,14 @@ def test_a_full_disk_while_logging_stops_like_a_fault(emu, seq, tmp_path, monkey
 def test_meta_yaml_that_cannot_be_written_at_the_end_is_reported(emu, seq, tmp_path,
                                                                  monkeypatch) -> None:
     """meta.yaml is replaced atomically: when the disk is full at the end of the run, the
-    'running' version stays whole and the run says so (exit 3)."""
+    'running' version (written when the folder is made, and again with the start time as
+    the run starts) stays whole and the run says so (exit 3)."""
     real_write_bytes, calls = Path.write_bytes, []
 
     def write_bytes(self: Path, data: bytes) -> int:
         if self.name.startswith(".meta.yaml."):
             calls.append(self)
-            if len(calls) > 1:
+            if len(calls) > 2:
                 raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         return real_write_bytes(self, data)
 
@@ -473,7 +537,8 @@ def test_meta_yaml_that_cannot_be_written_at_the_end_is_reported(emu, seq, tmp_p
     assert line.startswith("error: the run completed; torque is off on every servo")
     assert f"cannot write {log / 'meta.yaml'}: no space left on device" in line
     assert _torque_off_everywhere(emu)
-    assert yaml.safe_load((log / "meta.yaml").read_text())["notes"].endswith("outcome: running")
+    meta = yaml.safe_load((log / "meta.yaml").read_text())
+    assert meta["notes"].endswith("outcome: running") and "start_utc" in meta
     assert sorted(p.name for p in log.iterdir()) == ["actuation.csv", "meta.yaml"]  # no temp
     assert len(read_actuation(log / "actuation.csv", NAMES).samples) == 121
 

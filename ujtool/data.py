@@ -26,7 +26,8 @@ class DataWarning(UserWarning):
 @dataclass
 class Actuation:
     """An actuation table: samples (N,), time (N,) s, displacement (N, m) mm, columns as in
-    the robot description; ``extras`` holds the optional ``<tendon>.current/.position``."""
+    the robot description; ``extras`` holds the optional ``<tendon>.current/.position`` and
+    ``wallclock`` (an actuate log's host UTC time of each cycle, s since the epoch)."""
 
     samples: NDArray[np.int64]
     time: Array
@@ -53,7 +54,7 @@ def read_csv(path: Path) -> pd.DataFrame:
 
 # Largest magnitude a column may hold; beyond it a value is a unit or export mistake
 # (a position of 1e300 mm), refused rather than carried into the model.
-MAX_ABS = {"sample": 2.0 ** 53, "time": 1e9}
+MAX_ABS = {"sample": 2.0 ** 53, "time": 1e9, "wallclock": 1e10}
 MAX_ABS_MM = 1e5  # every length column (displacements, positions, arc lengths), mm
 
 
@@ -107,9 +108,10 @@ def read_actuation(path: str | Path, tendons: tuple[str, ...] | list[str]) -> Ac
         if col in required:
             continue
         match = _EXTRA.match(col)
-        if not match or match["tendon"] not in tendons:
+        if col != "wallclock" and (not match or match["tendon"] not in tendons):
             raise InputError(f"{path}: unknown column {col!r}; valid: sample, time, "
-                             f"{', '.join(tendons)}, <tendon>.current, <tendon>.position")
+                             f"{', '.join(tendons)}, <tendon>.current, <tendon>.position, "
+                             "wallclock")
         extra_cols.append(col)
     frame = _numeric(frame, path, required + extra_cols)
     if len(frame) == 0:
@@ -181,6 +183,25 @@ def write_csv(frame: pd.DataFrame, path: str | Path, float_format: str = "%.6f")
         frame.to_csv(tmp, index=False, float_format=float_format)
 
 
+def parse_utc(text: object) -> float | None:
+    """An ISO 8601 time (``2026-12-16T12:48:19.123456Z``; no zone is read as UTC) as seconds
+    since the epoch, or None when it is not one."""
+    import datetime
+
+    if isinstance(text, datetime.datetime):  # YAML reads an unquoted timestamp as one
+        stamp = text
+    elif isinstance(text, str):
+        try:
+            stamp = datetime.datetime.fromisoformat(text.strip().replace("Z", "+00:00"))
+        except ValueError:
+            return None
+    else:
+        return None
+    if stamp.tzinfo is None:
+        stamp = stamp.replace(tzinfo=datetime.UTC)
+    return stamp.timestamp()
+
+
 @dataclass
 class Dataset:
     """A SPEC dataset folder (section 4), validated and aligned on common samples.
@@ -200,7 +221,7 @@ class Dataset:
         return self.actuation.samples
 
 
-META_KEYS = ("robot", "gravity", "fibre_ends_at_tip", "notes")
+META_KEYS = ("robot", "gravity", "fibre_ends_at_tip", "start_utc", "notes")
 
 
 def read_dataset(folder: str | Path, tendons: tuple[str, ...] | list[str]) -> Dataset:
@@ -237,6 +258,10 @@ def read_dataset(folder: str | Path, tendons: tuple[str, ...] | list[str]) -> Da
             raise InputError(f"{folder / 'meta.yaml'}: gravity: expected [gx, gy, gz], a "
                              f"finite non-zero vector in the robot base frame, got "
                              f"{show(g)}")
+        start = meta.get("start_utc")
+        if start is not None and parse_utc(start) is None:
+            raise InputError(f"{folder / 'meta.yaml'}: start_utc: expected an ISO 8601 UTC "
+                             f"time such as 2026-12-16T12:48:19.123456Z, got {show(start)}")
         end = meta.get("fibre_ends_at_tip")
         if end is not None and not isinstance(end, bool):
             raise InputError(f"{folder / 'meta.yaml'}: fibre_ends_at_tip: expected true or false "

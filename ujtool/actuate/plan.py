@@ -38,7 +38,7 @@ MAX_DURATION_S = 24 * 3600.0
 MAX_SAMPLES = 5_000_000
 MAX_CYCLES = 10_000
 MIN_SAMPLES_PER_PERIOD = 10
-_LOGGED = re.compile(r"^(?P<tendon>[A-Za-z][A-Za-z0-9_]*)\.(current|position)$")
+_LOGGED = re.compile(r"^(?P<tendon>[A-Za-z][A-Za-z0-9_]*)\.(current|position)$|^wallclock$")
 
 
 @dataclass(frozen=True)
@@ -82,8 +82,9 @@ def actuators_of(robot: Robot, source: str = "description") -> Actuators:
 
 def read_sequence(path: str | Path, robot: Robot, rate_hz: float) -> Plan:
     """A sequence CSV (``time`` s, one column of mm per servo-driven tendon) at the control
-    rate, by linear interpolation. ``sample`` and ``<tendon>.current/.position`` columns
-    (as in an actuation log) are accepted and ignored, so a log can be replayed."""
+    rate, by linear interpolation. ``sample``, ``wallclock`` and ``<tendon>.current/.position``
+    columns (as in an actuation log) are accepted and ignored, so a log can be
+    replayed; repeated rows hold a pose (``ujtool dataset`` makes one sample of each)."""
     path = Path(path)
     servos = actuators_of(robot).servos
     names = [s.tendon for s in servos]
@@ -194,6 +195,53 @@ def gait_plan(robot: Robot, gait: str, *, frequency_hz: float, amplitude_mm: flo
     source = (f"{gait} gait, {frequency_hz:g} Hz, amplitude {amplitude_mm:g} mm, "
               f"{cycles:g} cycles")
     return Plan(t, d, tuple(s.tendon for s in servos), source, rate_hz)
+
+
+#: Longest hold of a pose in a ``hold_plan``, s.
+MAX_HOLD_S = 600.0
+
+
+def hold_plan(robot: Robot, preset: str, *, peak_mm: float, hold_s: float, rate_hz: float,
+              steps: int = 8) -> Plan:
+    """The poses of a ``simulate`` trajectory preset (``single``, ``combined``, ``mixed``,
+    ``pull``, ``segments``) for the servo-driven tendons, each held ``hold_s`` seconds so
+    that every shape is quasi-static, with straight moves between them at
+    ``actuators.approach_speed``. Consecutive equal poses are one hold. ``ujtool dataset``
+    finds the holds again in the log (the runs of cycles with one command) and makes one
+    sample of each."""
+    from ..simulate import trajectory_preset
+
+    check_rate(rate_hz)
+    act = actuators_of(robot)
+    names = [s.tendon for s in act.servos]
+    if not (math.isfinite(hold_s) and 0 < hold_s <= MAX_HOLD_S):
+        raise ArgumentError("hold_s", f"expected a hold of 0 to {MAX_HOLD_S:g} s, got "
+                            f"{hold_s:g}")
+    if not math.isfinite(peak_mm) or peak_mm == 0:
+        raise ArgumentError("peak_mm", f"expected a non-zero pull in mm, got {peak_mm:g}")
+    if not 2 <= steps <= 1000:
+        raise ArgumentError("steps", f"expected 2 to 1000 poses per ramp, got {steps}")
+    index = {name: j for j, name in enumerate(names)}
+    groups = [[index[robot.tendon_names[i]] for i in members if robot.tendon_names[i] in index]
+              for _, members in robot.segments]
+    poses = trajectory_preset(preset, names, peak_mm, steps, [g for g in groups if g])
+    keep = np.ones(len(poses), dtype=bool)
+    keep[1:] = np.any(np.abs(np.diff(poses, axis=0)) > 1e-9, axis=1)
+    poses = poses[keep]
+    moves = np.abs(np.diff(poses, axis=0)).max(axis=1) / act.approach_speed
+    moves = np.maximum(moves, 1.0 / rate_hz)
+    total = hold_s * len(poses) + float(moves.sum())
+    check_size(total, rate_hz, f"preset {preset} ({len(poses)} poses held {hold_s:g} s, moves "
+               f"at actuators.approach_speed {act.approach_speed:g} mm/s) runs {total:.4g} s")
+    t, d, now = [0.0], [poses[0]], hold_s
+    for k in range(1, len(poses)):
+        t += [now, now + moves[k - 1]]
+        d += [poses[k - 1], poses[k]]
+        now += moves[k - 1] + hold_s
+    t.append(now)
+    d.append(poses[-1])
+    source = (f"preset {preset}, peak {peak_mm:g} mm, {len(poses)} poses held {hold_s:g} s")
+    return interpolate(np.array(t), np.array(d), tuple(names), rate_hz, source=source)
 
 
 def with_approach(plan: Plan, start_mm: Array, speed_mm_s: float) -> Plan:

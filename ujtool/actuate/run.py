@@ -71,7 +71,10 @@ def check_log_folder(folder: str | Path, *, force: bool = False, label: str = "l
 class RunLog:
     """A SPEC section 4 dataset being written: ``actuation.csv`` row by row (each row goes
     to the file as it is logged, so a fault keeps every good cycle) and ``meta.yaml`` (robot
-    path, notes and the outcome; replaced atomically, so it is always whole).
+    path, the run's UTC start, notes and the outcome; replaced atomically, so it is always
+    whole). Besides the run time, every row has ``wallclock``: the host's UTC time of the
+    cycle's read, s since the epoch to the microsecond, which ``ujtool dataset`` lines the
+    instruments' own clocks up with.
 
     Creating it makes the folder (``check_log_folder`` first); a file that cannot be
     written raises ``LogError`` naming it and why, with what was written before kept and
@@ -84,6 +87,7 @@ class RunLog:
         self.csv_path, self.meta_path = self.folder / "actuation.csv", self.folder / "meta.yaml"
         self.tendons, self.robot_path, self.notes = tendons, str(robot_path), notes
         self.rows = 0
+        self.start_utc: str | None = None
         self._fd: int | None = None
         self._size = 0
         created = not self.folder.exists()
@@ -98,18 +102,24 @@ class RunLog:
                 self._fd = os.open(self.csv_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
             except OSError as exc:
                 raise self._error(self.csv_path, exc) from None
-            cols = ["sample", "time", *tendons, *(f"{n}.position" for n in tendons),
+            cols = ["sample", "time", "wallclock", *tendons, *(f"{n}.position" for n in tendons),
                     *(f"{n}.current" for n in tendons)]
             self._append(",".join(cols) + "\n")
         except LogError:
             self._discard(created)
             raise
 
-    def row(self, sample: int, t: float, commanded: Array, position_mm: Array,
-            current_ma: Array) -> None:
+    def started(self, wallclock_ns: int) -> None:
+        """Record the run's start (``time.time_ns()`` at run time 0) in meta.yaml."""
+        self.start_utc = utc_text(wallclock_ns)
+        self._meta("running")
+
+    def row(self, sample: int, t: float, wallclock_ns: int, commanded: Array,
+            position_mm: Array, current_ma: Array) -> None:
         values = [f"{v:.4f}" for v in commanded] + [f"{v:.4f}" for v in position_mm] + \
                  [f"{v:.0f}" for v in current_ma]
-        self._append(f"{sample},{t:.4f}," + ",".join(values) + "\n")
+        wall = f"{wallclock_ns // 1_000_000_000}.{wallclock_ns // 1000 % 1_000_000:06d}"
+        self._append(f"{sample},{t:.4f},{wall}," + ",".join(values) + "\n")
         self.rows += 1
 
     def close(self, outcome: str) -> None:
@@ -150,7 +160,10 @@ class RunLog:
         self._size += len(text.encode())
 
     def _meta(self, outcome: str) -> None:
-        meta = {"robot": self.robot_path, "notes": f"{self.notes}\noutcome: {outcome}"}
+        meta: dict[str, str] = {"robot": self.robot_path}
+        if self.start_utc is not None:
+            meta["start_utc"] = self.start_utc
+        meta["notes"] = f"{self.notes}\noutcome: {outcome}"
         try:
             atomic_write_text(self.meta_path, yaml.safe_dump(meta, sort_keys=False))
         except OutputError as exc:
@@ -249,6 +262,14 @@ def safe_bus(robot: Robot, port: str | None, what: Callable[[], str],
         raise HardwareError(f"{first}; {off}{tail}")
 
 
+def utc_text(ns: int) -> str:
+    """UTC time ``ns`` (nanoseconds since the epoch) as ISO 8601 with microseconds and Z."""
+    import datetime
+
+    stamp = datetime.datetime.fromtimestamp(ns // 1000 / 1e6, tz=datetime.UTC)
+    return stamp.strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+
+
 def check_state(bus: ServoBus, state: BusState, limits: Array) -> None:
     """Hardware error bits and present current against each servo's limit."""
     for i, dxl_id in enumerate(bus.ids):
@@ -304,6 +325,8 @@ def execute(robot: Robot, plan: Plan, zeros: dict[str, int], *, robot_path: str 
         clock["running"], n = True, len(full.time)
         every = max(1, int(full.rate_hz / 10))
         t0 = clock["t0"] = time.monotonic()
+        if log is not None:
+            log.started(time.time_ns())
         for k in range(n):
             delay = t0 + full.time[k] - time.monotonic()
             if delay > 0:
@@ -312,13 +335,13 @@ def execute(robot: Robot, plan: Plan, zeros: dict[str, int], *, robot_path: str 
                 clock["late"] += 1
             bus.write_goals(goals[k])
             state = bus.read_state()
-            t = time.monotonic() - t0
+            t, wall = time.monotonic() - t0, time.time_ns()
             clock["cycle"], clock["t"] = k, t
             check_state(bus, state, limits)
             position = to_mm(state.position)
             peak = np.maximum(peak, np.abs(state.current))
             if log is not None:
-                log.row(k, t, full.displacement[k], position, state.current)
+                log.row(k, t, wall, full.displacement[k], position, state.current)
             if progress is not None and (k % every == 0 or k == n - 1):
                 progress(k, n, t, position, state.current)
     duration = float(clock["t"])

@@ -81,7 +81,8 @@ F = TypeVar("F", bound=Callable[..., Any])
 FLAGS = {"effects": "--effect", "pitch_deg": "--helix-pitch", "rate_hz": "--rate",
          "frequency_hz": "--frequency", "amplitude_mm": "--amplitude", "offset_mm": "--offset",
          "take_up_ma": "--take-up-slack", "tendons": "--tendon-count",
-         "displacements": "--tendon", "releasing": "--release"}
+         "displacements": "--tendon", "releasing": "--release", "hold_s": "--hold",
+         "peak_mm": "--peak"}
 
 
 def handles_errors(fn: F) -> F:

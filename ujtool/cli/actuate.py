@@ -49,6 +49,14 @@ def actuate(
         help="Gait cycles at full amplitude (plus half a cycle of ramp in and out).")] = 1.0,
     offset: Annotated[float, typer.Option(
         help="Gait: displacement every tendon oscillates about, mm.")] = 0.0,
+    trajectory: Annotated[str | None, typer.Option(
+        help="Run a calibration preset instead of a sequence: single, combined, mixed, pull "
+             "or segments (as `simulate`), every pose held --hold seconds.")] = None,
+    peak: Annotated[float, typer.Option(help="--trajectory: largest pull, mm.")] = 4.0,
+    hold: Annotated[float, typer.Option(
+        help="--trajectory: seconds every pose is held (`dataset` makes one sample of "
+             "each hold).")] = 2.0,
+    steps: Annotated[int, typer.Option(help="--trajectory: poses per ramp.")] = 8,
     plot: Annotated[Path | None, typer.Option(
         help="Draw the planned displacement over time (PNG).")] = None,
     zero: Annotated[bool, typer.Option(
@@ -60,9 +68,10 @@ def actuate(
         "--json", help="With --dry-run: print the plan and its checks as one JSON object.")
     ] = False,
 ) -> None:
-    """Drive the tendons with Dynamixel servos: a sequence, a gait, or recording the zero."""
+    """Drive the tendons with Dynamixel servos: a sequence, a gait, a calibration preset
+    with holds, or recording the zero."""
     from ..actuate import check_plan, execute, gait_plan, load_zeros, read_sequence
-    from ..actuate.plan import actuators_of
+    from ..actuate.plan import actuators_of, hold_plan
     from ..actuate.run import check_log_folder
     from ..api import load
 
@@ -70,8 +79,9 @@ def actuate(
         raise InputError("--json goes with --dry-run (a run prints its progress and summary)")
     desc = load(robot)
     act = actuators_of(desc, str(robot))
-    if sum([sequence is not None, gait is not None, zero]) != 1:
-        raise InputError("give exactly one of SEQUENCE.csv, --gait helical-roll or --zero")
+    if sum([sequence is not None, gait is not None, trajectory is not None, zero]) != 1:
+        raise InputError("give exactly one of SEQUENCE.csv, --gait helical-roll, "
+                         "--trajectory PRESET or --zero")
     if zero:
         _zero(desc, robot, port, take_up_slack, dry_run)
         return
@@ -90,6 +100,9 @@ def actuate(
             raise InputError("--gait needs --amplitude MM (or --amplitude-from routing.json)")
         plan = gait_plan(desc, gait, frequency_hz=frequency, amplitude_mm=amplitude,
                          cycles=cycles, rate_hz=rate, offset_mm=offset)
+    elif trajectory is not None:
+        plan = hold_plan(desc, trajectory, peak_mm=peak, hold_s=hold, rate_hz=rate,
+                         steps=steps)
     else:
         assert sequence is not None
         plan = read_sequence(sequence, desc, rate)
