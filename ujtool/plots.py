@@ -322,3 +322,46 @@ def plot_diagnose(folder: str | Path, report: object) -> list[Path]:
         out.append(folder / f"step{j + 1}_{step.accepted.name}.png")
         save(fig, out[-1])
     return out
+
+
+def plot_alignment(path: str | Path, built: object) -> Path:
+    """The run's commands over time and each instrument's measured motion on the run's
+    clock once aligned: every hold shaded, its settled part darker, dropped holds red and
+    holds still moving orange; the motion is the distance of the point standing for the
+    instrument from where it started (so any sensor frame reads the same)."""
+    from .instruments.dataset import BuiltDataset
+
+    assert isinstance(built, BuiltDataset)
+    rows = 1 + len(built.traces)
+    fig, axes = plt.subplots(rows, 1, figsize=(11, 2.6 + 2.2 * rows), sharex=True,
+                             squeeze=False)
+    ax0 = axes[0, 0]
+    for j, name in enumerate(built.tendons):
+        colour = TENDON_COLOURS[j % len(TENDON_COLOURS)]
+        ax0.plot(built.run_time, built.run_command[:, j], color=colour, lw=1.2,
+                 ls=("-", "--", ":", "-.")[j % 4], label=name)
+    ax0.set_ylabel("command, mm")
+    ax0.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
+    titles = {"fbgs": "FBGS shape", "mocap": "motion-capture tip"}
+    for row, (name, (tau, motion)) in enumerate(built.traces.items(), start=1):
+        ax = axes[row, 0]
+        ok = np.all(np.isfinite(motion), axis=1)
+        first = motion[ok][0] if ok.any() else np.zeros(3)
+        ax.plot(tau[ok], np.linalg.norm(motion[ok] - first, axis=1), color="0.15", lw=0.7)
+        align = next(a for a in built.alignments if a.instrument == name)
+        ax.set_ylabel("moved, mm")
+        ax.set_title(f"{titles.get(name, name)}: {align.describe()}", fontsize=8, loc="left")
+    for ax in axes[:, 0]:
+        for hold in built.holds:
+            shade = ("tab:red" if hold.index in built.dropped else
+                     "tab:orange" if hold.index in built.unsettled else "tab:green")
+            ax.axvspan(hold.start_s, hold.end_s, color=shade, alpha=0.08, lw=0)
+            ax.axvspan(min(hold.start_s + built.settle_s, hold.end_s), hold.end_s,
+                       color=shade, alpha=0.18, lw=0)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("run time, s")
+    fig.suptitle(f"{len(built.actuation)} samples from {len(built.holds)} holds (green: "
+                 f"settled part of each, after {built.settle_s:g} s; orange: still moving; "
+                 "red: dropped)", fontsize=9)
+    fig.tight_layout()
+    return save(fig, path)

@@ -224,15 +224,29 @@ def hold_plan(robot: Robot, preset: str, *, peak_mm: float, hold_s: float, rate_
     index = {name: j for j, name in enumerate(names)}
     groups = [[index[robot.tendon_names[i]] for i in members if robot.tendon_names[i] in index]
               for _, members in robot.segments]
-    poses = trajectory_preset(preset, names, peak_mm, steps, [g for g in groups if g])
+    poses = distinct_poses(trajectory_preset(preset, names, peak_mm, steps,
+                                             [g for g in groups if g]))
+    t, d = hold_breakpoints(poses, hold_s, act.approach_speed, rate_hz)
+    check_size(float(t[-1]), rate_hz, f"preset {preset} ({len(poses)} poses held {hold_s:g} s, "
+               f"moves at actuators.approach_speed {act.approach_speed:g} mm/s) runs "
+               f"{t[-1]:.4g} s")
+    source = (f"preset {preset}, peak {peak_mm:g} mm, {len(poses)} poses held {hold_s:g} s")
+    return interpolate(t, d, tuple(names), rate_hz, source=source)
+
+
+def distinct_poses(poses: Array) -> Array:
+    """``poses`` (N, m) without repeats of the pose before (one hold each)."""
     keep = np.ones(len(poses), dtype=bool)
     keep[1:] = np.any(np.abs(np.diff(poses, axis=0)) > 1e-9, axis=1)
-    poses = poses[keep]
-    moves = np.abs(np.diff(poses, axis=0)).max(axis=1) / act.approach_speed
+    return poses[keep]
+
+
+def hold_breakpoints(poses: Array, hold_s: float, speed_mm_s: float,
+                     rate_hz: float) -> tuple[Array, Array]:
+    """Breakpoints (time (B,) s, displacement (B, m) mm) that hold each pose ``hold_s``
+    seconds and move straight between them at ``speed_mm_s`` (at least one cycle)."""
+    moves = np.abs(np.diff(poses, axis=0)).max(axis=1) / speed_mm_s
     moves = np.maximum(moves, 1.0 / rate_hz)
-    total = hold_s * len(poses) + float(moves.sum())
-    check_size(total, rate_hz, f"preset {preset} ({len(poses)} poses held {hold_s:g} s, moves "
-               f"at actuators.approach_speed {act.approach_speed:g} mm/s) runs {total:.4g} s")
     t, d, now = [0.0], [poses[0]], hold_s
     for k in range(1, len(poses)):
         t += [now, now + moves[k - 1]]
@@ -240,8 +254,7 @@ def hold_plan(robot: Robot, preset: str, *, peak_mm: float, hold_s: float, rate_
         now += moves[k - 1] + hold_s
     t.append(now)
     d.append(poses[-1])
-    source = (f"preset {preset}, peak {peak_mm:g} mm, {len(poses)} poses held {hold_s:g} s")
-    return interpolate(np.array(t), np.array(d), tuple(names), rate_hz, source=source)
+    return np.array(t), np.array(d)
 
 
 def with_approach(plan: Plan, start_mm: Array, speed_mm_s: float) -> Plan:

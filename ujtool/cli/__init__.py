@@ -5,6 +5,7 @@ from __future__ import annotations
 from . import (  # noqa: F401
     actuate,  # noqa: F401
     calibrate,
+    dataset,  # noqa: F401
     design,  # noqa: F401
     design_routing,  # noqa: F401
     diagnose,

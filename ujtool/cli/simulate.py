@@ -54,6 +54,13 @@ def simulate_cmd(
     seed: int = typer.Option(0, help="Random seed (noise, stiffness scatter)."),
     tip_only: bool = typer.Option(False, "--tip-only", help="Record a tracked tip marker "
                                   "(tip.csv, tracker frame) instead of the FBG fibre."),
+    instruments: bool = typer.Option(
+        False, "--instruments", help="Write the run as the bench records it instead of a "
+        "dataset: run/ (an actuate log with holds), shapes.txt (FBGS log), take.csv (Motive "
+        "export), truth.yaml; the input of `ujtool dataset`."),
+    hold: float = typer.Option(2.0, help="--instruments: seconds every pose is held."),
+    clock_offset: float = typer.Option(3.217, help="--instruments: the FBGS clock minus the "
+                                       "host's, s."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out folder "
                                "(files of the same name are replaced)."),
     json_out: bool = typer.Option(False, "--json",
@@ -85,6 +92,9 @@ def simulate_cmd(
     else:
         table = trajectory_preset(trajectory, desc.tendon_names, peak, steps,
                                   [members for _, members in desc.segments])
+    if instruments:
+        _instruments(desc, robot, table, truth, out_dir, hold, clock_offset, json_out)
+        return
     with Progress("simulating", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                   console=err, transient=True) as bar:
         task = bar.add_task("", total=len(table))
@@ -111,3 +121,32 @@ def simulate_cmd(
               f"{measured}; largest joint angle {np.degrees(tip):.1f} deg{segments}, "
               f"largest tendon tension {sim.tensions_n.max():.2f} N")
     out.print("truth: " + ", ".join(f"{k}={v}" for k, v in on.items()))
+
+
+def _instruments(desc, robot: Path, table: np.ndarray, truth: Truth, out_dir: Path,  # noqa: ANN001
+                 hold: float, clock_offset: float, json_out: bool) -> None:
+    """``--instruments``: the run as actuate, the FBGS software and Motive record it."""
+    from ..simulate_run import RunSettings, simulate_run, write_run
+
+    if not (math.isfinite(hold) and 0 < hold <= 600):
+        raise InputError(f"--hold: expected seconds, 0 < hold <= 600, got {hold:g}")
+    if not (math.isfinite(clock_offset) and abs(clock_offset) <= 3600):
+        raise InputError(f"--clock-offset: expected seconds within +-3600, got "
+                         f"{clock_offset:g}")
+    err.print("simulating the run and its instruments")
+    settings = RunSettings(hold_s=hold, clock_offset_s=clock_offset)
+    run = simulate_run(desc, table, truth, settings)
+    write_run(run, out_dir, robot)
+    summary = {"folder": str(out_dir), "holds": int(len(run.hold_commands)),
+               "run_s": float(run.log["time"].iloc[-1]), "log_cycles": int(len(run.log)),
+               "fbgs_samples": int(len(run.fbgs_time_utc)),
+               "mocap_frames": int(len(run.mocap_time_s)),
+               "clock_offset_s": clock_offset,
+               "mocap_clock_offset_s": settings.mocap_clock_offset_s}
+    if json_out:
+        print_json(summary)
+        return
+    out.print(f"wrote {out_dir}: run/ ({summary['holds']} holds, {summary['run_s']:.0f} s, "
+              f"{summary['log_cycles']} cycles), shapes.txt ({summary['fbgs_samples']} FBGS "
+              f"samples, clock {clock_offset:+g} s), take.csv ({summary['mocap_frames']} "
+              f"frames, clock {settings.mocap_clock_offset_s:+g} s), truth.yaml")
