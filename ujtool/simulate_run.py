@@ -25,7 +25,7 @@ every hold is not settled, as on a real robot.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -71,7 +71,8 @@ class RunSettings:
 class SimulatedRun:
     """What ``write_run`` puts on disk, in memory."""
 
-    log: Any                       # pandas.DataFrame: actuation.csv of the run
+    log: Any                       # pandas.DataFrame: actuation.csv of the run (None: a
+                                   # run that actuate logged, see instruments_for_log)
     hold_commands: Array           # (H, m) the held commands, in order
     fbgs_time_utc: Array           # (F,) instrument clock, UTC s
     fbgs_points_mm: NDArray[np.float32]  # (F, P, 3) sensor frame
@@ -106,7 +107,61 @@ def simulate_run(robot: Robot, poses: Array, truth: Truth,
         position[k] = state
     tick = TICK_MM_PER_MM_SPOOL * cfg.spool_radius_mm
     logged_position = np.round(position / tick) * tick
+    jitter = rng.normal(0.0, 3e-4, len(t))
+    run_time = t + np.abs(jitter)
+    run = _record(robot, run_time, command, position, truth, cfg, rng, cfg.start_utc)
+    currents = 12.0 + 60.0 * run.pop("tension_n")
+    wall = cfg.start_utc + run_time + rng.normal(0.0, 2e-5, len(t))
+    names = list(robot.tendon_names)
+    log = pd.DataFrame({"sample": np.arange(len(t)), "time": run_time, "wallclock": wall})
+    for j, name in enumerate(names):
+        log[name] = command[:, j]
+    for j, name in enumerate(names):
+        log[f"{name}.position"] = logged_position[:, j]
+    for j, name in enumerate(names):
+        log[f"{name}.current"] = np.round(currents[:, j])
+    return SimulatedRun(log, poses, truth=truth, settings=cfg, **run)
 
+
+def instruments_for_log(robot: Robot, folder: str | Path, truth: Truth,
+                        settings: RunSettings | None = None) -> SimulatedRun:
+    """What the instruments would have recorded during a run that ``ujtool actuate``
+    logged in ``folder`` (on the servo emulator, say): the truth robot follows the log's
+    servo positions (its commands where a tendon has none); the FBGS and motion-capture
+    clocks are the host's (the log's ``wallclock``) plus the settings' offsets."""
+    from .instruments.dataset import find_holds, host_clock, read_run
+
+    cfg = settings or RunSettings()
+    rng = np.random.default_rng(truth.seed + 7)
+    act, meta = read_run(folder, tuple(robot.tendon_names))
+    clock = host_clock(act, meta)
+    if clock is None:
+        from .errors import InputError
+
+        raise InputError(f"{folder}: the log has neither a wallclock column nor start_utc in "
+                         "meta.yaml: the instruments' clocks cannot be simulated")
+    run_t, wall = clock
+    b, a = np.polyfit(run_t, wall, 1) if len(run_t) > 1 else (1.0, wall[0] - run_t[0])
+    command = np.nan_to_num(act.displacement)
+    position = command.copy()
+    for j, name in enumerate(robot.tendon_names):
+        col = f"{name}.position"
+        if col in act.extras.columns:
+            measured = act.extras[col].to_numpy(float)
+            position[:, j] = np.where(np.isfinite(measured), measured, command[:, j])
+    # the log's host clock runs at b s per run second: the instruments see host time
+    cfg = replace(cfg, start_utc=float(a))
+    run = _record(robot, act.time * b, command, position, truth, cfg, rng, float(a))
+    run.pop("tension_n")
+    holds = np.array([h.command for h in find_holds(act, folder)])
+    return SimulatedRun(None, holds, truth=truth, settings=cfg, **run)
+
+
+def _record(robot: Robot, t: Array, command: Array, position: Array, truth: Truth,
+            cfg: RunSettings, rng: np.random.Generator, start_utc: float) -> dict[str, Any]:
+    """The truth along a run (run times ``t``, commands and the servos' positions) and what
+    the instruments record of it: the fields of ``SimulatedRun`` after the log and the
+    base tensions (N) at ``t`` as ``tension_n``."""
     # quasi-static truth along the servo positions: at each hold's end and along each move
     sim = TruthRobot(robot, truth)
     solve_at = _solve_times(t, command, cfg)
@@ -123,6 +178,8 @@ def simulate_run(robot: Robot, poses: Array, truth: Truth,
         tensions.append(tension)
     q_solved = np.array(q_states)
     tension_n = np.array(tensions)
+    moves = _moves(t, command)
+    reach = 8 * cfg.servo_lag_s  # a servo has caught up with its goal this long after
 
     def joint_angles(run_t: Array) -> Array:
         """Joint angles at run times: the quasi-static path plus each move's ring-down.
@@ -132,11 +189,10 @@ def simulate_run(robot: Robot, poses: Array, truth: Truth,
                                 for j in range(q_solved.shape[1])])
         pos_t = np.column_stack([np.interp(run_t, t, position[:, j])
                                  for j in range(position.shape[1])])
-        for start, stop in _moves(t, command):
-            span = (solve_at >= t[start] - 1e-9) & (solve_at <= t[stop] + 8 * cfg.servo_lag_s
-                                                      + 1e-9)
+        for start, stop in moves:
+            span = (solve_at >= t[start] - 1e-9) & (solve_at <= t[stop] + reach + 1e-9)
             change = command[stop] - command[start]
-            live = (run_t >= t[start]) & (run_t <= t[stop] + 8 * cfg.servo_lag_s)
+            live = (run_t >= t[start]) & (run_t <= t[stop] + reach)
             if span.sum() >= 2 and live.any() and np.dot(change, change) > 0:
                 progress_at = (drive[span] - command[start]) @ change / np.dot(change, change)
                 order = np.argsort(progress_at)
@@ -144,11 +200,11 @@ def simulate_run(robot: Robot, poses: Array, truth: Truth,
                 base[live] = np.column_stack([
                     np.interp(progress, progress_at[order], q_solved[span][order, j])
                     for j in range(q_solved.shape[1])])
-        for start, stop in _moves(t, command):
+        for start, stop in moves:
             end_t = t[stop]
             before = np.array([np.interp(t[start], solve_at, q_solved[:, j])
                                for j in range(q_solved.shape[1])])
-            after = np.array([np.interp(end_t + 6 * cfg.servo_lag_s, solve_at, q_solved[:, j])
+            after = np.array([np.interp(end_t + reach, solve_at, q_solved[:, j])
                               for j in range(q_solved.shape[1])])
             dt = run_t - end_t
             live = (dt > 0) & (dt < 12 * cfg.ring_decay_s)
@@ -158,36 +214,23 @@ def simulate_run(robot: Robot, poses: Array, truth: Truth,
                 base[live] += ring[:, None] * (after - before)[None, :]
         return base
 
-    currents = 12.0 + 60.0 * np.column_stack([np.interp(t, solve_at, tension_n[:, j])
-                                              for j in range(tension_n.shape[1])])
-    jitter = rng.normal(0.0, 3e-4, len(t))
-    run_time = t + np.abs(jitter)
-    wall = cfg.start_utc + run_time + rng.normal(0.0, 2e-5, len(t))
-    names = list(robot.tendon_names)
-    log = pd.DataFrame({"sample": np.arange(len(t)), "time": run_time, "wallclock": wall})
-    for j, name in enumerate(names):
-        log[name] = command[:, j]
-    for j, name in enumerate(names):
-        log[f"{name}.position"] = logged_position[:, j]
-    for j, name in enumerate(names):
-        log[f"{name}.current"] = np.round(currents[:, j])
-
     # the FBGS interrogator: its own steady clock, started before the run
     run_end = float(t[-1])
     f_host = np.arange(-cfg.fbgs_lead_s, run_end + 1.7, 1.0 / cfg.fbgs_rate_hz) + \
         rng.uniform(0, 1.0 / cfg.fbgs_rate_hz)
-    fbgs_points = _fibre(robot, sim, joint_angles(np.clip(f_host, 0, run_end)), truth, rng)
+    fbgs_points = _fibre(sim, joint_angles(np.clip(f_host, 0, run_end)), truth, rng)
     errors = rng.random(len(f_host)) < cfg.fbgs_error_share
-    fbgs_utc = cfg.start_utc + f_host + cfg.clock_offset_s
-
     # motion capture: a marker on the tip, its own clock and rate, some lost frames
     m_host = np.arange(-1.1, run_end + 1.3, 1.0 / cfg.mocap_rate_hz)
     marker = _marker(sim, joint_angles(np.clip(m_host, 0, run_end)), truth, rng)
     marker[rng.random(len(m_host)) < cfg.mocap_gap_share] = np.nan
-    mocap_start = cfg.start_utc + m_host[0] + cfg.mocap_clock_offset_s
-    equivalent = _equivalent(truth, sim)
-    return SimulatedRun(log, poses, fbgs_utc, fbgs_points, errors, m_host - m_host[0],
-                        mocap_start, marker, truth, cfg, equivalent)
+    return {"fbgs_time_utc": start_utc + f_host + cfg.clock_offset_s,
+            "fbgs_points_mm": fbgs_points, "fbgs_errors": errors,
+            "mocap_time_s": m_host - m_host[0],
+            "mocap_start_utc": start_utc + m_host[0] + cfg.mocap_clock_offset_s,
+            "mocap_points_mm": marker, "equivalent": _equivalent(truth, sim),
+            "tension_n": np.column_stack([np.interp(t, solve_at, tension_n[:, j])
+                                          for j in range(tension_n.shape[1])])}
 
 
 def _moves(t: Array, command: Array) -> list[tuple[int, int]]:
@@ -217,7 +260,7 @@ def _solve_times(t: Array, command: Array, cfg: RunSettings) -> Array:
     return out
 
 
-def _fibre(robot: Robot, sim: TruthRobot, q: Array, truth: Truth,
+def _fibre(sim: TruthRobot, q: Array, truth: Truth,
            rng: np.random.Generator) -> NDArray[np.float32]:
     """FBG points 1 mm apart from the fibre's zero to the tip (N, P, 3), sensor frame."""
     rot = euler_xyz(np.radians(truth.sensor_rotation_deg))
@@ -250,8 +293,8 @@ def _marker(sim: TruthRobot, q: Array, truth: Truth, rng: np.random.Generator) -
 
 
 def write_run(run: SimulatedRun, out: str | Path, robot_path: str | Path) -> Path:
-    """Write run/ (actuation.csv, meta.yaml), shapes.txt, take.csv and truth.yaml into
-    ``out``, all together or none."""
+    """Write run/ (actuation.csv, meta.yaml; not for ``instruments_for_log``), shapes.txt,
+    take.csv and truth.yaml into ``out``, all together or none."""
     from .actuate.run import utc_text
     from .files import output_folder
     from .instruments.fbgs import write_fbgs
@@ -259,14 +302,15 @@ def write_run(run: SimulatedRun, out: str | Path, robot_path: str | Path) -> Pat
 
     cfg = run.settings
     out = Path(out)
+    start = utc_text(int(round(cfg.start_utc * 1e9)))
     with output_folder(out) as tmp:
-        (tmp / "run").mkdir()
-        run.log.to_csv(tmp / "run" / "actuation.csv", index=False, float_format="%.6f")
-        start = utc_text(int(round(cfg.start_utc * 1e9)))
-        meta = {"robot": str(robot_path), "start_utc": start,
-                "notes": "simulated by ujtool simulate --instruments (an actuate log with "
-                         "holds)\noutcome: completed"}
-        (tmp / "run" / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+        if run.log is not None:
+            (tmp / "run").mkdir()
+            run.log.to_csv(tmp / "run" / "actuation.csv", index=False, float_format="%.6f")
+            meta = {"robot": str(robot_path), "start_utc": start,
+                    "notes": "simulated by ujtool simulate --instruments (an actuate log "
+                             "with holds)\noutcome: completed"}
+            (tmp / "run" / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
         write_fbgs(tmp / "shapes.txt", run.fbgs_time_utc, run.fbgs_points_mm,
                    utc_offset_h=cfg.fbgs_utc_offset_h, errors=run.fbgs_errors,
                    cut_last=cfg.cut_last)

@@ -59,6 +59,9 @@ def simulate_cmd(
         "dataset: run/ (an actuate log with holds), shapes.txt (FBGS log), take.csv (Motive "
         "export), truth.yaml; the input of `ujtool dataset`."),
     hold: float = typer.Option(2.0, help="--instruments: seconds every pose is held."),
+    run: Path | None = typer.Option(
+        None, help="--instruments for a run `ujtool actuate` logged (its log folder): only "
+        "what the instruments recorded meanwhile (shapes.txt, take.csv, truth.yaml)."),
     clock_offset: float = typer.Option(3.217, help="--instruments: the FBGS clock minus the "
                                        "host's, s."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out folder "
@@ -68,7 +71,11 @@ def simulate_cmd(
 ) -> None:
     """Simulate a realistic dataset (actuation.csv, fbg.csv or tip.csv, meta.yaml,
     truth.yaml)."""
-    inputs = [robot] + ([Path(trajectory)] if Path(trajectory).is_file() else [])
+    inputs = [robot] + ([Path(trajectory)] if Path(trajectory).is_file() else []) + \
+        ([run] if run is not None else [])
+    if run is not None and not instruments:
+        raise InputError("--run goes with --instruments (what the instruments recorded "
+                         "during a logged run)")
     check_output_dir(out_dir, "--out", inputs, force=force, force_flag="--force")
     if not (math.isfinite(peak) and 0 < abs(peak) <= MAX_PEAK_MM):
         raise InputError(f"--peak: expected a pull in mm, 0 < |peak| <= {MAX_PEAK_MM:g}, "
@@ -93,7 +100,7 @@ def simulate_cmd(
         table = trajectory_preset(trajectory, desc.tendon_names, peak, steps,
                                   [members for _, members in desc.segments])
     if instruments:
-        _instruments(desc, robot, table, truth, out_dir, hold, clock_offset, json_out)
+        _instruments(desc, robot, table, truth, out_dir, hold, clock_offset, json_out, run)
         return
     with Progress("simulating", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                   console=err, transient=True) as bar:
@@ -124,9 +131,10 @@ def simulate_cmd(
 
 
 def _instruments(desc, robot: Path, table: np.ndarray, truth: Truth, out_dir: Path,  # noqa: ANN001
-                 hold: float, clock_offset: float, json_out: bool) -> None:
-    """``--instruments``: the run as actuate, the FBGS software and Motive record it."""
-    from ..simulate_run import RunSettings, simulate_run, write_run
+                 hold: float, clock_offset: float, json_out: bool, log: Path | None) -> None:
+    """``--instruments``: the run as actuate, the FBGS software and Motive record it (or,
+    with ``log``, what they recorded during a run actuate logged)."""
+    from ..simulate_run import RunSettings, instruments_for_log, simulate_run, write_run
 
     if not (math.isfinite(hold) and 0 < hold <= 600):
         raise InputError(f"--hold: expected seconds, 0 < hold <= 600, got {hold:g}")
@@ -135,10 +143,15 @@ def _instruments(desc, robot: Path, table: np.ndarray, truth: Truth, out_dir: Pa
                          f"{clock_offset:g}")
     err.print("simulating the run and its instruments")
     settings = RunSettings(hold_s=hold, clock_offset_s=clock_offset)
-    run = simulate_run(desc, table, truth, settings)
+    if log is not None:
+        run = instruments_for_log(desc, log, truth, settings)
+    else:
+        run = simulate_run(desc, table, truth, settings)
     write_run(run, out_dir, robot)
+    cycles = len(run.log) if run.log is not None else 0
+    duration = float(run.log["time"].iloc[-1]) if run.log is not None else math.nan
     summary = {"folder": str(out_dir), "holds": int(len(run.hold_commands)),
-               "run_s": float(run.log["time"].iloc[-1]), "log_cycles": int(len(run.log)),
+               "run_s": duration, "log_cycles": cycles,
                "fbgs_samples": int(len(run.fbgs_time_utc)),
                "mocap_frames": int(len(run.mocap_time_s)),
                "clock_offset_s": clock_offset,
@@ -146,7 +159,8 @@ def _instruments(desc, robot: Path, table: np.ndarray, truth: Truth, out_dir: Pa
     if json_out:
         print_json(summary)
         return
-    out.print(f"wrote {out_dir}: run/ ({summary['holds']} holds, {summary['run_s']:.0f} s, "
-              f"{summary['log_cycles']} cycles), shapes.txt ({summary['fbgs_samples']} FBGS "
+    logged = (f"run/ ({summary['holds']} holds, {duration:.0f} s, {cycles} cycles), "
+              if run.log is not None else f"for the {summary['holds']} holds of {log}: ")
+    out.print(f"wrote {out_dir}: {logged}shapes.txt ({summary['fbgs_samples']} FBGS "
               f"samples, clock {clock_offset:+g} s), take.csv ({summary['mocap_frames']} "
               f"frames, clock {settings.mocap_clock_offset_s:+g} s), truth.yaml")

@@ -440,6 +440,11 @@ def _no_overlap(path: Path, name: str, u: Array, act: Actuation, absolute: bool,
             f"{act.time[-1] - act.time[0]:.1f} s")
     hint = (f"if that computer's clock is on another time zone pass{zone}, or give {flag} S"
             if absolute else f"give {flag} S")
+    gap = float(np.median(u) - 0.5 * (act.time[0] + act.time[-1]))
+    if absolute and abs(gap) > 600:
+        hours = round(gap / 1800) / 2
+        hint = (f"it is {gap / 3600:+.2f} h off: if that computer's clock is on UTC{hours:+g}, "
+                f"pass{zone.replace('HOURS', f'{hours:g}')}; or give {flag} S")
     return (f"{path}: does not overlap the run in time ({span}; at least "
             f"{100 * MIN_OVERLAP:.0f}% must); {hint}")
 

@@ -17,17 +17,23 @@ points are 1 mm apart along the fibre from 0 mm, in cm in the sensor's frame; th
 returns them in mm (float32). The TCP stream of the software carries the same line.
 
 **Times.** The clock stamps only whole seconds; the time within a second comes from the
-sample numbers at the sampling rate ``R``: ``t = a + (sample - first sample) / R``. Where
-the whole second changes between two samples, the clock passed that second between them,
-at sample ``(n1 + n2) / 2`` +- half their gap; ``R`` (when not given: the median count of
-samples per whole second over the seconds fully inside the log, refined by a straight-line
-fit through these crossings) and ``a`` come from the crossings (outliers beyond 0.5 s left
-out), so the phase within the second is known to half a sample period for an interrogator
-at a steady whole rate and better when its rate beats against the clock's. The times are
-strictly increasing. Every sample's time is then checked against its own whole-second
-stamp: a disagreement beyond 1 s (a wrong ``--fbgs-rate``, or a clock that stepped) is an
-``InputError`` giving the rate the log shows, beyond 0.1 s a warning. The stamps are read
-as UTC minus ``utc_offset_h`` hours (the zone of the FBGS computer's clock).
+sample numbers at the sampling rate ``R``: ``t = t0 + (sample - first sample) / R``, so
+the times are strictly increasing. Each stamp says ``second <= t < second + 1``; what
+matters are each second's first and last samples. ``R`` given (``--fbgs-rate``): ``t0``
+is the middle of the interval those bounds allow. ``R`` not given: the median count of
+samples per whole second over the seconds fully inside the log (crossings of a second
+between two samples are taken at their middle), at least 2 of them; when that rate meets
+every bound, ``t0`` is again the middle of the interval; when it does not (the
+interrogator's rate beats against the clock's seconds), the times of the first and last
+samples are the centre of the region the bounds allow for a straight line (a small linear
+program), which fixes the phase far better than one sample period; when no straight line
+meets them (jittery or stepped stamps), a least-squares line through the crossings (those
+beyond 0.5 s left out). For an interrogator locked to a whole rate the phase is known to
+half a sample period, the most whole-second stamps tell. Every sample's time is then
+checked against its own stamp: more than 1 s outside its second (a wrong
+``--fbgs-rate``, a clock that stepped) is an ``InputError`` naming the rate the log shows,
+more than 0.1 s a warning. The stamps are read as UTC minus ``utc_offset_h`` hours (the
+zone of the FBGS computer's clock).
 
 **Defects** are skipped with one ``InstrumentWarning`` per kind, counting them and naming
 the first lines: a last line cut short (when the software was stopped); samples with a
@@ -38,16 +44,17 @@ and silent). A file with no valid sample, or whose lines are not this layout, is
 ``InputError`` line naming the file and what was expected.
 
 **Speed.** The layout (the columns of the labels, the counts and the values) is taken from
-the first sample lines; every line with that many fields is parsed in bulk by pandas' C
-parser, a block of lines at a time, and checked column-wise (labels and counts where the
-layout has them, error statuses, finite values); only the odd lines go through the
-per-line parser, which knows every layout. A 10-minute 100 Hz log (60,000 lines of 2,400
-fields) reads in a few seconds.
+the first sample lines; every line with that many fields (counted on the bytes, no copy)
+is parsed in bulk by numpy's C parser (``loadtxt``, one structured row per line: date,
+time, labels, counts, error statuses and the chosen sensor's values), a 16 MB block at a
+time, and checked column-wise; a block the parser refuses is bisected, and only the odd
+lines go through the per-line parser, which knows every layout. A 10-minute 100 Hz log
+(60,000 lines of 2,400 fields, 1.2 GB) reads in about 10 s on two 2 GHz-class cores, most
+of it converting the 126 million numbers; the points are float32 (500 MB there).
 """
 
 from __future__ import annotations
 
-import csv
 import datetime
 import io
 import math
@@ -61,7 +68,6 @@ from itertools import repeat
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ArgumentError, InputError, shorten, show
@@ -167,8 +173,8 @@ def _walk(fields: list[str]) -> _Layout:
     """The layout of one line split at TABs (raises ``_Bad`` saying why it is not one).
 
     Checks what the reader relies on: date, time, sample, every count and label in its
-    place, the error statuses integers, nothing after the last sensor; values are read
-    (and checked) by ``_extract``."""
+    place, nothing after the last sensor; the values (the chosen sensor's error statuses
+    and shape) are read and checked by ``_extract``."""
     n = len(fields)
     if n and not fields[-1].strip():
         n -= 1  # a trailing TAB
@@ -183,9 +189,6 @@ def _walk(fields: list[str]) -> _Layout:
         channels.append(i)
         _int(fields, i, n, f"channel {c + 1}'s number", -(1 << 31), 1 << 31)
         g = _int(fields, i + 1, n, f"channel {c + 1}'s number of gratings", 0, 100_000)
-        for e in range(4):
-            _int(fields, i + 2 + e, n, f"channel {c + 1}'s error status {e + 1}", -(1 << 63),
-                 1 << 63)
         gratings.append(g)
         i += 6 + 2 * g
         if i > n:
@@ -257,7 +260,11 @@ def _extract(fields: list[str], line: int, layout: _Layout, k: int, points: int)
         raise _Bad(f"{shorten(fields[0], 20)} {shorten(fields[1], 20)} is not a valid date "
                    "and time", 0)
     sample = int(fields[2])
-    if any(int(fields[c]) != 0 for c in layout.errors(k)):
+    flagged = False
+    for c in layout.errors(k):
+        flagged |= _int(fields, c, layout.fields, "an error status (an integer)",
+                        -(1 << 63), 1 << 63) != 0
+    if flagged:
         return _Sample(line, second, sample, None)
     xyz = np.empty((points, 3))
     for axis in range(3):
@@ -268,7 +275,7 @@ def _extract(fields: list[str], line: int, layout: _Layout, k: int, points: int)
         except ValueError:
             fine = False
         if not fine:
-            i = next(j for j in range(a, a + points) if not _finite(fields[j]))
+            i = next((j for j in range(a, a + points) if not _finite(fields[j])), a)
             raise _Bad(f"field {i + 1} ({SHAPE[axis]!r} point {i - a + 1}) is "
                        f"{shorten(fields[i], 40)!r}, expected a finite number", i)
     return _Sample(line, second, sample, xyz)
@@ -299,20 +306,20 @@ def _check_args(sensor: object, utc_offset_h: object, rate_hz: object) -> None:
                          "a positive number")
 
 
-def _blocks(f: io.BufferedReader, path: Path) -> Iterator[tuple[int, list[bytes], bool]]:
-    """(number of the first line, lines without their ends, the last piece lacks one)."""
-    rest, line = b"", 1
-    first = True
+def _blocks(f: io.BufferedReader, path: Path) -> Iterator[tuple[bytes, int, bool]]:
+    """(a block of the file, where its whole lines end, whether it is the file's last
+    line without an end)."""
+    rest, first = b"", True
     while True:
         data = f.read(_BLOCK)
         if not data:
             break
         if first:
             _check_text(data, path)
-            if data.startswith(b"\xef\xbb\xbf"):
-                data = data[3:]
+            data = data[3:] if data.startswith(b"\xef\xbb\xbf") else data
             first = False
-        data = rest + data if rest else data
+        if rest:
+            data = rest + data
         end = data.rfind(b"\n")
         if end < 0:
             if len(data) > _LONGEST_LINE:
@@ -320,12 +327,10 @@ def _blocks(f: io.BufferedReader, path: Path) -> Iterator[tuple[int, list[bytes]
                                  f"{_EXPECTED}")
             rest = data
             continue
-        lines = data[:end].split(b"\n")
         rest = data[end + 1:]
-        yield line, lines, False
-        line += len(lines)
+        yield data, end + 1, False
     if rest:
-        yield line, [rest], True
+        yield rest, len(rest), True
 
 
 def _check_text(data: bytes, path: Path) -> None:
@@ -342,13 +347,29 @@ def _check_text(data: bytes, path: Path) -> None:
                              f"{_EXPECTED}") from None
 
 
-def _strip(raw: bytes) -> bytes:
-    return raw[:-1] if raw.endswith(b"\r") else raw
+def _spans(data: bytes, size: int) -> tuple[list[tuple[int, int, int]], int]:
+    """(index, start, end before CR LF) of every line of ``data[:size]`` that is not blank,
+    and the number of lines."""
+    spans = []
+    pos, i = 0, 0
+    while pos < size:
+        end = data.find(b"\n", pos, size)
+        if end < 0:
+            end = size
+        stop = end - 1 if end > pos and data[end - 1] == 13 else end
+        if stop - pos >= 64 or data[pos:stop].strip():
+            spans.append((i, pos, stop))
+        pos, i = end + 1, i + 1
+    return spans, i
 
 
-def _count(line: bytes) -> int:
+def _split(line: bytes) -> list[str]:
+    return line.decode("latin-1").split("\t")
+
+
+def _count(data: bytes, start: int, stop: int) -> int:
     """Fields of a line, not counting a trailing empty one."""
-    return line.count(b"\t") + (0 if line.endswith(b"\t") else 1)
+    return data.count(b"\t", start, stop) + (0 if data[stop - 1] == 9 else 1)
 
 
 def _decimals(line: bytes) -> int:
@@ -356,131 +377,138 @@ def _decimals(line: bytes) -> int:
     return len(last) - last.index(b".") - 1 if b"." in last else 0
 
 
+@dataclass
+class _Rows:
+    """Samples of a block in line order; ``xyz`` (n, P, 3) cm (possibly a view)."""
+
+    lines: NDArray[np.int64]
+    seconds: Array
+    samples: NDArray[np.int64]
+    xyz: Array
+
+
 class _Reader:
     """The state of one read: the layout, the samples so far, the defects by kind."""
 
     def __init__(self, path: Path, sensor: int) -> None:
         self.path, self.k = path, sensor - 1
-        self.layout: _Layout | None = None
+        self.bulk: _Bulk | None = None
         self.points = 0
         self.preamble: list[int] = []
         self.errors: list[int] = []
         self.bad: list[tuple[int, str]] = []
-        self.last_line = 0  # number of the last non-blank line
         self.cut: tuple[int, str] | None = None
-        self.blank_only = True
+        self.last_line = 0  # number of the last non-blank line
+        self.previous: bytes | None = None  # the last non-blank line so far
         self.lines: list[NDArray[np.int64]] = []
         self.seconds: list[Array] = []
         self.samples: list[NDArray[np.int64]] = []
         self.xyz: NDArray[np.float32] = np.empty((0, 0, 3), np.float32)
         self.n = 0
-        self.bulk: _Bulk | None = None
 
-    # -- the first sample lines fix the layout
-    def start(self, first: int, lines: list[bytes], size: int) -> int:
-        """Find the first sample among ``lines``; returns the index of its line."""
-        found: list[tuple[int, _Layout]] = []
+    def start(self, first: int, data: bytes, spans: list[tuple[int, int, int]],
+              size: int) -> int:
+        """Find the first sample of the file among ``spans`` (lines of a block starting at
+        line ``first``) and fix the layout; returns the index of its line, -1 if the block
+        is blank. Lines before it are the preamble; ``size`` the file's."""
+        found: list[tuple[int, _Layout, list[str]]] = []
         deepest: tuple[int, int, str] | None = None
-        seen = 0
-        start = -1
-        for i, raw in enumerate(lines):
-            line = _strip(raw)
-            if not line.strip():
-                continue
-            self.blank_only = False
-            seen += 1
+        for seen, (i, s, e) in enumerate(spans):
+            fields = _split(data[s:e])
             try:
-                layout = _walk(line.decode("latin-1").split("\t"))
+                layout = _walk(fields)
             except _Bad as bad:
-                if start < 0:
+                if not found:
                     self.preamble.append(first + i)
                     if deepest is None or bad.depth > deepest[0]:
                         deepest = (bad.depth, first + i, bad.reason)
-                    if seen >= _SEARCH_LINES:
+                    if seen + 1 >= _SEARCH_LINES:
                         break
                 continue
-            if start < 0:
-                start = i
-            found.append((i, layout))
+            found.append((i, layout, fields))
             if len(found) >= _LAYOUT_VOTES:
                 break
-        if start < 0:
-            if self.blank_only:
+        if not found:
+            if deepest is None:
                 return -1
-            assert deepest is not None
             raise InputError(f"{self.path}: no sample line found ({_EXPECTED}); line "
                              f"{deepest[1]}: {deepest[2]}")
-        votes = Counter(layout for _, layout in found)
-        self.layout = votes.most_common(1)[0][0]
-        k = self.k
-        if k >= len(self.layout.sensors):
-            many = len(self.layout.sensors)
-            raise InputError(f"--sensor {k + 1}: {self.path} holds {many} sensor"
-                             f"{'' if many == 1 else 's'}")
-        self.points = self.layout.sensors[k].points
-        length = max(1, len(lines[found[0][0]]))
-        capacity = int(size / length * 1.3) + 64
-        self.xyz = np.empty((capacity, self.points, 3), np.float32)
-        self.bulk = _Bulk(self.layout, k, lines[found[0][0]])
-        return start
+        layout = Counter(lay for _, lay, _ in found).most_common(1)[0][0]
+        if self.k >= len(layout.sensors):
+            many = len(layout.sensors)
+            raise InputError(f"--sensor {self.k + 1}: {self.path} holds {many} sensor"
+                             f"{_s(many)}")
+        example = next(fields for _, lay, fields in found if lay == layout)
+        self.bulk = _Bulk(layout, self.k, example)
+        self.points = layout.sensors[self.k].points
+        length = max(1, len("\t".join(example)))
+        self.xyz = np.empty((int(size / length * 1.3) + 64, self.points, 3), np.float32)
+        return found[0][0]
 
-    # -- every line after
-    def block(self, first: int, lines: list[bytes], unterminated: bool,
-              previous: bytes | None) -> None:
-        assert self.layout is not None and self.bulk is not None
-        fields = self.layout.fields
-        bulk: list[bytes] = []
-        bulk_lines: list[int] = []
+    def block(self, first: int, data: bytes, lines: list[tuple[int, int, int]], skip: int,
+              unterminated: bool) -> None:
+        """Read ``lines`` of a block from its ``skip``-th on (line ``first`` is its 0th)."""
+        assert self.bulk is not None
+        fields = self.bulk.layout.fields
+        numbers: list[int] = []
+        spans: list[tuple[int, int]] = []
         odd: list[tuple[int, bytes]] = []
-        for i, raw in enumerate(lines):
-            line = _strip(raw)
-            if not line or (len(line) < 64 and not line.strip()):
+        last = (0, 0, 0)
+        for i, s, e in lines:
+            if i < skip:
                 continue
-            if _count(line) == fields and not unterminated:
-                bulk.append(line)
-                bulk_lines.append(first + i)
+            last = (first + i, s, e)
+            if _count(data, s, e) == fields and not unterminated:
+                numbers.append(first + i)
+                spans.append((s, e))
             else:
-                odd.append((first + i, line))
-            self.last_line = first + i
-        got: list[_Sample] = []
-        slow: list[tuple[int, bytes]] = []
-        if bulk:
-            rows = self.bulk.parse(bulk, np.asarray(bulk_lines, np.int64))
-            self.errors.extend(rows.errors.tolist())
-            slow = [(bulk_lines[j], bulk[j]) for j in rows.redo.tolist()]
-        else:
-            rows = None
-        for number, line in sorted(slow + odd):
-            try:
-                sample = _extract(line.decode("latin-1").split("\t"), number,
-                                  _walk(line.decode("latin-1").split("\t")), self.k,
-                                  self.points)
-            except _Bad as bad:
-                self.bad.append((number, bad.reason))
-                continue
-            if unterminated and previous is not None and (
-                    line.count(b"\t") != _strip(previous).count(b"\t")
-                    or _decimals(line) != _decimals(_strip(previous))):
-                self.cut = (number, "its last number is shorter than the line before's")
-                continue
-            if sample.xyz is None:
-                self.errors.append(number)
-            else:
-                got.append(sample)
-        self.add(rows, got)
+                odd.append((first + i, data[s:e]))
+        if not spans and not odd:
+            return
+        parts: list[_Rows] = []
+        if spans:
+            rows, errors, redo = self.bulk.parse(data, spans, np.asarray(numbers))
+            parts.append(rows)
+            self.errors.extend(errors.tolist())
+            odd += [(numbers[j], data[spans[j][0]: spans[j][1]]) for j in redo.tolist()]
+        got = [sample for sample in map(self.one, sorted(odd), repeat(unterminated))
+               if sample is not None]
+        if got:
+            parts.append(_Rows(np.array([g.line for g in got], np.int64),
+                               np.array([g.second for g in got]),
+                               np.array([g.sample for g in got], np.int64),
+                               np.stack([g.xyz for g in got if g.xyz is not None])))
+        self.add(parts)
+        self.last_line = last[0]
+        self.previous = data[last[1]: last[2]]
 
-    def add(self, rows: _Rows | None, extra: list[_Sample]) -> None:
-        parts = [] if rows is None or not len(rows.lines) else [rows]
-        if extra:
-            parts.append(_Rows(np.array([s.line for s in extra], np.int64),
-                               np.array([s.second for s in extra]),
-                               np.array([s.sample for s in extra], np.int64),
-                               np.stack([s.xyz for s in extra if s.xyz is not None]),
-                               np.empty(0, np.int64), np.empty(0, np.int64)))
+    def one(self, item: tuple[int, bytes], unterminated: bool) -> _Sample | None:
+        """The per-line parser: a sample, or None (the defect recorded)."""
+        number, line = item
+        assert self.bulk is not None
+        fields = _split(line)
+        try:
+            sample = _extract(fields, number, _walk(fields), self.k, self.points)
+        except _Bad as bad:
+            self.bad.append((number, bad.reason))
+            return None
+        previous = self.previous
+        if unterminated and previous is not None and (
+                line.count(b"\t") != previous.count(b"\t")
+                or _decimals(line) != _decimals(previous)):
+            self.cut = (number, "it has no line end, and its last number is shorter than "
+                                "the line before's")
+            return None
+        if sample.xyz is None:
+            self.errors.append(number)
+            return None
+        return sample
+
+    def add(self, parts: list[_Rows]) -> None:
+        parts = [p for p in parts if len(p.lines)]
         if not parts:
             return
         lines = np.concatenate([p.lines for p in parts])
-        order = np.argsort(lines, kind="stable")
         count = len(lines)
         if self.n + count > len(self.xyz):
             grown = np.empty((int((self.n + count) * 1.5) + 64, self.points, 3), np.float32)
@@ -488,82 +516,92 @@ class _Reader:
             self.xyz = grown
         out = self.xyz[self.n: self.n + count]
         if len(parts) == 1:
-            out[:] = parts[0].xyz * 10.0
+            order = np.arange(count)
+            np.multiply(parts[0].xyz, 10.0, out=out, casting="same_kind")
         else:
-            out[:] = np.concatenate([p.xyz for p in parts])[order] * 10.0
+            order = np.argsort(lines, kind="stable")
+            np.multiply(np.concatenate([p.xyz for p in parts])[order], 10.0, out=out,
+                        casting="same_kind")
         self.n += count
         self.lines.append(lines[order])
         self.seconds.append(np.concatenate([p.seconds for p in parts])[order])
         self.samples.append(np.concatenate([p.samples for p in parts])[order])
 
 
-@dataclass
-class _Rows:
-    lines: NDArray[np.int64]
-    seconds: Array
-    samples: NDArray[np.int64]
-    xyz: Array  # (n, P, 3) cm
-    errors: NDArray[np.int64]  # line numbers of samples with an error status
-    redo: NDArray[np.int64]  # indices of the lines for the per-line parser
-
-
 class _Bulk:
-    """Lines of one layout parsed with pandas' C parser and checked column-wise."""
+    """Lines of one layout read by numpy's C parser (``loadtxt``, a structured row per
+    line: date, time, labels, counts, error statuses, values) and checked column-wise."""
 
-    def __init__(self, layout: _Layout, k: int, example: bytes) -> None:
-        fields = _strip(example).decode("latin-1").split("\t")
+    def __init__(self, layout: _Layout, k: int, example: list[str]) -> None:
         self.layout, self.k = layout, k
-        structure = [3]
-        for c in layout.channels:
-            structure += [c, c + 1]
-        for sensor in layout.sensors:
-            structure += list(sensor.labels) + [sensor.labels[a] + 1 for a in (2, 3, 4)]
-        self.structure = {c: fields[c] for c in structure}
-        self.error_cols = layout.errors(k)
+        labels = [c for sensor in layout.sensors for c in sensor.labels]
+        counts = [3, *(c + j for c in layout.channels for j in (0, 1)),
+                  *(sensor.labels[a] + 1 for sensor in layout.sensors for a in (2, 3, 4))]
+        self.labels = np.array([example[c] for c in labels])
+        self.counts = np.array([float(example[c]) for c in counts])
+        errors = layout.errors(k)
         sensor = layout.sensors[k]
         self.points = sensor.points
-        self.value_cols = [c for axis in range(3) for c in
-                           range(sensor.first(axis), sensor.first(axis) + sensor.points)]
-        self.text = [0, 1, 2, *self.structure, *self.error_cols]
-        self.usecols = sorted(set(self.text) | set(self.value_cols))
+        values = [c for axis in range(3)
+                  for c in range(sensor.first(axis), sensor.first(axis) + sensor.points)]
+        self.usecols = [0, 1, *labels, 2, *counts, *errors, *values]
+        self.dtype = np.dtype([("date", "U16"), ("time", "U16"), ("labels", "U24", (len(labels),)),
+                               ("numbers", "f8", (1 + len(counts) + len(errors),)),
+                               ("values", "f8", (len(values),))])
 
-    def parse(self, lines: list[bytes], numbers: NDArray[np.int64]) -> _Rows:
-        frame = pd.read_csv(io.BytesIO(b"\n".join(lines)), sep="\t", header=None,
-                            names=list(range(self.layout.fields + 1)), usecols=self.usecols,
-                            dtype=dict.fromkeys(self.text, str), quoting=csv.QUOTE_NONE,
-                            engine="c", encoding="latin-1", skip_blank_lines=False,
-                            low_memory=False)
-        count = len(lines)
-        if len(frame) != count:  # never expected: let the per-line parser decide
-            return _Rows(numbers[:0], np.empty(0), numbers[:0], np.empty((0, self.points, 3)),
-                         numbers[:0], np.arange(count))
-        ok = np.ones(count, bool)
-        for col, text in self.structure.items():
-            ok &= frame[col].to_numpy(object) == text
-        keys = frame[0].astype(str) + "\t" + frame[1].astype(str)
-        unique = pd.unique(keys)
-        seconds = keys.map(dict(zip(unique, (_second(*u.split("\t")) for u in unique),
-                                    strict=True))).to_numpy(float)
+    def _load(self, data: bytes, spans: list[tuple[int, int]]) -> NDArray[np.void]:
+        table = np.loadtxt([data[s:e] for s, e in spans], dtype=self.dtype, delimiter="\t",
+                           usecols=self.usecols, comments=None, quotechar=None,
+                           encoding="latin-1", ndmin=1)
+        if len(table) != len(spans):
+            raise ValueError("rows lost")
+        return table
+
+    def table(self, data: bytes, spans: list[tuple[int, int]]) -> NDArray[np.void]:
+        """The rows of ``spans`` (a row the parser refuses is left empty: its labels are
+        wrong, so the per-line parser gets it)."""
+        try:
+            return self._load(data, spans)
+        except ValueError:
+            pass
+        out = np.zeros(len(spans), self.dtype)
+        todo = [(0, len(spans) // 2), (len(spans) // 2, len(spans))]
+        while todo:
+            a, b = todo.pop()
+            if a == b:
+                continue
+            try:
+                out[a:b] = self._load(data, spans[a:b])
+            except ValueError:
+                if b - a > 4:  # a few lines left: all to the per-line parser
+                    todo += [(a, (a + b) // 2), ((a + b) // 2, b)]
+        return out
+
+    def parse(self, data: bytes, spans: list[tuple[int, int]], numbers: NDArray[np.int64]
+              ) -> tuple[_Rows, NDArray[np.int64], NDArray[np.intp]]:
+        """(the good samples, the line numbers of samples with an error status, the indices
+        of the lines for the per-line parser)."""
+        table = self.table(data, spans)
+        ok = np.all(table["labels"] == self.labels, axis=1)
+        got = table["numbers"]
+        ncounts = len(self.counts)
+        ok &= np.all(got[:, 1: 1 + ncounts] == self.counts, axis=1)
+        sample = got[:, 0]
+        status = got[:, 1 + ncounts:]
+        whole_numbers = np.isfinite(got) & (np.mod(np.nan_to_num(got), 1) == 0)
+        ok &= np.all(whole_numbers, axis=1) & (np.abs(np.nan_to_num(sample)) < 2.0 ** 53)
+        keys, index = np.unique(np.strings.add(np.strings.add(table["date"], "\t"),
+                                               table["time"]), return_inverse=True)
+        seconds = np.array([_second(*key.split("\t")) for key in keys.tolist()])[index]
         ok &= np.isfinite(seconds)
-        number = pd.to_numeric(frame[2], errors="coerce").to_numpy(float)
-        ok &= np.isfinite(number) & (np.abs(number) < 2.0 ** 53)
-        ok &= np.mod(np.where(ok, number, 0.0), 1) == 0
-        status = np.column_stack([pd.to_numeric(frame[c], errors="coerce").to_numpy(float)
-                                  for c in self.error_cols])
-        ok &= np.all(np.isfinite(status) & (np.mod(np.nan_to_num(status), 1) == 0), axis=1)
         flagged = ok & np.any(status != 0, axis=1)
-        values = frame[self.value_cols]
-        objects = [c for c in self.value_cols if values[c].dtype == object]
-        if objects:
-            values = values.copy()
-            for c in objects:
-                values[c] = pd.to_numeric(values[c], errors="coerce")
-        xyz = values.to_numpy(np.float64).reshape(count, 3, self.points)
-        good = ok & ~flagged & np.all(np.isfinite(xyz), axis=(1, 2))
-        take = np.flatnonzero(good)
-        return _Rows(numbers[take], seconds[take], number[take].astype(np.int64),
-                     xyz[take].transpose(0, 2, 1), numbers[flagged],
-                     np.flatnonzero(~ok | (~flagged & ~good)))
+        values = table["values"]
+        good = ok & ~flagged & np.all(np.isfinite(values), axis=1)
+        xyz = values.reshape(len(table), 3, self.points).transpose(0, 2, 1)
+        if not good.all():
+            xyz = xyz[good]
+        rows = _Rows(numbers[good], seconds[good], sample[good].astype(np.int64), xyz)
+        return rows, numbers[flagged], np.flatnonzero(~good & ~flagged)
 
 
 def read_fbgs(path: str | Path, *, sensor: int = 1, utc_offset_h: float = 0.0,
@@ -584,19 +622,17 @@ def read_fbgs(path: str | Path, *, sensor: int = 1, utc_offset_h: float = 0.0,
     try:
         size = path.stat().st_size
         with open(path, "rb") as f:
-            previous: bytes | None = None
-            for first, chunk, unterminated in _blocks(f, path):
-                if reader.layout is None:
-                    start = reader.start(first, chunk, size)
-                    if start < 0:
-                        continue
-                    first, chunk = first + start, chunk[start:]
-                reader.block(first, chunk, unterminated, previous)
-                previous = next((ln for ln in reversed(chunk) if _strip(ln).strip()),
-                                previous)
+            first = 1
+            for data, end, unterminated in _blocks(f, path):
+                spans, count = _spans(data, end)
+                skip = 0 if reader.bulk is not None else reader.start(first, data, spans,
+                                                                      size)
+                if skip >= 0:
+                    reader.block(first, data, spans, skip, unterminated)
+                first += count
     except OSError as exc:
         raise InputError(f"{path}: cannot be read ({describe_os_error(exc)})") from None
-    if reader.layout is None:
+    if reader.bulk is None:
         raise InputError(f"{path}: empty file; {_EXPECTED}")
     notes = _defects(reader)
     if reader.n == 0:
@@ -609,22 +645,20 @@ def read_fbgs(path: str | Path, *, sensor: int = 1, utc_offset_h: float = 0.0,
     xyz = reader.xyz[: reader.n]
     if not keep.all():
         skipped = np.flatnonzero(~keep)
-        first_bad = int(skipped[0])
-        notes.append(f"skipped {len(skipped)} sample{_s(len(skipped))} whose sample "
-                     f"number does not increase (lines {_first(lines[skipped])}; line "
-                     f"{lines[first_bad]}: sample {samples[first_bad]} after "
-                     f"{np.max(samples[:first_bad])})")
+        at = int(skipped[0])
+        detail = f"sample {samples[at]} after {np.max(samples[:at])}"
+        notes.append(f"skipped {len(skipped)} sample{_s(len(skipped))} whose sample number "
+                     f"does not increase ({_where(lines[skipped], detail)})")
         _compact(xyz, keep)
         xyz = xyz[: int(keep.sum())]
         lines, seconds, samples = lines[keep], seconds[keep], samples[keep]
-    time, rate, note = _clock(path, seconds, samples, lines, rate_hz)
+    time, rate, note = _clock(path, seconds, samples, lines, rate_hz, float(utc_offset_h))
     if note:
         notes.append(note)
     for note in notes:
         warnings.warn(f"{path}: {note}", InstrumentWarning, stacklevel=2)
     arc = np.arange(reader.points, dtype=np.float64) * SPACING_MM
-    return ShapeLog(path, time, arc, xyz, samples, rate,
-                    absolute=True)
+    return ShapeLog(path, time, arc, xyz, samples, rate, absolute=True)
 
 
 def _s(count: int) -> str:
@@ -632,8 +666,16 @@ def _s(count: int) -> str:
 
 
 def _first(lines: Sequence[int] | NDArray[np.int64]) -> str:
+    """'line 7' or 'lines 7, 9, ...': the first few of ``lines``."""
     shown = ", ".join(str(int(v)) for v in lines[:_SHOWN_LINES])
-    return shown + (", ..." if len(lines) > _SHOWN_LINES else "")
+    more = ", ..." if len(lines) > _SHOWN_LINES else ""
+    return f"line {shown}" if len(lines) == 1 else f"lines {shown}{more}"
+
+
+def _where(lines: Sequence[int] | NDArray[np.int64], detail: str) -> str:
+    """'line 7: detail' or 'lines 7, 9; line 7: detail'."""
+    first = f"line {int(lines[0])}: {detail}"
+    return first if len(lines) == 1 else f"{_first(lines)}; {first}"
 
 
 def _defects(reader: _Reader) -> list[str]:
@@ -642,19 +684,20 @@ def _defects(reader: _Reader) -> list[str]:
     if bad and bad[-1][0] == reader.last_line and reader.cut is None:
         reader.cut = bad.pop()
     if reader.cut is not None:
-        notes.append(f"skipped the last line (line {reader.cut[0]}), cut short "
-                     f"(the software stopped while writing it?): {reader.cut[1]}")
+        reason = reader.cut[1].removeprefix("cut short: ")
+        notes.append(f"skipped the last line (line {reader.cut[0]}), cut short (the "
+                     f"software stopped while writing it?): {reason}")
     if len(reader.preamble) > QUIET_PREAMBLE:
         notes.append(f"skipped {len(reader.preamble)} lines before the first sample "
-                     f"(lines {_first(reader.preamble)})")
+                     f"({_first(reader.preamble)})")
     if reader.errors:
         errors = sorted(reader.errors)
         notes.append(f"skipped {len(errors)} sample{_s(len(errors))} with a non-zero "
-                     f"error status in sensor {reader.k + 1}'s channels (lines "
+                     f"error status in sensor {reader.k + 1}'s channels ("
                      f"{_first(errors)})")
     if bad:
-        notes.append(f"skipped {len(bad)} malformed line{_s(len(bad))} (lines "
-                     f"{_first([b[0] for b in bad])}; line {bad[0][0]}: {bad[0][1]})")
+        notes.append(f"skipped {len(bad)} malformed line{_s(len(bad))} "
+                     f"({_where([b[0] for b in bad], bad[0][1])})")
     return notes
 
 
@@ -664,13 +707,15 @@ def _compact(xyz: NDArray[np.float32], keep: NDArray[np.bool_]) -> None:
     take = np.flatnonzero(keep)
     step = 4096
     for start in range(0, len(take), step):
-        xyz[start: start + step] = xyz[take[start: start + step]]
+        rows = take[start: start + step]
+        xyz[start: start + len(rows)] = xyz[rows]
 
 
 def _clock(path: Path, seconds: Array, samples: NDArray[np.int64], lines: NDArray[np.int64],
-           rate_hz: float | None) -> tuple[Array, float, str | None]:
-    """The samples' UTC times from their whole-second stamps and sample numbers (module
-    docstring); returns the times, the rate and a warning or None."""
+           rate_hz: float | None, offset_h: float) -> tuple[Array, float, str | None]:
+    """The samples' UTC times from their whole-second stamps (UTC, the FBGS clock being
+    ``offset_h`` ahead) and sample numbers (module docstring); returns the times, the rate
+    and a warning or None."""
     u = (samples - samples[0]).astype(float)
     base = float(seconds[0])
     w = seconds - base  # small numbers for the fits
@@ -712,8 +757,8 @@ def _clock(path: Path, seconds: Array, samples: NDArray[np.int64], lines: NDArra
     worst = int(np.argmax(off))
     if off[worst] <= CLOCK_WARN_S:
         return time, rate, None
-    where = (f"line {lines[worst]}'s time is {off[worst]:.2g} s outside its clock second "
-             f"{_clock_text(seconds[worst])}")
+    where = (f"line {lines[worst]}'s time is {off[worst]:.2g} s outside the second of its "
+             f"stamp {_clock_text(seconds[worst] + offset_h * 3600.0)}")
     if rate_hz is not None and fitted is not None and abs(fitted / rate - 1) > 1e-4:
         message = (f"at --fbgs-rate {rate:g} {where}; the log's own rate is about "
                    f"{fitted:.6g} Hz: pass --fbgs-rate {fitted:.6g}, or leave it out to "
@@ -777,7 +822,7 @@ def _fit(cross: Array, reached: Array, rate: float, fixed: bool = False) -> tupl
 
 def _clock_text(second: float) -> str:
     stamp = datetime.datetime.fromtimestamp(math.floor(second), datetime.UTC)
-    return stamp.strftime("%H:%M:%S UTC")
+    return stamp.strftime("%H:%M:%S")
 
 
 # ---------------------------------------------------------------------------------------
