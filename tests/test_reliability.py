@@ -78,6 +78,12 @@ def _seq(text: str = "time,p0,h1,h2\n0,0,0,0\n1,1,0,0\n") -> Callable[[Path], No
     return _write("seq.csv", text)
 
 
+def _held_run() -> str:
+    """An actuate log of three 0.4 s holds (p0 at 0, 1 and 2 mm), 50 Hz."""
+    rows = [(k, k / 50, min(k // 20, 2)) for k in range(60)]
+    return "sample,time,p0,h1,h2\n" + "".join(f"{k},{t},{d},0,0\n" for k, t, d in rows)
+
+
 def _edit_robot(old: str, new: str) -> Callable[[Path], None]:
     def edit(folder: Path) -> None:
         text = (folder / "robot.yaml").read_text()
@@ -290,6 +296,26 @@ CASES: dict[str, Case] = {
     "simulate a trajectory with inf": Case(
         _cmd("simulate", "{f}/robot.yaml", "--out", "{f}/new", "--trajectory", "{f}/act.csv"),
         2, "expected a finite number", _set(Path("act.csv"), "h2", 0, "inf")),
+    # -- dataset ------------------------------------------------------------------------
+    "dataset of a log without holds": Case(
+        _cmd("dataset", "{f}/robot.yaml", "--run", "{f}/ds", "--mocap", "{f}/tip.csv",
+             "--out", "{f}/new"), 2, "no held pose", _write(
+            "tip.csv", "time,x,y,z\n" + "".join(f"{k / 10},0,0,{k}\n" for k in range(40)))),
+    "dataset --out into the run folder": Case(
+        _cmd("dataset", "{f}/robot.yaml", "--run", "{f}/ds", "--mocap", "{f}/act.csv",
+             "--out", "{f}/ds/out"), 2, "input"),
+    "dataset of a motion capture in inches": Case(
+        _cmd("dataset", "{f}/robot.yaml", "--run", "{f}/run", "--mocap", "{f}/take.csv",
+             "--out", "{f}/new"), 2, r"take\.csv.*Length Units 'Inches'", _both(_write(
+            "run/actuation.csv", _held_run()), _write("take.csv", "Format Version,1.23,Take Name,t,Capture Frame Rate,120,Export Frame "
+            "Rate,120,Length Units,Inches\n\n,Type,Marker,Marker,Marker\n,Name,tip,tip,tip\n"
+            ",ID,1,1,1\n,,Position,Position,Position\nFrame,Time (Seconds),X,Y,Z\n"
+            "0,0.0,1,2,3\n1,0.00833,1,2,3\n"))),
+    "dataset of motion capture that does not overlap the run": Case(
+        _cmd("dataset", "{f}/robot.yaml", "--run", "{f}/run", "--mocap", "{f}/tip.csv",
+             "--out", "{f}/new"), 2, r"tip\.csv: does not overlap the run in time", _both(
+            _write("run/actuation.csv", _held_run()), _write(
+                "tip.csv", "time,x,y,z\n" + "".join(f"{k / 100},0,0,1\n" for k in range(5))))),
     # -- design -------------------------------------------------------------------------
     "design parts --out a file": Case(
         _cmd("design", "parts", str(FAB), "--out", "{f}/act.csv"), 2, "is a file"),

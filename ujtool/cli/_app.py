@@ -36,12 +36,16 @@ err = Console(stderr=True, highlight=False, soft_wrap=True, markup=False)
 class Status:
     """Progress of a long job on stderr: a live status line on a terminal; off one (a log,
     CI, a pipe) a plain line for each new stage and at most one every ``every`` seconds
-    within a stage, so that a run of minutes still shows where it is."""
+    within a stage, so that a run of minutes still shows where it is; ``after``: off a
+    terminal, nothing for the first seconds (a job that is over by then says nothing)."""
 
-    def __init__(self, label: str, every: float = 15.0) -> None:
-        self.label, self.every = label, every
+    def __init__(self, label: str, every: float = 15.0, after: float = 0.0) -> None:
+        import time
+
+        self.label, self.every, self.after = label, every, after
         self._live: Any = None
         self._stage, self._last = "", -math.inf
+        self._start = time.monotonic()
 
     def __enter__(self) -> Status:
         if err.is_terminal:
@@ -62,6 +66,8 @@ class Status:
             return
         stage = message if stage is None else stage
         now = time.monotonic()
+        if now - self._start < self.after:
+            return
         if stage != self._stage or now - self._last >= self.every:
             self._stage, self._last = stage, now
             err.print(message)

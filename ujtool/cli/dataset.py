@@ -38,6 +38,9 @@ def dataset_cmd(
         help="The rigid body or marker to read from --mocap.")] = None,
     mocap_utc_offset: Annotated[float, typer.Option(
         help="Hours the motion-capture computer's clock is ahead of UTC.")] = 0.0,
+    fibre_ends_at_tip: Annotated[bool, typer.Option(
+        "--fibre-ends-at-tip", help="The fibre's last point is the robot's tip (meta.yaml "
+        "fibre_ends_at_tip: fixes where the sensor sits along the robot).")] = False,
     plot: Annotated[Path | None, typer.Option(
         help="Draw the measured motion against the command, aligned, holds shaded.")] = None,
     force: Annotated[bool, typer.Option(
@@ -51,7 +54,7 @@ def dataset_cmd(
 
     from ..api import load
     from ..files import check_output_dir
-    from ..instruments.dataset import build_dataset, write_built
+    from ..instruments.dataset import build_dataset, find_holds, read_run, write_built
     from ._app import Status
 
     inputs = [p for p in (robot, run, fbgs, mocap) if p is not None]
@@ -71,10 +74,15 @@ def dataset_cmd(
             raise InputError(f"{flag}: expected seconds within +-86400, got {given:g}")
     if fbgs is None and (clock_offset is not None or fbgs_rate is not None or sensor != 1):
         raise InputError("--clock-offset, --fbgs-rate and --sensor go with --fbgs")
+    if fbgs is None and fibre_ends_at_tip:
+        raise InputError("--fibre-ends-at-tip goes with --fbgs")
     if mocap is None and (mocap_clock_offset is not None or mocap_body is not None):
         raise InputError("--mocap-clock-offset and --mocap-body go with --mocap")
     desc = load(robot)
-    with Status("reading") as status:
+    # the run first: a log without holds costs nothing to refuse
+    log, _ = read_run(run, tuple(desc.tendon_names))
+    find_holds(log, run / "actuation.csv" if run.is_dir() else run)
+    with Status("reading", after=3.0) as status:
         shapes = tips = None
         if fbgs is not None:
             from ..instruments.fbgs import read_fbgs
@@ -91,6 +99,8 @@ def dataset_cmd(
         built = build_dataset(desc, run, fbgs=shapes, mocap=tips, settle=settle,
                               clock_offset=clock_offset, mocap_clock_offset=mocap_clock_offset,
                               robot_path=robot)
+        if fibre_ends_at_tip:
+            built.meta = {"fibre_ends_at_tip": True, **built.meta}
     write_built(built, out_dir)
     if plot is not None:
         from ..plots import plot_alignment
