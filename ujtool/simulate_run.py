@@ -119,7 +119,7 @@ def simulate_run(robot: Robot, poses: Array, truth: Truth,
     for j, name in enumerate(names):
         log[f"{name}.position"] = logged_position[:, j]
     for j, name in enumerate(names):
-        log[f"{name}.current"] = np.round(currents[:, j])
+        log[f"{name}.current"] = np.round(currents[:, j]).astype(int)
     return SimulatedRun(log, poses, truth=truth, settings=cfg, **run)
 
 

@@ -64,6 +64,8 @@ def simulate_cmd(
         "what the instruments recorded meanwhile (shapes.txt, take.csv, truth.yaml)."),
     clock_offset: float = typer.Option(3.217, help="--instruments: the FBGS clock minus the "
                                        "host's, s."),
+    fbgs_rate: float = typer.Option(100.0, help="--instruments: the FBGS log's rate, Hz."),
+    mocap_rate: float = typer.Option(120.0, help="--instruments: the Motive take's rate, Hz."),
     force: bool = typer.Option(False, "--force", help="Write into a non-empty --out folder "
                                "(files of the same name are replaced)."),
     json_out: bool = typer.Option(False, "--json",
@@ -100,7 +102,8 @@ def simulate_cmd(
         table = trajectory_preset(trajectory, desc.tendon_names, peak, steps,
                                   [members for _, members in desc.segments])
     if instruments:
-        _instruments(desc, robot, table, truth, out_dir, hold, clock_offset, json_out, run)
+        _instruments(desc, robot, table, truth, out_dir, hold, clock_offset, json_out, run,
+                     fbgs_rate, mocap_rate)
         return
     with Progress("simulating", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                   console=err, transient=True) as bar:
@@ -131,7 +134,8 @@ def simulate_cmd(
 
 
 def _instruments(desc, robot: Path, table: np.ndarray, truth: Truth, out_dir: Path,  # noqa: ANN001
-                 hold: float, clock_offset: float, json_out: bool, log: Path | None) -> None:
+                 hold: float, clock_offset: float, json_out: bool, log: Path | None,
+                 fbgs_rate: float, mocap_rate: float) -> None:
     """``--instruments``: the run as actuate, the FBGS software and Motive record it (or,
     with ``log``, what they recorded during a run actuate logged)."""
     from ..simulate_run import RunSettings, instruments_for_log, simulate_run, write_run
@@ -141,8 +145,12 @@ def _instruments(desc, robot: Path, table: np.ndarray, truth: Truth, out_dir: Pa
     if not (math.isfinite(clock_offset) and abs(clock_offset) <= 3600):
         raise InputError(f"--clock-offset: expected seconds within +-3600, got "
                          f"{clock_offset:g}")
+    for flag, rate in (("--fbgs-rate", fbgs_rate), ("--mocap-rate", mocap_rate)):
+        if not (math.isfinite(rate) and 1 <= rate <= 5000):
+            raise InputError(f"{flag}: expected 1 to 5000 Hz, got {rate:g}")
     err.print("simulating the run and its instruments")
-    settings = RunSettings(hold_s=hold, clock_offset_s=clock_offset)
+    settings = RunSettings(hold_s=hold, clock_offset_s=clock_offset, fbgs_rate_hz=fbgs_rate,
+                           mocap_rate_hz=mocap_rate)
     if log is not None:
         run = instruments_for_log(desc, log, truth, settings)
     else:
