@@ -350,7 +350,8 @@ def plot_alignment(path: str | Path, built: object) -> Path:
         ax.plot(tau[ok], np.linalg.norm(motion[ok] - first, axis=1), color="0.15", lw=0.7)
         align = next(a for a in built.alignments if a.instrument == name)
         ax.set_ylabel("moved, mm")
-        ax.set_title(f"{titles.get(name, name)}: {align.describe()}", fontsize=8, loc="left")
+        text = align.describe().replace(" (", "\n(", 1)
+        ax.set_title(f"{titles.get(name, name)}: {text}", fontsize=8, loc="left")
     for ax in axes[:, 0]:
         for hold in built.holds:
             shade = ("tab:red" if hold.index in built.dropped else
