@@ -307,7 +307,8 @@ CASES: dict[str, Case] = {
     "dataset of a motion capture in inches": Case(
         _cmd("dataset", "{f}/robot.yaml", "--run", "{f}/run", "--mocap", "{f}/take.csv",
              "--out", "{f}/new"), 2, r"take\.csv.*Length Units 'Inches'", _both(_write(
-            "run/actuation.csv", _held_run()), _write("take.csv", "Format Version,1.23,Take Name,t,Capture Frame Rate,120,Export Frame "
+            "run/actuation.csv", _held_run()), _write(
+                "take.csv", "Format Version,1.23,Take Name,t,Capture Frame Rate,120,Export Frame "
             "Rate,120,Length Units,Inches\n\n,Type,Marker,Marker,Marker\n,Name,tip,tip,tip\n"
             ",ID,1,1,1\n,,Position,Position,Position\nFrame,Time (Seconds),X,Y,Z\n"
             "0,0.0,1,2,3\n1,0.00833,1,2,3\n"))),
