@@ -202,3 +202,17 @@ def test_the_readme_chain_on_the_servo_emulator(tmp_path) -> None:
     assert summary["samples"] == summary["holds"] == 19 and not summary["dropped"]
     result = calibrated(tmp_path / "ds", tmp_path / "cal.yaml")
     assert result["parameters"]["model.friction"] == pytest.approx(0.12, abs=0.02)
+
+
+def test_force_over_an_earlier_dataset_leaves_no_stale_measurements(bench, tmp_path) -> None:
+    """A tip-only dataset rewritten with --force from the FBGS log: its old tip.csv goes
+    (it would be read with the new samples)."""
+    out = tmp_path / "ds"
+    common = ["dataset", ROBOT, "--run", bench / "run", "--out", out]
+    assert cli(*common, "--mocap", bench / "take.csv", "--mocap-utc-offset", "-5")[0] == 0
+    assert (out / "tip.csv").is_file()
+    code, _, stderr = cli(*common, "--fbgs", bench / "shapes.txt", "--fbgs-utc-offset", "1")
+    assert code == 2 and "not empty" in stderr
+    assert cli(*common, "--fbgs", bench / "shapes.txt", "--fbgs-utc-offset", "1",
+               "--force")[0] == 0
+    assert sorted(p.name for p in out.iterdir()) == ["actuation.csv", "fbg.csv", "meta.yaml"]

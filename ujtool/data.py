@@ -321,3 +321,37 @@ def _read_points(path: Path, columns: list[str]) -> pd.DataFrame:
         frame = frame[~bad].reset_index(drop=True)
     _whole(frame["sample"].to_numpy(dtype=float), path)
     return frame
+
+
+def write_dataset_folder(out: str | Path, actuation: pd.DataFrame, fbg: pd.DataFrame | None,
+                         tip: pd.DataFrame | None, meta: dict,
+                         extra: dict[str, str] | None = None) -> Path:
+    """Write a dataset (SPEC section 4): actuation.csv, fbg.csv and/or tip.csv, meta.yaml,
+    and ``extra`` text files (name -> text, such as truth.yaml), all appearing together or
+    not at all. Written over an earlier dataset (``--force``), a fbg.csv or tip.csv this one
+    does not have would be read with the new samples: it is removed once the new set is in
+    place."""
+    import yaml
+
+    from .errors import OutputError
+    from .files import describe_os_error, output_folder
+
+    out = Path(out)
+    with output_folder(out) as tmp:
+        actuation.to_csv(tmp / "actuation.csv", index=False, float_format="%.6f")
+        for name, table in (("fbg.csv", fbg), ("tip.csv", tip)):
+            if table is not None:
+                table.to_csv(tmp / name, index=False, float_format="%.5f")
+        (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+        for name, text in (extra or {}).items():
+            (tmp / name).write_text(text)
+    for name, table in (("fbg.csv", fbg), ("tip.csv", tip)):
+        stale = out / name
+        if table is None:
+            try:
+                stale.unlink(missing_ok=True)
+            except OSError as exc:
+                raise OutputError(f"{stale}: left from an earlier dataset and could not be "
+                                  f"removed ({describe_os_error(exc)}); remove it before "
+                                  f"using {out}") from exc
+    return out

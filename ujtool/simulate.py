@@ -29,7 +29,7 @@ import yaml
 from numpy.typing import NDArray
 
 from .description import Robot, tendon_way_points
-from .errors import ArgumentError, ConvergenceError, OutputError, show
+from .errors import ArgumentError, ConvergenceError, show
 from .model.kinematics import cross, euler_xyz, joint_torques, link_frames, world_way_points
 
 if TYPE_CHECKING:
@@ -617,9 +617,8 @@ def _direction(table: Array) -> Array:
 def write_dataset(sim: Simulation, out: str | Path, robot_path: str | Path | None) -> Path:
     """Write actuation.csv, fbg.csv (or tip.csv), meta.yaml (SPEC 4) and truth.yaml (the
     true values); the four files appear together or not at all."""
-    from .files import describe_os_error, output_folder
+    from .data import write_dataset_folder
 
-    out = Path(out)
     t = sim.truth
     meta: dict[str, Any] = {}
     if robot_path is not None:
@@ -634,20 +633,5 @@ def write_dataset(sim: Simulation, out: str | Path, robot_path: str | Path | Non
                      "in truth.yaml")
     truth = {k: (list(v) if isinstance(v, tuple) else v) for k, v in t.__dict__.items()}
     truth["estimator_equivalent"] = sim.equivalent or _equivalent(t)
-    with output_folder(out) as tmp:
-        sim.actuation.to_csv(tmp / "actuation.csv", index=False, float_format="%.6f")
-        if sim.tip is not None:
-            sim.tip.to_csv(tmp / "tip.csv", index=False, float_format="%.5f")
-        if sim.fbg is not None:
-            sim.fbg.to_csv(tmp / "fbg.csv", index=False, float_format="%.5f")
-        (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
-        (tmp / "truth.yaml").write_text(yaml.safe_dump(truth, sort_keys=False))
-    # Written over an earlier dataset of the other kind (--force), its fbg.csv or tip.csv
-    # would be read with these samples: it goes, now that the new set is in place.
-    stale = out / ("fbg.csv" if sim.fbg is None else "tip.csv")
-    try:
-        stale.unlink(missing_ok=True)
-    except OSError as exc:
-        raise OutputError(f"{stale}: left from an earlier dataset and could not be removed "
-                          f"({describe_os_error(exc)}); remove it before using {out}") from exc
-    return out
+    return write_dataset_folder(out, sim.actuation, sim.fbg, sim.tip, meta,
+                                {"truth.yaml": yaml.safe_dump(truth, sort_keys=False)})

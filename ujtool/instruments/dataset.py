@@ -630,16 +630,6 @@ def _window_rows(act: Actuation, hold: Hold, settle: float,
 
 def write_built(built: BuiltDataset, out: str | Path) -> Path:
     """Write actuation.csv, fbg.csv and/or tip.csv and meta.yaml: all together or none."""
-    import yaml
+    from ..data import write_dataset_folder
 
-    from ..files import output_folder
-
-    out = Path(out)
-    with output_folder(out) as tmp:
-        built.actuation.to_csv(tmp / "actuation.csv", index=False, float_format="%.6f")
-        if built.fbg is not None:
-            built.fbg.to_csv(tmp / "fbg.csv", index=False, float_format="%.5f")
-        if built.tip is not None:
-            built.tip.to_csv(tmp / "tip.csv", index=False, float_format="%.5f")
-        (tmp / "meta.yaml").write_text(yaml.safe_dump(built.meta, sort_keys=False))
-    return out
+    return write_dataset_folder(out, built.actuation, built.fbg, built.tip, built.meta)
