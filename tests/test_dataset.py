@@ -175,3 +175,25 @@ def test_the_log_needs_its_tendons(robot, bench, tmp_path) -> None:
         build_dataset(robot, broken, fbgs=shape_log(run))
     with pytest.raises(InputError, match="not an actuate log"):
         build_dataset(robot, tmp_path / "nowhere", fbgs=shape_log(run))
+
+
+def test_a_run_that_repeats_itself_is_called_ambiguous(robot, tmp_path) -> None:
+    """Six identical pull-and-hold cycles of one tendon: shifting the clock by one cycle
+    explains the motion as well, and the estimate must say so rather than guess."""
+    rate, hold = 50.0, 1.0
+    cycle = [0.0] * int(hold * rate) + list(np.linspace(0, 2, 10)) + [2.0] * int(hold * rate) \
+        + list(np.linspace(2, 0, 10))
+    p0 = np.array(cycle * 6)
+    t = np.arange(len(p0)) / rate
+    folder = tmp_path / "run"
+    folder.mkdir()
+    pd.DataFrame({"sample": np.arange(len(t)), "time": t, "wallclock": 1.8e9 + t,
+                  "p0": p0, "h1": 0.0, "h2": 0.0}).to_csv(folder / "actuation.csv",
+                                                         index=False)
+    ft = np.arange(-1.0, t[-1] + 1.0, 0.01)
+    tip = np.column_stack([10 * np.interp(ft, t, p0), np.zeros_like(ft), 160 - np.interp(
+        ft, t, p0) ** 2]) + np.random.default_rng(0).normal(0, 0.02, (len(ft), 3))
+    log = TipLog(Path("take.csv"), 1.8e9 + 0.7 + ft, tip, "tip", 100.0, True)
+    with pytest.warns(AlignmentWarning, match="the clock offset is ambiguous"):
+        built = build_dataset(robot, folder, mocap=log)
+    assert built.alignments[0].ambiguous
