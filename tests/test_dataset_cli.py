@@ -216,3 +216,21 @@ def test_force_over_an_earlier_dataset_leaves_no_stale_measurements(bench, tmp_p
     assert cli(*common, "--fbgs", bench / "shapes.txt", "--fbgs-utc-offset", "1",
                "--force")[0] == 0
     assert sorted(p.name for p in out.iterdir()) == ["actuation.csv", "fbg.csv", "meta.yaml"]
+
+
+def test_a_vicon_take_without_wall_clock_is_found_in_the_whole_recording(bench, tmp_path):
+    """The same tip as a Vicon Nexus CSV (frame numbers only): the offset is where the run
+    starts in the recording, found over every overlapping lag."""
+    from ujtool.instruments import InstrumentWarning
+    from ujtool.instruments.mocap import read_mocap, write_vicon
+
+    with pytest.warns(InstrumentWarning, match="not tracked"):
+        take = read_mocap(bench / "take.csv")
+    write_vicon(tmp_path / "vicon.csv", np.arange(len(take.time)) / 120.0, take.points,
+                rate_hz=120.0)
+    code, stdout, stderr = cli("dataset", ROBOT, "--run", bench / "run", "--mocap",
+                               tmp_path / "vicon.csv", "--out", tmp_path / "ds", "--json")
+    assert code == 0, stderr
+    (a,) = json.loads(stdout)["alignment"]
+    # the simulated take starts 1.1 s before the run (host time)
+    assert not a["absolute"] and a["offset_s"] == pytest.approx(1.1, abs=SAMPLE_S)
