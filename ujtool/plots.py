@@ -4,18 +4,26 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.cm import ScalarMappable  # noqa: E402
+from matplotlib.colors import ListedColormap, Normalize  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 from mpl_toolkits.mplot3d.axes3d import Axes3D  # noqa: E402
 
 from .files import atomic_path  # noqa: E402
 from .model.kinematics import link_frames, world_way_points  # noqa: E402
+
+if TYPE_CHECKING:
+    from .diagnose import Step
 
 # tab10 is a ListedColormap whose colours are RGB tuples (the stubs type .colors loosely).
 TENDON_COLOURS = cast("Sequence[tuple[float, float, float]]",
@@ -51,24 +59,80 @@ def _tube_ring(radius: float, z: float, frame: np.ndarray, origin: np.ndarray) -
     return origin + ring @ frame.T
 
 
-def plot_shape(path: str | Path, shapes: Sequence, *, title: str = "",
-               tube_radius: float | None = None, labels: Sequence[str] | None = None) -> Path:
-    """Draw estimated shapes: backbone, link outlines and tendon paths, equal axes.
+# The three orthogonal views of plot_shape: (title, horizontal axis, vertical axis).
+SHAPE_VIEWS = (("x-z", 0, 2), ("y-z", 1, 2), ("x-y, from above", 0, 1))
+# Backbones coloured by sample: viridis without its pale yellow end (kept visible on white).
+SAMPLE_CMAP = ListedColormap(matplotlib.colormaps["viridis"](np.linspace(0.0, 0.85, 256)),
+                             name="ujtool-samples")
 
-    ``shapes`` are ``ujtool.Shape`` objects of one robot (drawn over each other).
-    """
-    fig = plt.figure(figsize=(7.5, 7.5))
-    ax = fig.add_subplot(projection="3d")
+
+def _sample_colours(shapes: Sequence, labels: Sequence[str] | None
+                    ) -> tuple[list, ScalarMappable | None, list[float], list[str]]:
+    """One colour per shape: near-black for a single shape; by sample id (``shape.sample``,
+    else its position) along SAMPLE_CMAP for several, with the mappable, ticks and tick
+    labels of their colour bar."""
+    if len(shapes) <= 1:
+        return ["0.15"] * len(shapes), None, [], []
+    ids = [float(s.sample) if getattr(s, "sample", None) is not None else float(j)
+           for j, s in enumerate(shapes)]
+    lo, hi = min(ids), max(ids)
+    norm = Normalize(lo, hi if hi > lo else lo + 1.0)
+    mappable = ScalarMappable(norm=norm, cmap=SAMPLE_CMAP)
+    ticks = [f"{v:g}" for v in ids] if labels is None else list(labels)
+    return [SAMPLE_CMAP(norm(v)) for v in ids], mappable, ids, ticks
+
+
+def _equal_box_3d(ax: Axes3D, points: np.ndarray, least: float) -> None:
+    """Equal scale on all three axes, the box shaped like the points (N, 3) rather than a
+    cube, so a slender robot fills its panel: each side at least ``least`` mm and at least
+    half the longest."""
+    lo, hi = np.nanmin(points, axis=0), np.nanmax(points, axis=0)
+    half = (hi - lo) / 2
+    centre, half = (lo + hi) / 2, np.maximum(half, max(least / 2, half.max() / 2)) * 1.05
+    ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
+    ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
+    ax.set_zlim(centre[2] - half[2], centre[2] + half[2])
+    ax.set_box_aspect(tuple(half), zoom=1.25)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(5))
+
+
+def _view_span(view: Axes, points: np.ndarray, a: int, b: int, least: float) -> None:
+    """Let one orthogonal view's data limits hold the points (N, 3) and span at least
+    ``least`` mm each way (equal axes then widen the other way as the panel needs)."""
+    corners = []
+    for k in (a, b):
+        lo, hi = float(np.nanmin(points[:, k])), float(np.nanmax(points[:, k]))
+        half = max((hi - lo) / 2, least / 2)
+        corners.append(((lo + hi) / 2 - half, (lo + hi) / 2 + half))
+    view.update_datalim(np.array(corners).T)
+    view.autoscale_view()
+
+
+def shape_figure(shapes: Sequence, *, title: str = "", tube_radius: float | None = None,
+                 labels: Sequence[str] | None = None) -> Figure:
+    """The figure of plot_shape (not saved): the 3-D view, axes labelled "3-D", and the
+    x-z, y-z and x-y views (labelled so), equal axes in mm, base frame; several shapes are
+    coloured by sample with a colour bar."""
+    several = len(shapes) > 1
+    colours, mappable, ticks, tick_labels = _sample_colours(shapes, labels)
+    fig = plt.figure(figsize=(12, 7.6))
+    grid = fig.add_gridspec(2, 3, width_ratios=[1.5, 0.9, 0.9], height_ratios=[2, 1],
+                            left=0.01, right=0.98, bottom=0.08, top=0.92, wspace=0.3,
+                            hspace=0.25)
+    ax = cast(Axes3D, fig.add_subplot(grid[:, 0], projection="3d", label="3-D"))
+    views = [fig.add_subplot(grid[0, 1], label="x-z"), fig.add_subplot(grid[0, 2], label="y-z"),
+             fig.add_subplot(grid[1, 1], label="x-y")]
     every = []
     for j, shape in enumerate(shapes):
         eq = shape.equilibrium
         chain = eq.chain
         pts = shape.backbone_mm
+        colour = colours[j]
         every.append(pts)
-        label = labels[j] if labels else "backbone"
-        ax.plot(*pts.T, "-", color="0.15", lw=2.5, label=label if j == 0 or labels else None)
-        ax.plot(*pts[:-1].T, "o", color="0.15", ms=4,
-                label="joints" if j == 0 else None)
+        ax.plot(*pts.T, "-", color=colour, lw=2.5, gid="backbone",
+                label=(f"backbone ({labels[0]})" if labels else "backbone") if j == 0 else None)
+        ax.plot(*pts[:-1].T, "o", color=colour, ms=4, label="joints" if j == 0 else None)
         frames, origins = link_frames(eq.joint_angles, chain.link_lengths)
         if tube_radius:
             for k in range(chain.n_joints):
@@ -77,66 +141,123 @@ def plot_shape(path: str | Path, shapes: Sequence, *, title: str = "",
                     ax.plot(*ring.T, color="0.6", lw=0.6)
         wp = world_way_points(eq.joint_angles, chain.link_lengths, chain.way_points)
         for i, name in enumerate(shape.names):
-            colour = TENDON_COLOURS[i % len(TENDON_COLOURS)]
+            tendon = TENDON_COLOURS[i % len(TENDON_COLOURS)]
             tension = shape.tensions[name]
             style = "-" if tension > 0 else ":"
-            tag = f"{name} ({'slack' if tension <= 0 else f'T={tension:.2f}'})"
-            ax.plot(*wp[i].T, style, color=colour, lw=1.4, label=tag if j == 0 else None)
+            tag = (name if several else
+                   f"{name} ({'slack' if tension <= 0 else f'T={tension:.2f}'})")
+            ax.plot(*wp[i].T, style, color=tendon, lw=0.9 if several else 1.4,
+                    alpha=0.7 if several else 1.0, label=tag if j == 0 else None)
+            if not several:  # one shape: its tendons in the orthogonal views too
+                for view, (_, a, b) in zip(views, SHAPE_VIEWS, strict=True):
+                    view.plot(wp[i][:, a], wp[i][:, b], style, color=tendon, lw=1.1)
             every.append(wp[i])
         ax.plot(*pts[-1], "*", color="crimson", ms=12, label="tip" if j == 0 else None)
-    set_equal_3d(ax, np.vstack(every))
+        for view, (_, a, b) in zip(views, SHAPE_VIEWS, strict=True):
+            view.plot(pts[:, a], pts[:, b], "-", color=colour, lw=2.2, gid="backbone",
+                      zorder=3)
+            view.plot(pts[:-1, a], pts[:-1, b], "o", color=colour, ms=3, zorder=3)
+            view.plot(pts[-1, a], pts[-1, b], "*", color="crimson", ms=10, zorder=4)
+    points = np.vstack(every)
+    least = 4 * (tube_radius or 5.0)
+    _equal_box_3d(ax, points, least)
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("z (mm)")
-    ax.set_title(title)
-    ax.legend(loc="upper left", fontsize=8)
+    for view, (name, a, b) in zip(views, SHAPE_VIEWS, strict=True):
+        _view_span(view, points, a, b, least)
+        view.set_aspect("equal", adjustable="datalim")
+        view.axhline(0.0, color="0.55", lw=0.7, zorder=1)
+        view.axvline(0.0, color="0.55", lw=0.7, zorder=1)
+        view.set_xlabel(f"{'xyz'[a]} (mm)")
+        view.set_ylabel(f"{'xyz'[b]} (mm)")
+        view.set_title(name, fontsize=10)
+        view.grid(alpha=0.3)
+    corner = grid[1, 2].subgridspec(2, 1, height_ratios=[4, 1], hspace=0.9)
+    key = fig.add_subplot(corner[0] if mappable else grid[1, 2], label="legend")
+    key.axis("off")
+    handles, names = ax.get_legend_handles_labels()
+    if several:  # the first shape's slack tendons must not make every tendon look slack
+        mid = SAMPLE_CMAP(0.5)
+        handles = [Line2D([], [], color=mid, lw=2.5), Line2D([], [], color=mid, ls="", marker="o",
+                                                             ms=4)]
+        handles += [Line2D([], [], color=TENDON_COLOURS[i % len(TENDON_COLOURS)], lw=1.2)
+                    for i in range(len(shapes[0].names))]
+        handles += [Line2D([], [], color="crimson", ls="", marker="*", ms=10),
+                    Line2D([], [], color="0.3", ls=":", lw=1.2)]
+        names = (["backbone (colour: sample)", "joints", *shapes[0].names, "tip",
+                  "dotted: slack tendon"])
+    key.legend(handles, names, loc="center", fontsize=9, frameon=False,
+               ncol=2 if len(names) > 7 else 1)
+    if mappable is not None:
+        cax = fig.add_subplot(corner[1], label="colour bar")
+        bar = fig.colorbar(mappable, cax=cax, orientation="horizontal")
+        bar.set_ticks(ticks, labels=tick_labels)
+        bar.ax.tick_params(labelsize=8)
+        bar.set_label("sample (backbone colour)")
+    fig.suptitle(title + "   (base frame, mm)" if title else "base frame, mm")
+    return fig
+
+
+def plot_shape(path: str | Path, shapes: Sequence, *, title: str = "",
+               tube_radius: float | None = None, labels: Sequence[str] | None = None) -> Path:
+    """Draw estimated shapes in 3-D beside their x-z, y-z and x-y views (equal axes, mm,
+    base frame): backbone, joints, link outlines and tendon paths (dotted when slack).
+
+    ``shapes`` are ``ujtool.Shape`` objects of one robot (drawn over each other); several are
+    coloured by sample (``shape.sample``) with a colour bar, whose ticks ``labels`` names
+    (default: the sample ids); a single shape's ``labels[0]`` names its backbone.
+    """
+    return save(shape_figure(shapes, title=title, tube_radius=tube_radius, labels=labels), path)
+
+
+# One line style per tendon in plot_plan, solid and widest first, so tendons that share a
+# trajectory show through each other: (dash pattern, width).
+PLAN_STYLES: tuple[tuple[str | tuple[float, tuple[float, ...]], float], ...] = (
+    ("-", 3.2), ("--", 2.3), (":", 1.8), ("-.", 1.5), ((0, (8.0, 2.5, 1.5, 2.5, 1.5, 2.5)), 1.3),
+    ((0, (12.0, 3.0)), 1.1))
+PLAN_TITLE = "planned tendon displacement"
+
+
+def plan_figure(time_s: np.ndarray, displacement_mm: np.ndarray, tendons: Sequence[str], *,
+                title: str = "", limits_mm: Sequence[float] | None = None) -> Figure:
+    """The figure of plot_plan (not saved)."""
+    fig, ax = plt.subplots(figsize=(9, 4.2))
+    for i, name in enumerate(tendons):
+        style, width = PLAN_STYLES[i % len(PLAN_STYLES)]
+        ax.plot(time_s, displacement_mm[:, i], color=TENDON_COLOURS[i % len(TENDON_COLOURS)],
+                ls=style, lw=width, zorder=2 + 0.1 * i, label=name)
+    if limits_mm is not None:  # one thin grey pair per distinct limit, named at the right
+        by_limit: dict[float, list[str]] = {}
+        for name, limit in zip(tendons, limits_mm, strict=True):
+            by_limit.setdefault(float(limit), []).append(name)
+        edge = ax.get_yaxis_transform()  # x in axes fractions, y in mm
+        for limit, names in by_limit.items():
+            for sign in (1, -1):
+                ax.axhline(sign * limit, color="0.45", lw=0.9, zorder=1)
+                ax.text(0.995, sign * limit, f"max_displacement {', '.join(names)}: "
+                        f"{sign * limit:+g} mm", transform=edge, ha="right",
+                        va="bottom" if sign > 0 else "top", fontsize=8, color="0.3")
+    ax.axhline(0.0, color="0.5", lw=0.6, zorder=1)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("displacement (mm, > 0 pulls)")
+    ax.set_title(title or PLAN_TITLE)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False,
+              handlelength=3.5)
     fig.tight_layout()
-    return save(fig, path)
+    return fig
 
 
 def plot_plan(path: str | Path, time_s: np.ndarray, displacement_mm: np.ndarray,
               tendons: Sequence[str], *, title: str = "",
               limits_mm: Sequence[float] | None = None) -> Path:
-    """Planned tendon displacement (mm) over time (s), one line per tendon; dashed lines
-    at each tendon's ``max_displacement`` when given."""
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for i, name in enumerate(tendons):
-        colour = TENDON_COLOURS[i % len(TENDON_COLOURS)]
-        ax.plot(time_s, displacement_mm[:, i], color=colour, lw=1.6, label=name)
-        if limits_mm is not None:
-            for sign in (1, -1):
-                ax.axhline(sign * limits_mm[i], color=colour, ls="--", lw=0.8, alpha=0.6)
-    ax.axhline(0.0, color="0.5", lw=0.6)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("displacement (mm, > 0 pulls)")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    return save(fig, path)
-
-
-def plot_assembly(path: str | Path, vertices: np.ndarray, faces: np.ndarray, *,
-                  title: str = "", max_faces: int = 60000) -> Path:
-    """Shaded render of a triangle mesh (vertices (V, 3) mm, faces (F, 3)), equal axes."""
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-    tris = vertices[faces[:: max(1, len(faces) // max_faces)]]
-    normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
-    normal /= np.linalg.norm(normal, axis=1, keepdims=True) + 1e-12
-    light = np.array([0.4, -0.6, 0.7]) / np.linalg.norm([0.4, -0.6, 0.7])
-    shade = 0.35 + 0.65 * np.clip(normal @ light, 0, 1)
-    fig = plt.figure(figsize=(6, 8))
-    ax = fig.add_subplot(projection="3d")
-    ax.add_collection3d(Poly3DCollection(tris, facecolors=plt.cm.Greys(0.25 + 0.6 * shade),
-                                         edgecolors="none"))
-    set_equal_3d(ax, vertices)
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-    ax.set_zlabel("z (mm)")
-    ax.set_title(title)
-    fig.tight_layout()
-    return save(fig, path)
+    """Planned tendon displacement (mm) over time (s), one line per tendon, each its own
+    colour, dash pattern and width (so tendons on the same trajectory all show), legend
+    outside on the right; thin grey lines at each tendon's ``max_displacement`` when given.
+    The title is the plan's source (``title``), "planned tendon displacement" without one."""
+    return save(plan_figure(time_s, displacement_mm, tendons, title=title, limits_mm=limits_mm),
+                path)
 
 
 def plot_calibration(folder: str | Path, report: object) -> list[Path]:
@@ -274,17 +395,19 @@ def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarr
     return save(fig, path)
 
 
-def plot_diagnose(folder: str | Path, report: object) -> list[Path]:
-    """The diagnose report's pictures: screening scores per round, and for every accepted
-    effect the residual signature it removed (error along the arc, tip error per held-out
-    sample, before and after)."""
-    import numpy as np
+def break_at_gaps(samples: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Samples in order with their values, a NaN pair inserted wherever the next sample id
+    is not the next integer, so a line drawn through them stops between held-out blocks."""
+    order = np.argsort(samples, kind="stable")
+    xs, ys = np.asarray(samples, dtype=float)[order], np.asarray(values, dtype=float)[order]
+    gaps = np.flatnonzero(np.diff(xs) != 1) + 1
+    return np.insert(xs, gaps, np.nan), np.insert(ys, gaps, np.nan)
 
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    out = []
-    steps = report.steps  # type: ignore[attr-defined]
-    fig, ax = plt.subplots(figsize=(8, 3.8))
+
+def screening_figure(steps: Sequence[Step]) -> Figure:
+    """screening.png of plot_diagnose (not saved): every candidate's screening score per
+    round, the legend outside the axes (right) so no bar is hidden."""
+    fig, ax = plt.subplots(figsize=(10, 3.8))
     width = 0.8 / max(len(steps), 1)
     names = sorted({k for s in steps for k in s.screened})
     for j, step in enumerate(steps):
@@ -296,31 +419,48 @@ def plot_diagnose(folder: str | Path, report: object) -> list[Path]:
     ax.set_xticklabels(names, rotation=20)
     ax.set_yscale("log")
     ax.set_ylabel("screening score")
-    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
     fig.tight_layout()
-    out.append(folder / "screening.png")
-    save(fig, out[-1])
+    return fig
+
+
+def step_figure(j: int, step: Step) -> Figure:
+    """One step picture of plot_diagnose (not saved): the residual signature the accepted
+    effect removed, error along the arc (left) and tip error per held-out sample (right; the
+    line broken between blocks that are not consecutive, every sample marked)."""
+    assert step.accepted is not None and step.after is not None
+    accepted = step.accepted.name
+    fig, (arc, tip) = plt.subplots(1, 2, figsize=(11, 4))
+    for scores, colour, label in ((step.before, "tab:red", "before"),
+                                  (step.after, "tab:blue", f"with {accepted}")):
+        arc.plot(scores.arc_mm, scores.arc_error_mm, "o-", color=colour, label=label)
+        tip.plot(*break_at_gaps(scores.samples, scores.tip_mm), ".-", color=colour, ms=6,
+                 label=label)
+    for ax, xlabel, ylabel in ((arc, "arc length (mm)", "mean |model - measured| (mm), held-out"),
+                               (tip, "held-out sample (line broken between blocks)",
+                                "tip error (mm)")):
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    fig.suptitle(f"round {j + 1}: the residual signature of {accepted}")
+    fig.tight_layout()
+    return fig
+
+
+def plot_diagnose(folder: str | Path, report: object) -> list[Path]:
+    """The diagnose report's pictures: screening scores per round, and for every accepted
+    effect the residual signature it removed (error along the arc, tip error per held-out
+    sample, before and after)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    steps = report.steps  # type: ignore[attr-defined]
+    out = [save(screening_figure(steps), folder / "screening.png")]
     for j, step in enumerate(steps):
         if step.accepted is None or step.after is None:
             continue
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-        panels = [("arc_mm", "arc_error_mm", "o-", "arc length (mm)",
-                   "mean |model - measured| (mm), held-out"),
-                  ("samples", "tip_mm", ".-", "held-out sample", "tip error (mm)")]
-        for ax, (x, y, style, xlabel, ylabel) in zip(axes, panels, strict=True):
-            for scores, colour, label in ((step.before, "tab:red", "before"),
-                                          (step.after, "tab:blue",
-                                           f"with {step.accepted.name}")):
-                ax.plot(getattr(scores, x), getattr(scores, y), style, color=colour,
-                        label=label)
-            ax.set_xlabel(xlabel)
-            ax.set_ylabel(ylabel)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
-        fig.suptitle(f"round {j + 1}: the residual signature of {step.accepted.name}")
-        fig.tight_layout()
-        out.append(folder / f"step{j + 1}_{step.accepted.name}.png")
-        save(fig, out[-1])
+        out.append(save(step_figure(j, step), folder / f"step{j + 1}_{step.accepted.name}.png"))
     return out
 
 

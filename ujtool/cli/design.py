@@ -32,7 +32,7 @@ def parts(
                                   help="Print the files written and design.json's content as "
                                        "one JSON object on stdout."),
 ) -> None:
-    """Write joint.stl/.3mf/.dxf/.svg, link_NN.stl, base.stl, assembly.stl/.png and
+    """Write joint.stl/.3mf/.dxf/.svg/.png, link_NN.stl, base.stl, assembly.stl/.png and
     design.json."""
     from ..design.report import write_parts
 

@@ -163,8 +163,7 @@ def _estimate_file(est: Estimator, path: Path, out_csv: Path | None, json_out: b
     if plot is not None:
         from ..plots import plot_shape
         pick = [shapes[i] for i in np.linspace(0, len(shapes) - 1, min(6, len(shapes))).astype(int)]
-        plot_shape(plot, pick, title=f"{path.name}: {len(pick)} of {len(shapes)} samples",
-                   labels=[f"sample {s.sample}" for s in pick])
+        plot_shape(plot, pick, title=f"{path.name}: {len(pick)} of {len(shapes)} samples")
         err.print(f"wrote {plot}")
     if bad:
         print_warning(f"samples beyond the joint limits (closest feasible shape used): "

@@ -11,7 +11,7 @@ import numpy as np
 from ..description import Robot
 from ..files import output_folder
 from .checks import crossing_clearance
-from .export import export_3mf, export_dxf, export_json, export_stl, export_svg, to_trimesh
+from .export import export_3mf, export_dxf, export_json, export_stl, export_svg
 from .parts import Design, build_design, pose_assembly
 
 
@@ -90,17 +90,21 @@ def write_parts(robot: Robot, out_dir: Path, source: str = "<description>",
         export_3mf(design.joint.solid, note("joint.3mf", "joint module (3MF, mm)"), "joint")
         export_dxf(g, note("joint.dxf", "unrolled cut pattern, mm, layer CUT"))
         export_svg(g, note("joint.svg", "unrolled cut pattern drawing"))
+        from .pictures import plot_assembly_views, plot_joint_pattern
+
+        plot_joint_pattern(note("joint.png", "unrolled cut pattern with its dimensions"), g,
+                           title=f"joint.dxf of {robot.name}: the unrolled joint module, "
+                                 f"\N{LATIN CAPITAL LETTER O WITH STROKE}"
+                                 f"{robot.tube.outer_diameter:g}/{robot.tube.inner_diameter:g} "
+                                 f"tube, {robot.joint.bend_limit:g}\N{DEGREE SIGN} bend limit "
+                                 "(mm)")
         export_stl(design.base.solid, note("base.stl", "base adapter (joint 1's x-axis lobes)"))
         for p in design.links:
             export_stl(p.solid, note(f"{p.name}.stl", f"link x{p.count} (links "
                                      f"{', '.join(map(str, p.members))})"))
         export_stl(assembly, note("assembly.stl", "whole robot, posed"))
-        from ..plots import plot_assembly
-
-        mesh = to_trimesh(assembly)
-        plot_assembly(note("assembly.png", "rendered assembly"), mesh.vertices, mesh.faces,
-                      title=f"{robot.name}: {len(design.links)} distinct links, "
-                            f"{robot.n_joints} joints")
+        plot_assembly_views(note("assembly.png", "rendered assembly: three views, a joint "
+                                 "close-up, the tendon paths"), design, joint_angles)
         info = summary(design, joint_angles)
         export_json(info, note("design.json", "part list, masses, checks"))
     return [(out_dir / name, what) for name, what in files], info["notes"]
