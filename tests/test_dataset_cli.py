@@ -44,6 +44,14 @@ def calibrated(dataset: Path, out: Path) -> dict:
     return json.loads(stdout)
 
 
+def subset(dataset: Path, folder: Path, measured: str) -> Path:
+    """A copy of ``dataset`` with one of its measurements (fbg.csv or tip.csv)."""
+    folder.mkdir()
+    for name in ("actuation.csv", measured, "meta.yaml"):
+        (folder / name).write_bytes((dataset / name).read_bytes())
+    return folder
+
+
 @pytest.fixture(scope="module")
 def bench(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("bench") / "bench"
@@ -100,11 +108,7 @@ def test_calibrate_recovers_the_truth_as_from_the_spec_dataset(bench, built, tmp
     """Friction, stretch and sensor pose from the instruments' files, against the same
     fit on the truth simulator's SPEC dataset of the held commands (its own noise)."""
     out, _, _ = built
-    fbg_only = tmp_path / "fbg-only"
-    fbg_only.mkdir()
-    for name in ("actuation.csv", "fbg.csv", "meta.yaml"):
-        (fbg_only / name).write_bytes((out / name).read_bytes())
-    ours = calibrated(fbg_only, tmp_path / "ours.yaml")
+    ours = calibrated(subset(out, tmp_path / "fbg-only", "fbg.csv"), tmp_path / "ours.yaml")
     holds = pd.read_csv(out / "actuation.csv")[["sample", "time", "p0", "h1", "h2"]]
     holds.to_csv(tmp_path / "holds.csv", index=False)
     spec = tmp_path / "spec"
@@ -147,11 +151,7 @@ def test_a_fibre_along_x_calibrates(tmp_path) -> None:
 def test_motion_capture_alone_calibrates(bench, built, tmp_path) -> None:
     """tip.csv from the Motive export alone: friction from a tracked tip."""
     out, _, _ = built
-    tip_only = tmp_path / "tip-only"
-    tip_only.mkdir()
-    for name in ("actuation.csv", "tip.csv", "meta.yaml"):
-        (tip_only / name).write_bytes((out / name).read_bytes())
-    result = calibrated(tip_only, tmp_path / "cal.yaml")
+    result = calibrated(subset(out, tmp_path / "tip-only", "tip.csv"), tmp_path / "cal.yaml")
     assert result["parameters"]["model.friction"] == pytest.approx(0.12, abs=0.02)
     assert result["test"]["tip_error_mm"]["mean"] < 0.5
 
