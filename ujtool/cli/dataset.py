@@ -54,7 +54,7 @@ def dataset_cmd(
 
     from ..api import load
     from ..files import check_output_dir
-    from ..instruments.dataset import build_dataset, find_holds, read_run, write_built
+    from ..instruments.dataset import build_dataset, read_run, write_built
     from ._app import Status
 
     inputs = [p for p in (robot, run, fbgs, mocap) if p is not None]
@@ -80,8 +80,7 @@ def dataset_cmd(
         raise InputError("--mocap-clock-offset and --mocap-body go with --mocap")
     desc = load(robot)
     # the run first: a log without holds costs nothing to refuse
-    log, _ = read_run(run, tuple(desc.tendon_names))
-    find_holds(log, run / "actuation.csv" if run.is_dir() else run)
+    log = read_run(run, tuple(desc.tendon_names))
     with Status("reading", after=3.0) as status:
         shapes = tips = None
         if fbgs is not None:
@@ -96,7 +95,7 @@ def dataset_cmd(
             status.update(f"reading {mocap}")
             tips = read_mocap(mocap, body=mocap_body, utc_offset_h=mocap_utc_offset)
         status.update("aligning clocks and taking each hold's median")
-        built = build_dataset(desc, run, fbgs=shapes, mocap=tips, settle=settle,
+        built = build_dataset(desc, log, fbgs=shapes, mocap=tips, settle=settle,
                               clock_offset=clock_offset, mocap_clock_offset=mocap_clock_offset,
                               robot_path=robot)
         if fibre_ends_at_tip:

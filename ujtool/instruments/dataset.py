@@ -365,9 +365,9 @@ def estimate_offset(sig: _Signals, lo: float, hi: float, period: float,
         refined.append((scores[k], float(grid[k])))
     refined.sort()
     best_score, best = refined[0]
-    refined = [(_unexplained(sig, o, min_share), o) for _, o in refined]
     if not math.isfinite(best_score):
         return math.nan, math.nan, math.inf, None, None
+    refined = [(_unexplained(sig, o, min_share), o) for _, o in refined]
     # fine: a quarter of the instrument's sample period, then a parabola
     h = max(period / 4, 1e-3)
     grid = best + np.arange(-0.03, 0.03 + 1e-12, h)
@@ -451,9 +451,9 @@ def _no_overlap(path: Path, name: str, u: Array, act: Actuation, absolute: bool,
 
 # -- medians -----------------------------------------------------------------------------------
 
-def _settled(tau: Array, hold: Hold, settle: float, next_start: float) -> NDArray[np.bool_]:
-    """Measurements of ``hold`` after its first ``settle`` s, before the next move."""
-    return (tau >= hold.start_s + settle) & (tau <= min(hold.end_s, next_start))
+def _settled(tau: Array, hold: Hold, settle: float) -> NDArray[np.bool_]:
+    """Times ``tau`` in ``hold`` after its first ``settle`` s, up to its last cycle."""
+    return (tau >= hold.start_s + settle) & (tau <= hold.end_s)
 
 
 def _noise(y: Array) -> float:
@@ -473,8 +473,21 @@ def _drift(y: Array) -> float:
 
 # -- the whole job -----------------------------------------------------------------------------
 
-def read_run(run: str | Path, tendons: tuple[str, ...]) -> tuple[Actuation, dict[str, Any]]:
-    """An actuate log folder's (or its actuation.csv's) table and meta.yaml."""
+@dataclass(frozen=True)
+class Run:
+    """An actuate log as ``dataset`` uses it: its table, meta.yaml, the actuation.csv it
+    came from, its holds and its host clock (``host_clock``)."""
+
+    actuation: Actuation
+    meta: dict[str, Any]
+    csv: Path
+    holds: list[Hold]
+    clock: tuple[Array, Array] | None
+
+
+def read_run(run: str | Path, tendons: tuple[str, ...]) -> Run:
+    """An actuate log folder (or its actuation.csv): its table, meta.yaml and holds; an
+    ``InputError`` when it is no log or holds no pose."""
     from ..yamlio import read_yaml
 
     run = Path(run)
@@ -487,15 +500,16 @@ def read_run(run: str | Path, tendons: tuple[str, ...]) -> tuple[Actuation, dict
     meta = (read_yaml(meta_path) or {}) if meta_path.is_file() else {}
     if not isinstance(meta, dict):
         raise InputError(f"{meta_path}: expected a mapping (robot, start_utc, notes)")
-    return act, meta
+    return Run(act, meta, csv, find_holds(act, csv), host_clock(act, meta))
 
 
-def build_dataset(robot: Any, run: str | Path, *, fbgs: ShapeLog | None = None,
+def build_dataset(robot: Any, run: str | Path | Run, *, fbgs: ShapeLog | None = None,
                   mocap: TipLog | None = None, settle: float = SETTLE_S,
                   clock_offset: float | None = None, mocap_clock_offset: float | None = None,
                   robot_path: str | Path | None = None) -> BuiltDataset:
-    """One sample per hold of the run at ``run`` (an actuate log folder), the shape and/or
-    tip the instruments measured over its settled part (module docstring)."""
+    """One sample per hold of the run at ``run`` (an actuate log folder, or its
+    ``read_run``), the shape and/or tip the instruments measured over its settled part
+    (module docstring)."""
     import pandas as pd
 
     if fbgs is None and mocap is None:
@@ -504,10 +518,8 @@ def build_dataset(robot: Any, run: str | Path, *, fbgs: ShapeLog | None = None,
     if not (math.isfinite(settle) and settle >= 0):
         raise InputError(f"--settle: expected seconds >= 0, got {settle:g}")
     tendons = tuple(robot.tendon_names)
-    act, meta = read_run(run, tendons)
-    csv = Path(run) / "actuation.csv" if Path(run).is_dir() else Path(run)
-    holds = find_holds(act, csv)
-    clock = host_clock(act, meta)
+    log = run if isinstance(run, Run) else read_run(run, tendons)
+    act, meta, csv, holds, clock = log.actuation, log.meta, log.csv, log.holds, log.clock
     positions = [f"{t}.position" for t in tendons]
     drive = act.displacement.copy()
     for j, col in enumerate(positions):
@@ -515,7 +527,6 @@ def build_dataset(robot: Any, run: str | Path, *, fbgs: ShapeLog | None = None,
             measured = act.extras[col].to_numpy(float)
             drive[:, j] = np.where(np.isfinite(measured), measured, drive[:, j])
     drive = np.nan_to_num(drive)
-    starts = np.array([h.start_s for h in holds] + [math.inf])
     dropped: dict[int, str] = {}
     unsettled: dict[int, float] = {}
     noise: dict[str, float] = {}
@@ -528,8 +539,8 @@ def build_dataset(robot: Any, run: str | Path, *, fbgs: ShapeLog | None = None,
         sigma = _noise(motion)
         noise[name] = sigma
         got: dict[int, Any] = {}
-        for k, hold in enumerate(holds):
-            window = _settled(tau, hold, settle, float(starts[k + 1]))
+        for hold in holds:
+            window = _settled(tau, hold, settle)
             window &= np.all(np.isfinite(motion), axis=1)
             n = int(window.sum())
             if n < MIN_SETTLED:
@@ -589,8 +600,7 @@ def build_dataset(robot: Any, run: str | Path, *, fbgs: ShapeLog | None = None,
             col = f"{name}.{kind}"
             if col in act.extras.columns:
                 values = act.extras[col].to_numpy(float)
-                table[col] = [float(np.nanmedian(values[_window_rows(act, h, settle,
-                                                                    starts[h.index + 1])]))
+                table[col] = [float(np.nanmedian(values[_window_rows(act, h, settle)]))
                               for h in keep]
     fbg = tip = None
     if fbgs is not None:
@@ -620,11 +630,10 @@ def build_dataset(robot: Any, run: str | Path, *, fbgs: ShapeLog | None = None,
                         noise, act.time, act.displacement, tendons, traces, settle)
 
 
-def _window_rows(act: Actuation, hold: Hold, settle: float,
-                 next_start: float) -> NDArray[np.int64]:
+def _window_rows(act: Actuation, hold: Hold, settle: float) -> NDArray[np.int64]:
+    """The log's cycles in ``hold``'s settled part (all of its cycles if none is)."""
     rows = np.arange(hold.first, hold.last + 1)
-    t = act.time[rows]
-    sel = rows[(t >= hold.start_s + settle) & (t <= min(hold.end_s, next_start))]
+    sel = rows[_settled(act.time[rows], hold, settle)]
     return sel if len(sel) else rows
 
 
