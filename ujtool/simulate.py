@@ -614,6 +614,14 @@ def _direction(table: Array) -> Array:
     return motion_direction(np.where(np.isfinite(table), table, 0.0))
 
 
+def truth_record(truth: Truth, equivalent: dict[str, Any]) -> dict[str, Any]:
+    """What truth.yaml holds: every ``Truth`` field (tuples as lists) and the estimator's
+    equivalent parameters."""
+    record = {k: (list(v) if isinstance(v, tuple) else v) for k, v in truth.__dict__.items()}
+    record["estimator_equivalent"] = equivalent
+    return record
+
+
 def write_dataset(sim: Simulation, out: str | Path, robot_path: str | Path | None) -> Path:
     """Write actuation.csv, fbg.csv (or tip.csv), meta.yaml (SPEC 4) and truth.yaml (the
     true values); the four files appear together or not at all."""
@@ -631,7 +639,6 @@ def write_dataset(sim: Simulation, out: str | Path, robot_path: str | Path | Non
             "frame), tracker frame; ") if sim.tip is not None else ""
     meta["notes"] = (f"simulated by ujtool simulate (seed {t.seed}); {what}true parameters "
                      "in truth.yaml")
-    truth = {k: (list(v) if isinstance(v, tuple) else v) for k, v in t.__dict__.items()}
-    truth["estimator_equivalent"] = sim.equivalent or _equivalent(t)
+    truth = truth_record(t, sim.equivalent or _equivalent(t))
     return write_dataset_folder(out, sim.actuation, sim.fbg, sim.tip, meta,
                                 {"truth.yaml": yaml.safe_dump(truth, sort_keys=False)})

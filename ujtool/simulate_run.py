@@ -36,7 +36,14 @@ from numpy.typing import NDArray
 from .actuate.plan import distinct_poses, hold_breakpoints, interpolate
 from .description import Robot
 from .model.kinematics import euler_xyz, link_frames
-from .simulate import Truth, TruthRobot, _direction, _equivalent, actuator_output
+from .simulate import (
+    Truth,
+    TruthRobot,
+    _direction,
+    _equivalent,
+    actuator_output,
+    truth_record,
+)
 
 Array = NDArray[np.float64]
 TICK_MM_PER_MM_SPOOL = 2 * math.pi / 4096  # one encoder tick on a 1 mm spool, mm
@@ -65,6 +72,11 @@ class RunSettings:
     ring_decay_s: float = 0.09
     start_utc: float = 1797415200.0        # 2026-12-16 10:00:00 UTC
     cut_last: bool = True
+
+    @property
+    def caught_up_s(self) -> float:
+        """How long after its goal stops a servo has caught up with it (8 lags: e^-8)."""
+        return 8 * self.servo_lag_s
 
 
 @dataclass
@@ -129,12 +141,12 @@ def instruments_for_log(robot: Robot, folder: str | Path, truth: Truth,
     logged in ``folder`` (on the servo emulator, say): the truth robot follows the log's
     servo positions (its commands where a tendon has none); the FBGS and motion-capture
     clocks are the host's (the log's ``wallclock``) plus the settings' offsets."""
-    from .instruments.dataset import find_holds, host_clock, read_run
+    from .instruments.dataset import read_run
 
     cfg = settings or RunSettings()
     rng = np.random.default_rng(truth.seed + 7)
-    act, meta = read_run(folder, tuple(robot.tendon_names))
-    clock = host_clock(act, meta)
+    log = read_run(folder, tuple(robot.tendon_names))
+    act, clock = log.actuation, log.clock
     if clock is None:
         from .errors import InputError
 
@@ -153,7 +165,7 @@ def instruments_for_log(robot: Robot, folder: str | Path, truth: Truth,
     cfg = replace(cfg, start_utc=float(a))
     run = _record(robot, act.time * b, command, position, truth, cfg, rng, float(a))
     run.pop("tension_n")
-    holds = np.array([h.command for h in find_holds(act, folder)])
+    holds = np.array([h.command for h in log.holds])
     return SimulatedRun(None, holds, truth=truth, settings=cfg, **run)
 
 
@@ -179,7 +191,7 @@ def _record(robot: Robot, t: Array, command: Array, position: Array, truth: Trut
     q_solved = np.array(q_states)
     tension_n = np.array(tensions)
     moves = _moves(t, command)
-    reach = 8 * cfg.servo_lag_s  # a servo has caught up with its goal this long after
+    reach = cfg.caught_up_s
 
     def joint_angles(run_t: Array) -> Array:
         """Joint angles at run times: the quasi-static path plus each move's ring-down.
@@ -254,7 +266,7 @@ def _solve_times(t: Array, command: Array, cfg: RunSettings) -> Array:
     for first, last in _moves(t, command):
         span = (t[last] - t[first]) + 5 * cfg.servo_lag_s
         times += [float(t[first] + f * span) for f in (0.0, 0.25, 0.5, 0.75, 1.0)]
-        times.append(float(t[last] + 8 * cfg.servo_lag_s))
+        times.append(float(t[last] + cfg.caught_up_s))
     times.append(float(t[-1]))
     out = np.unique(np.clip(times, t[0], t[-1]))
     return out
@@ -317,9 +329,7 @@ def write_run(run: SimulatedRun, out: str | Path, robot_path: str | Path) -> Pat
         write_motive(tmp / "take.csv", run.mocap_time_s, run.mocap_points_mm, body="tip",
                      start_utc=run.mocap_start_utc, utc_offset_h=cfg.mocap_utc_offset_h,
                      rate_hz=cfg.mocap_rate_hz)
-        t = run.truth
-        truth = {k: (list(v) if isinstance(v, tuple) else v) for k, v in t.__dict__.items()}
-        truth["estimator_equivalent"] = run.equivalent
+        truth = truth_record(run.truth, run.equivalent)
         truth["clocks"] = {"fbgs_clock_offset_s": cfg.clock_offset_s,
                            "fbgs_utc_offset_h": cfg.fbgs_utc_offset_h,
                            "fbgs_rate_hz": cfg.fbgs_rate_hz,
