@@ -43,16 +43,6 @@ def save(fig: plt.Figure, path: str | Path) -> Path:
     return path
 
 
-def set_equal_3d(ax: Axes3D, points: np.ndarray) -> None:
-    """Equal scale on all three axes around the given points (N, 3)."""
-    lo, hi = np.nanmin(points, axis=0), np.nanmax(points, axis=0)
-    centre, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1.0) * 1.05
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_zlim(centre[2] - half, centre[2] + half)
-    ax.set_box_aspect((1, 1, 1))
-
-
 def _tube_ring(radius: float, z: float, frame: np.ndarray, origin: np.ndarray) -> np.ndarray:
     a = np.linspace(0, 2 * np.pi, 33)
     ring = np.stack([radius * np.cos(a), radius * np.sin(a), np.full_like(a, z)], axis=1)
