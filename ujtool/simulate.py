@@ -292,6 +292,7 @@ def trajectory_preset(name: str, tendons: list[str], peak: float, steps: int = 8
 
 
 PRESETS = ("single", "combined", "mixed", "pull", "segments")
+MAX_STEPS = 1000  # samples (poses) per ramp of a preset
 
 
 # -- the truth equilibrium ---------------------------------------------------------------------

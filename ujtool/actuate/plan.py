@@ -209,7 +209,7 @@ def hold_plan(robot: Robot, preset: str, *, peak_mm: float, hold_s: float, rate_
     ``actuators.approach_speed``. Consecutive equal poses are one hold. ``ujtool dataset``
     finds the holds again in the log (the runs of cycles with one command) and makes one
     sample of each."""
-    from ..simulate import trajectory_preset
+    from ..simulate import MAX_STEPS, trajectory_preset
 
     check_rate(rate_hz)
     act = actuators_of(robot)
@@ -219,8 +219,8 @@ def hold_plan(robot: Robot, preset: str, *, peak_mm: float, hold_s: float, rate_
                             f"{hold_s:g}")
     if not math.isfinite(peak_mm) or peak_mm == 0:
         raise ArgumentError("peak_mm", f"expected a non-zero pull in mm, got {peak_mm:g}")
-    if not 2 <= steps <= 1000:
-        raise ArgumentError("steps", f"expected 2 to 1000 poses per ramp, got {steps}")
+    if not 2 <= steps <= MAX_STEPS:
+        raise ArgumentError("steps", f"expected 2 to {MAX_STEPS} poses per ramp, got {steps}")
     index = {name: j for j, name in enumerate(names)}
     groups = [[index[robot.tendon_names[i]] for i in members if robot.tendon_names[i] in index]
               for _, members in robot.segments]

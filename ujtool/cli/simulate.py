@@ -14,6 +14,7 @@ from ..errors import InputError
 from ..files import check_output_dir
 from ..simulate import (
     EFFECTS,
+    MAX_STEPS,
     PRESETS,
     Truth,
     segment_bends,
@@ -26,7 +27,6 @@ from ..simulate import (
 from ._app import command, err, out, print_json
 
 MAX_PEAK_MM = 100.0  # presets' largest pull; beyond it every shape is on the stops
-MAX_STEPS = 1000     # samples per ramp of a preset
 
 
 def parse_effects(items: list[str]) -> dict[str, str]:
