@@ -43,15 +43,17 @@ def with_tendon(robot: ujtool.Robot, i: int, **update) -> ujtool.Robot:
     return robot.model_copy(update={"tendons": tendons})
 
 
-def crossing_radius_through_the_chain(robot, geom, alpha, beta=None) -> float:
-    """Independent route: world way points of the posed chain (SPEC kinematics), each
-    crossing taken into its module's frame R_{k-1} Rx(alpha_k) at joint k. ``alpha``: one
-    angle for every joint (with ``beta``), or the whole state q."""
+def crossing_clearance_through_the_chain(robot, geom, alpha, beta=None) -> float:
+    """Independent route to the tendon crossings' clearance (mm, channel-wide; negative:
+    into the module): world way points of the posed chain (SPEC kinematics), each crossing
+    taken into its module's frame R_{k-1} Rx(alpha_k) at joint k, and per point along it the
+    distance to the module's wall (R_i..R_o between the relieved edges at that azimuth).
+    ``alpha``: one angle for every joint (with ``beta``), or the whole state q."""
     n = robot.n_joints
     q = np.tile([alpha, beta], n) if beta is not None else np.asarray(alpha)
     frames, origins = link_frames(q, robot.link_lengths)
     wp = world_way_points(q, robot.link_lengths, tendon_way_points(robot))
-    worst = 0.0
+    worst = np.inf
     for k in range(n):
         module = (np.eye(3) if k == 0 else frames[k - 1]) @ rot_x(q[2 * k])
         for a, b in zip(wp[:, 2 * k], wp[:, 2 * k + 1], strict=True):
@@ -59,7 +61,13 @@ def crossing_radius_through_the_chain(robot, geom, alpha, beta=None) -> float:
                 continue
             for t in np.linspace(0.0, 1.0, 201):
                 p = (a + t * (b - a) - origins[k]) @ module
-                theta = np.arctan2(p[1], p[0])
-                if geom.bottom_edge(theta) <= p[2] <= geom.top_edge(theta):
-                    worst = max(worst, float(np.hypot(p[0], p[1])))
-    return worst
+                rho, theta = float(np.hypot(p[0], p[1])), float(np.arctan2(p[1], p[0]))
+                lo, hi = float(geom.bottom_edge(theta)), float(geom.top_edge(theta))
+                radial = max(geom.r_inner - rho, rho - geom.r_outer)  # < 0 within R_i..R_o
+                axial = max(lo - p[2], p[2] - hi)                     # < 0 between the edges
+                if radial <= 0 and axial <= 0:  # inside the wall: how deep
+                    gap = max(radial, axial)
+                else:
+                    gap = float(np.hypot(max(radial, 0.0), max(axial, 0.0)))
+                worst = min(worst, gap)
+    return worst - robot.manufacturing.tendon_channel_diameter / 2

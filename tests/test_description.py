@@ -103,7 +103,7 @@ BAD = [
     (("links.length", 0.0), "links.length", "greater than 0"),
     (("tube.inner_diameter", 15.0), "tube.inner_diameter", "smaller than tube.outer_diameter"),
     (("tube.inner_diameter", 18.0), "tube.inner_diameter", "smaller than tube.outer_diameter"),
-    (("tendons.0.radius", 8.0), "tendons[0].radius", "within the tube (0 < radius <= 7.5"),
+    (("tendons.0.radius", 8.0), "tendons[0].radius", "within the robot (0 < radius <= 7.5"),
     (("tendons.0.radius", 0.0), "tendons[0].radius", "greater than 0"),
     (("tendons.0.radius", "six"), "tendons[0].radius", "expected a number"),
     (("joint.bend_limit", True), "joint.bend_limit", "expected a number"),

@@ -7,14 +7,23 @@ from pathlib import Path
 
 import pytest
 import yaml
-from design_support import PROTOTYPE, bore_routed, crossing_radius_through_the_chain, with_tendon
+from design_support import (
+    PROTOTYPE,
+    bore_routed,
+    crossing_clearance_through_the_chain,
+    with_tendon,
+)
 from typer.testing import CliRunner
 
+import ujtool
 from ujtool.cli import app
 from ujtool.design.checks import check_design
 from ujtool.design.joint import JointGeometry
 from ujtool.design.links import link_specs
 from ujtool.errors import DescriptionError
+
+
+FAB = PROTOTYPE.parent / "ujtdcr-170-fab.yaml"
 
 
 def _variant(tmp_path: Path, edit) -> Path:
@@ -47,7 +56,7 @@ CLI_CASES = {
     "links too short even straight": (lambda d: (d["links"].update(length=4.0),
                                                  d["joint"].update(half_gap=1.0)),
                                       "links: links of 4 mm are too short"),
-    "slot below kerf": (_man(neck_width=0.01, kerf=0.5, pivot_clearance=0.001),
+    "slot below kerf": (_man(kerf=3.0),
                         "manufacturing.neck_width"),
     "link bore wider than the tube's": (_man(link_inner_diameter=10.0),
                                         "manufacturing.link_inner_diameter"),
@@ -77,7 +86,7 @@ API_CASES = {
                                   "1 at radius 4.20 mm"),
     "channel through the links' inner wall": (dict(i=1, radius=3.5),
                                               "tendons[1]: the channel of tendon h1 in base "
-                                              "leaves 0.100 mm to the tube's inner wall"),
+                                              "leaves 0.100 mm to the link's bore"),
     "channels intersect": (dict(i=2, azimuth=15.0, twist=12.0),
                            "tendons[2]: the channel of tendon h2 comes within "
                            "0.244 mm of the channel of p0"),
@@ -117,26 +126,24 @@ def test_good_design_writes_every_file(tmp_path):
 def test_bent_crossings_are_clear_up_to_the_reported_bend_and_touch_just_past_it():
     import math
 
-    from ujtool.design.channels import channel_limits
-    from ujtool.design.checks import passage_clear_bend
+    from ujtool.design.crossings import passage_clear_bend
 
     robot = bore_routed()  # tendons at 4.0 mm in a 4.5 mm bore: they touch early
     geom = JointGeometry.from_robot(robot)
     clear, contact = passage_clear_bend(robot, geom)
-    bore = channel_limits(robot).bore
     signs = [(1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (-1, 0), (0, 1), (0, -1)]
     assert contact is not None and 0 < clear < geom.realized_bend_limit()
-    assert all(crossing_radius_through_the_chain(robot, geom, sa * clear, sb * clear)
-               <= bore + 1e-6 for sa, sb in signs)
+    assert all(crossing_clearance_through_the_chain(robot, geom, sa * clear, sb * clear)
+               >= -1e-6 for sa, sb in signs)
     past = clear + math.radians(0.25)
-    assert max(crossing_radius_through_the_chain(robot, geom, sa * past, sb * past)
-               for sa, sb in signs) > bore
+    assert min(crossing_clearance_through_the_chain(robot, geom, sa * past, sb * past)
+               for sa, sb in signs) < 0
 
 
 def test_tendons_nearer_the_axis_stay_clear_longer_and_near_it_throughout():
     import math
 
-    from ujtool.design.checks import passage_clear_bend
+    from ujtool.design.crossings import passage_clear_bend
 
     def at(radius):
         robot = bore_routed()
@@ -161,21 +168,23 @@ def test_design_json_and_the_command_report_where_tendons_touch(tmp_path):
     info = json.loads((out / "design.json").read_text())
     assert 0 < info["tendon_passage_clear_to_deg"] < 25
     assert info["first_tendon_contact"]["tendon"] in {"p0", "h1", "h2"}
-    assert info["notes"] == notes and "module bore" in notes[0]
+    assert info["notes"] == notes and any("module bore" in n for n in notes)
 
 
-def test_crossing_radius_at_any_pose_matches_the_chain():
+@pytest.mark.parametrize("which", ["bore", "outside"])
+def test_crossing_clearance_at_any_pose_matches_the_chain(which):
     import numpy as np
 
-    from ujtool.design.checks import crossing_radius
+    from ujtool.design.crossings import crossing_clearance
 
-    robot = bore_routed()
+    robot = bore_routed() if which == "bore" else ujtool.load(FAB)
     geom = JointGeometry.from_robot(robot)
     rng = np.random.default_rng(4)
     for _ in range(3):
         q = rng.uniform(-1, 1, 2 * robot.n_joints) * geom.realized_bend_limit()
-        rho, i, k = crossing_radius(robot, geom, q)
-        assert rho == pytest.approx(crossing_radius_through_the_chain(robot, geom, q), abs=1e-9)
+        spare, name, joint = crossing_clearance(robot, q, geom)
+        assert spare == pytest.approx(crossing_clearance_through_the_chain(robot, geom, q),
+                                      abs=1e-9)
 
 
 def test_a_posed_assembly_reports_its_crossings(tmp_path):
@@ -183,18 +192,16 @@ def test_a_posed_assembly_reports_its_crossings(tmp_path):
 
     import numpy as np
 
-    from ujtool.design.channels import channel_limits
     from ujtool.design.report import write_parts
 
     robot = bore_routed()
     geom = JointGeometry.from_robot(robot)
-    bore = channel_limits(robot).bore
     for degrees, touches in ((0.0, False), (8.0, True)):
         q = np.radians(np.tile([degrees, -degrees], robot.n_joints))
         out = tmp_path / f"posed{degrees:g}"
         _, notes = write_parts(robot, out, "bore-routed prototype", joint_angles=q)
         pose = json.loads((out / "design.json").read_text())["pose"]
-        reach = crossing_radius_through_the_chain(robot, geom, q)
-        assert pose["tendon_crossing_clearance_mm"] == pytest.approx(bore - reach, abs=1e-4)
+        spare = crossing_clearance_through_the_chain(robot, geom, q)
+        assert pose["tendon_crossing_clearance_mm"] == pytest.approx(spare, abs=1e-4)
         assert (pose["tendon_crossing_clearance_mm"] < 0) == touches
         assert any("assembly's pose" in n for n in notes) == touches

@@ -270,3 +270,35 @@ def test_model_only_designs_are_refused_with_what_to_change(name, words):
     with pytest.raises(DescriptionError, match=words) as info:
         _check(PROTOTYPE.parent / f"{name}.yaml")
     assert "\n" not in str(info.value)
+
+
+def test_a_lobe_is_held_only_by_a_slot_narrower_than_it():
+    """Where the neck slot leaves its socket, at the bore (the narrowest place of a radial
+    cut), it must be narrower than the lobe or the lobe slides out: design.json says by how
+    much it is held, and notes a slot that would let it go."""
+    from ujtool.design.report import summary
+
+    wide_neck = build_design(bore_routed(), "bore-routed prototype")  # 1.8 mm necks
+    fab = build_design(ujtool.load(PROTOTYPE.parent / "ujtdcr-170-fab.yaml"), "fab")
+    for design, held in ((wide_neck, False), (fab, True)):
+        g = design.geometry
+        info = summary(design)
+        slot = _narrowest_above_the_pivot(g)
+        assert info["narrowest_slot_mm"] == pytest.approx(slot, abs=2e-3)
+        assert info["lobe_retention_mm"] == pytest.approx(2 * g.lobe_radius - slot, abs=2e-3)
+        assert (info["lobe_retention_mm"] > 0) == held
+        assert any("held in its socket only while" in n for n in info["notes"]) != held
+
+
+def _narrowest_above_the_pivot(g) -> float:
+    """The keyhole of the 90 deg pivot (opening up), cut by levels z from the pivot's centre
+    line to the module's edge: its narrowest chord at the bore, 2 R_i sin(dtheta / 2)."""
+    poly = g.keyhole(1)
+    a, b = poly, np.roll(poly, -1, axis=0)
+    widths = []
+    for z in np.linspace(1e-3, 1.5, 3000):
+        cross = (a[:, 1] - z) * (b[:, 1] - z) < 0
+        t = (z - a[cross, 1]) / (b[cross, 1] - a[cross, 1])
+        theta = a[cross, 0] + t * (b[cross, 0] - a[cross, 0])
+        widths.append(2 * g.r_inner * math.sin((theta.max() - theta.min()) / 2))
+    return float(min(widths))

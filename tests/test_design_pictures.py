@@ -27,7 +27,7 @@ from ujtool.design.pictures import (
     placements,
 )
 from ujtool.design.report import write_parts
-from ujtool.model.kinematics import link_frames, world_way_points
+from ujtool.model.kinematics import link_frames, rot_y, world_way_points
 
 ROOT = Path(__file__).resolve().parents[1]
 FAB = ROOT / "designs" / "ujtdcr-170-fab.yaml"
@@ -187,19 +187,24 @@ def test_straight_assembly_shows_joint_1(design):
         plt.close(fig)
 
 
-def test_parts_are_placed_as_the_assembly_places_them(design, pose):
-    """The picture's placements, put together, are the very solid assembly.stl holds."""
+def test_placed_links_carry_the_models_way_points(design, pose):
+    """Each placed link takes its own-frame way points (the channels' ends) to where the
+    model's kinematics puts them, and each module sits between its two links: R_{k-1}
+    Rx(alpha_k), turned on by Ry(beta_k) into R_k."""
+    robot = design.robot
     placed = placements(design, pose)
-    assert [p.kind for p in placed].count("joint") == design.robot.n_joints
-    union = mf.Manifold.batch_boolean(
-        [p.part.solid.transform(np.column_stack([p.rotation, p.origin])) for p in placed],
-        mf.OpType.Add)
-    reference = pose_assembly(design, pose)
-    assert union.volume() == pytest.approx(reference.volume(), rel=1e-9)
-    np.testing.assert_allclose(union.bounding_box(), reference.bounding_box(), atol=1e-9)
-    mine, theirs = (np.asarray(m.to_mesh().vert_properties)[:, :3] for m in (union, reference))
-    assert mine.shape == theirs.shape
-    np.testing.assert_allclose(np.sort(mine, axis=0), np.sort(theirs, axis=0), atol=1e-9)
+    links = [p for p in placed if p.kind == "link"]
+    modules = [p for p in placed if p.kind == "joint"]
+    assert len(links) == len(modules) == robot.n_joints
+    local = tendon_way_points(robot)
+    world = world_way_points(pose, robot.link_lengths, local)
+    for k, link in enumerate(links):
+        for j in (2 * k + 1, 2 * k + 2):
+            np.testing.assert_allclose(local[:, j] @ link.rotation.T + link.origin,
+                                       world[:, j], atol=1e-9)
+        beta = pose[2 * k + 1]
+        np.testing.assert_allclose(modules[k].rotation @ rot_y(beta), link.rotation, atol=1e-12)
+        np.testing.assert_allclose(modules[k].origin, link.origin, atol=1e-12)
 
 
 # -- the joint module's pattern ---------------------------------------------------------------
@@ -240,7 +245,7 @@ def test_pattern_labels_circumference_and_ring_height_of_the_dxf(pattern, design
     circumference = math.pi * design.robot.tube.outer_diameter
     assert seams[-1] - seams[0] == pytest.approx(circumference, abs=1e-9)
     assert any("\N{GREEK SMALL LETTER PI}D" in t and f"{circumference:.2f}" in t for t in texts)
-    assert f"{circumference:.2f}" == "47.12"
+    assert f"{circumference:.2f}" == "31.42"  # the 10 mm tube
     ring = float(np.ptp(np.vstack(outline)[:, 1]))  # the DXF part's extent along the tube
     assert ring == pytest.approx(pattern_dimensions(g)["ring_height"], abs=1e-4)
     assert any("ring height" in t and f"{ring:.2f}" in t for t in texts), texts

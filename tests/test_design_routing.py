@@ -10,17 +10,18 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
-from design_support import crossing_radius_through_the_chain
+from design_support import crossing_clearance_through_the_chain
 from scipy.optimize import least_squares
 from typer.testing import CliRunner
 
 import ujtool
 from ujtool.cli import app
-from ujtool.design.channels import channel_limits, helical_radius_range
+from ujtool.design.channels import helical_radius_range
 from ujtool.design.joint import JointGeometry
 from ujtool.design.routing import Request, design_routing, friction_sensitivity, pitch_window
 
@@ -106,36 +107,48 @@ def test_feasible_targets_form_the_helix_when_estimated_again(designed, pitch):
     achieved, radius, dist = independent_helix_fit(shape.backbone_mm, 3.0, pitch)
     assert abs(achieved - pitch) < 2.0
     assert abs(result["pitch_deg"] - achieved) < 0.5  # the command reports what it made
-    envelope = 2 * dist.max() + robot.tube.outer_diameter
+    width = robot.manufacturing.link_outer_diameter  # the links are the widest part
+    assert width == robot.outer_diameter == result["robot_diameter_mm"] == 15.0
+    envelope = 2 * dist.max() + width
     assert envelope <= TUBE
     assert result["envelope_diameter_mm"] <= TUBE
     # pressing on the wall along the whole length, not only at the outermost vertex
-    assert TUBE / 2 - (dist.min() + robot.tube.outer_diameter / 2) < 0.5
+    assert TUBE / 2 - (dist.min() + width / 2) < 0.5
     assert radius == pytest.approx(3.0, abs=0.3)
 
 
 @pytest.mark.parametrize("pitch", [70.0, 75.0, 80.0])
-def test_the_tendons_cross_clear_of_the_module_bores_at_the_helix(designed, pitch):
+def test_the_tendons_cross_clear_of_the_modules_at_the_helix(designed, pitch):
     """Where the straight-crossing model holds: at the helix, every tendon crossing
-    (channel-wide) stays inside its joint module's bore, checked through the posed chain;
-    or, where no radius of the channel range can keep clear, the command says so."""
+    (channel-wide) stays clear of its joint module, checked through the posed chain. The
+    bundled robot's 15 mm links carry the tendons outside its 10 mm joint tube; the search
+    tried the bore too and says why not."""
     result = designed[pitch]["json"]
     robot = ujtool.load(designed[pitch]["yaml"])
     q = np.radians(ujtool.estimate(robot, result["displacements"]).joint_angles_deg)
     geom = JointGeometry.from_robot(robot)
-    bore = channel_limits(robot).bore
-    reach = crossing_radius_through_the_chain(robot, geom, q)
-    assert result["tendon_crossing_clearance_mm"] == pytest.approx(bore - reach, abs=1e-3)
+    spare = crossing_clearance_through_the_chain(robot, geom, q)
+    assert result["tendon_crossing_clearance_mm"] == pytest.approx(spare, abs=1e-3)
+    assert spare > 0 and "touches joint" not in designed[pitch]["stderr"]
     lo, hi = helical_radius_range(robot, result["routing"]["twist_deg"])
     assert lo <= result["routing"]["radius_mm"] <= hi
-    if reach > bore:  # then even the smallest radius of the range touches at this shape
-        smallest = robot.model_copy(update={"tendons": [
-            t.model_copy(update={"radius": lo}) for t in robot.tendons]})
-        assert crossing_radius_through_the_chain(smallest, geom, q) > bore
-        assert "touches joint" in designed[pitch]["stderr"]
-    else:
-        assert "touches joint" not in designed[pitch]["stderr"]
-    assert pitch != 75.0 or reach <= bore  # the bundled example's helix crosses clear
+    assert result["tendon_passage"] == "outside" == robot.manufacturing.tendon_passage
+    assert result["routing"]["radius_mm"] > robot.tube.outer_diameter / 2
+    bore = result["passages"]["bore"]
+    assert not bore["feasible"] and bore["no_radius_fits"]
+
+
+def test_the_command_says_which_passage_it_chose_and_why(tmp_path):
+    result = run("design", "routing", LOCOMOTION, "--helix-pitch", 75,
+                 "--tube-inner-diameter", TUBE, "--out", tmp_path / "x.yaml")
+    assert result.exit_code == 0, result.output
+    text = " ".join(result.stdout.split())
+    said = re.search(r"tendons cross the joints outside the joint modules "
+                     r"\(manufacturing.tendon_passage: outside; radius ([\d.]+) mm", text)
+    assert said, text
+    written = ujtool.load(tmp_path / "x.yaml").tendons[0].radius
+    assert float(said.group(1)) == pytest.approx(written, abs=0.005)
+    assert "bore: no tendon radius fits its channels" in text
 
 
 def test_json_has_what_estimate_and_actuate_need(designed):
@@ -212,7 +225,10 @@ def test_design_parts_builds_the_routed_description(designed, pitch):
 
     robot = ujtool.load(designed[pitch]["yaml"])
     design = build_design(robot, str(designed[pitch]["yaml"]))
-    assert design.findings.passage_clearance >= robot.manufacturing.pivot_clearance - 1e-9
+    assert design.findings.passage == "outside"
+    assert design.findings.passage_clearance >= robot.manufacturing.min_wall - 1e-9
+    assert design.findings.first_contact is None  # clear up to the bend limit
+    assert design.findings.passage_clear_to == pytest.approx(design.findings.bend_limit)
     assert design.findings.min_wall >= robot.manufacturing.min_wall - 1e-9
     assert math.degrees(design.findings.bend_limit) == pytest.approx(
         robot.joint.bend_limit, abs=0.01)
@@ -226,17 +242,22 @@ def test_design_parts_command_accepts_the_routed_description(designed, tmp_path)
     assert (tmp_path / "parts" / "design.json").exists()
 
 
+@pytest.mark.parametrize("passage", ["bore", "outside"])
 @pytest.mark.parametrize("twist", [0.0, 27.0, 54.0])
-def test_the_searched_radius_range_is_what_design_parts_accepts(twist):
+def test_the_searched_radius_range_is_what_design_parts_accepts(twist, passage):
     """`design routing` searches the radius within ``radius_bounds``; both ends pass the
-    checks of `design parts` and a little beyond either end fails (one rule for both)."""
+    checks of `design parts` and a little beyond either end fails (one rule for both).
+    Outside the modules the low end is where the crossings stop touching the module at the
+    bend limit."""
     from ujtool.design.checks import check_design
     from ujtool.design.joint import JointGeometry
     from ujtool.design.links import link_specs
     from ujtool.design.routing import Routing, radius_bounds, with_routing
     from ujtool.errors import DescriptionError
 
-    robot = ujtool.load(LOCOMOTION)
+    robot = ujtool.load(LOCOMOTION).with_updates({"manufacturing.tendon_passage": passage})
+    if passage == "bore":  # a printed wall around channels in the 8 mm bore
+        robot = robot.with_updates({"manufacturing.link_inner_diameter": 4.0})
     lo, hi = radius_bounds(robot, twist)
     assert lo < hi
 
@@ -269,8 +290,8 @@ def test_a_tube_narrower_than_the_robot_is_infeasible(tmp_path):
     result = run("design", "routing", LOCOMOTION, "--helix-pitch", 75,
                  "--tube-inner-diameter", 14, "--out", tmp_path / "x.yaml")
     assert result.exit_code == 2
-    assert "tube.outer_diameter" in result.output and "closest achievable pitch is 90" in \
-        result.output
+    assert "15 mm wide (manufacturing.link_outer_diameter)" in result.output
+    assert "closest achievable pitch is 90" in result.output
     assert len(result.output.strip().splitlines()) == 1
 
 

@@ -237,6 +237,14 @@ class Manufacturing(_Strict):
     # Bore of the printed links (mm; default: the tube's inner diameter). Smaller than the
     # tube's, it gives tendons in the joint module's open centre a printed channel wall.
     link_inner_diameter: Length | None = None
+    # Outer diameter of the printed links (mm; default: the tube's outer diameter). Wider
+    # than the tube, the links are tendon guide discs whose channels may run outside the
+    # joint module (docs/design.md, "Where the tendons cross a joint").
+    link_outer_diameter: Length | None = None
+    # How tendons cross each joint: ``bore`` (through the joint module's open centre) or
+    # ``outside`` (in free space outside the module, between two wide link faces). Default:
+    # inferred from the radii (``passage_of``).
+    tendon_passage: Literal["bore", "outside"] | None = None
 
 
 class Servo(_Strict):
@@ -309,6 +317,11 @@ class Robot(_Strict):
     @property
     def tendon_names(self) -> list[str]:
         return [t.name for t in self.tendons]
+
+    @property
+    def outer_diameter(self) -> float:
+        """Widest diameter of the straight robot (mm): the links' or the tube's."""
+        return max(self.tube.outer_diameter, self.manufacturing.link_outer_diameter or 0.0)
 
     @property
     def length_mm(self) -> float:
@@ -565,6 +578,20 @@ def _check(robot: Robot, source: str) -> None:
     if ri >= ro:
         fail("tube.inner_diameter", f"must be smaller than tube.outer_diameter "
              f"({robot.tube.outer_diameter:g} mm), got {robot.tube.inner_diameter:g}")
+    man = robot.manufacturing
+    if man.link_outer_diameter is not None and man.link_outer_diameter < 2 * ro:
+        fail("manufacturing.link_outer_diameter", f"must be at least tube.outer_diameter "
+             f"({2 * ro:g} mm): the links carry the joint module's pivots in the tube's wall, "
+             f"got {man.link_outer_diameter:g}")
+    if man.tendon_passage == "outside" and not (man.link_outer_diameter or 0.0) > 2 * ro:
+        fail("manufacturing.tendon_passage", f"outside needs links wider than the "
+             f"{2 * ro:g} mm tube (manufacturing.link_outer_diameter) to carry the tendons "
+             "outside the joint module; give link_outer_diameter or use bore")
+    # Tendons run in the printed links: in the tube's wall, through the open centre channel
+    # or, on links wider than the tube, outside it (`design parts` checks the way through).
+    reach = robot.outer_diameter / 2
+    within = ("the outer radius of the links (manufacturing.link_outer_diameter)"
+              if reach > ro else "the outer radius")
     lk = robot.links
     if lk.lengths is not None and (lk.count is not None or lk.length is not None):
         fail("links", "give either count + length or lengths, not both")
@@ -589,13 +616,11 @@ def _check(robot: Robot, source: str) -> None:
         if t.end_link is not None and t.end_link > n:
             fail(f"{key}.end_link", f"must be 1..{n} (the robot has {n} links), got {t.end_link}")
         if isinstance(t, HelicalTendon):
-            # Inside the tube: in its wall, or through the open centre channel (the joint
-            # module has no passage in its wall; `design parts` checks the way through).
-            if not t.radius <= ro:
-                fail(f"{key}.radius", f"must lie within the tube (0 < radius <= {ro:g} mm, "
-                     f"the outer radius), got {t.radius:g}")
+            if not t.radius <= reach:
+                fail(f"{key}.radius", f"must lie within the robot (0 < radius <= {reach:g} "
+                     f"mm, {within}), got {t.radius:g}")
         else:
-            _check_way_points(t, key, lengths, ro, fail)
+            _check_way_points(t, key, lengths, reach, within, fail)
     _check_effects(robot, source, lengths)
     if robot.actuators is not None:
         ids: dict[int, int] = {}
@@ -622,7 +647,7 @@ def _check(robot: Robot, source: str) -> None:
 
 
 def _check_way_points(t: WaypointTendon, key: str, lengths: np.ndarray, ro: float,
-                      fail: Callable[[str, str], None]) -> None:
+                      within: str, fail: Callable[[str, str], None]) -> None:
     n = len(lengths)
     e = t.end_link or len(t.links)
     if len(t.links) not in (n, e) or len(t.links) < e:
@@ -634,8 +659,8 @@ def _check_way_points(t: WaypointTendon, key: str, lengths: np.ndarray, ro: floa
     for sub, p in pts:
         r = math.hypot(p[0], p[1])
         if not r <= ro:
-            fail(f"{key}.{sub}", f"way point must lie within the tube (radius <= "
-                 f"{ro:g} mm, the outer radius), got radius {r:.3g}")
+            fail(f"{key}.{sub}", f"way point must lie within the robot (radius <= "
+                 f"{ro:g} mm, {within}), got radius {r:.3g}")
     # Consecutive way points, all in the frame of the link before each joint (the straight
     # robot): a segment of no length, or crossings that never pass beside a joint centre,
     # make the model singular.

@@ -42,7 +42,7 @@ def routing(
 
     Pitch angle: between the helix tangent and the plane normal to the helix axis (0 deg a
     flat circle, 90 deg straight)."""
-    from ..design.routing import Request, design_routing, friction_sensitivity
+    from ..design.routing import Request, design_routing, friction_sensitivity, passage_summary
     from ..design.routing_report import write_description, write_report
 
     check_output_file(out_yaml, "--out", [robot], suffixes=(".yaml", ".yml"))
@@ -78,6 +78,7 @@ def routing(
               f"twist {r.twist_deg:.3f} deg/link, first at {r.azimuth_deg:g} deg")
     out.print("actuation: " + "  ".join(f"{k}={v:.4f}" for k, v in design.displacements.items())
               + f" mm   (gait amplitude {design.gait_amplitude_mm:.4f} mm)")
+    out.print(passage_summary(design))
     for path in written:
         err.print(f"wrote {path}")
 

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..description import Robot, tendon_way_points
+from ..description import Robot
 from ..errors import DescriptionError
-from ..model.kinematics import rot_x, rot_y
-from .channels import channel_limits
+from .channels import ChannelLimits, channel_limits
+from .crossings import crossing_segments, crossing_spare, outside_clear_radius, passage_clear_bend
 from .joint import JointGeometry
 from .links import Channel, LinkSpec
 
@@ -29,11 +29,13 @@ class Findings:
     min_wall: float
     bend_limit: float
     narrowest_slot: float
-    passage_clearance: float = math.nan  # tendon crossing to the module's bore, straight pose
-    # Largest bend (rad, about both axes at once) up to which every crossing stays clear of
-    # the module's bore, and the first (tendon, joint) to touch it beyond that.
+    passage: str = "bore"                # how the tendons cross the joints (channels.py)
+    passage_clearance: float = math.nan  # tendon crossing to the module, straight pose
+    # Largest bend (rad, about both axes at once or one) up to which every crossing stays
+    # clear of its module, and the first (tendon, joint) to touch it beyond that.
     passage_clear_to: float = math.nan
     first_contact: tuple[str, int] | None = None
+    flange_contact: float = math.nan     # tilt (rad) at which neighbouring link faces touch
 
 
 def _max_realizable(robot: Robot, geom: JointGeometry, body_min: float) -> float:
@@ -133,118 +135,115 @@ def check_design(robot: Robot, geom: JointGeometry, specs: list[LinkSpec],
     if geom.r_link_inner > geom.r_inner + 1e-9:
         fail("manufacturing.link_inner_diameter", f"{2 * geom.r_link_inner:g} mm is wider than "
              f"the tube's bore ({2 * geom.r_inner:g} mm); the links would not seat the lobes")
-    passage = check_passages(robot, geom, r, source)
+    flange = check_flanges(robot, geom, source)
+    passage = check_passages(robot, geom, source)
     wall = math.inf
     for spec in specs:
         wall = min(wall, _check_link(robot, geom, spec, r, man.min_wall, source))
-    clear_to, contact = passage_clear_bend(robot, geom)
+    if channel_limits(robot).passage == "outside":
+        clear_to, contact = check_outside_bend(robot, geom, source)
+    else:
+        clear_to, contact = passage_clear_bend(robot, geom)
     return Findings(min_web=web, min_wall=wall, bend_limit=geom.realized_bend_limit(),
-                    narrowest_slot=geom.narrowest_slot(), passage_clearance=passage,
-                    passage_clear_to=clear_to, first_contact=contact)
+                    narrowest_slot=geom.narrowest_slot(), passage=channel_limits(robot).passage,
+                    passage_clearance=passage, passage_clear_to=clear_to,
+                    first_contact=contact, flange_contact=flange)
 
 
-def crossing_segments(robot: Robot) -> np.ndarray:
-    """Each tendon's straight segment across each joint at the straight pose, (m, n, 2, 3) mm
-    in joint k's frame: from link k-1's distal way point (the base point for joint 1) to link
-    k's proximal one. NaN past a tendon's end link."""
-    wp = tendon_way_points(robot)
-    lengths = robot.link_lengths
-    start = wp[:, 0:-1:2].copy()
-    start[:, 1:, 2] -= lengths[:-1]
-    return np.stack([start, wp[:, 1::2]], axis=2)
-
-
-def check_passages(robot: Robot, geom: JointGeometry, r: float, source: str) -> float:
-    """Every tendon must cross every joint module through its open centre: a radially cut
-    ring has no other passage (a slot from edge to edge would cut the ring apart). Returns
-    the smallest clearance (mm) from a crossing's channel-sized envelope to the bore."""
-    limit = channel_limits(robot).passage  # radius a crossing's centre line may reach
+def check_passages(robot: Robot, geom: JointGeometry, source: str) -> float:
+    """Every tendon must cross every joint along the design's passage (``channels``): through
+    the joint module's open centre (a radially cut ring has no passage in its wall: a slot
+    from edge to edge would cut the ring apart), or outside the module between links wider
+    than the tube, with ``min_wall`` of printed face to the module's seat. Returns the
+    smallest clearance (mm) from a crossing's channel-sized envelope to the module, straight."""
+    lim = channel_limits(robot)
     seg = crossing_segments(robot)
     t = np.linspace(0.0, 1.0, 21)[:, None]
-    best = math.inf
     for i, name in enumerate(robot.tendon_names):
         for k in range(seg.shape[1]):
             a, b = seg[i, k]
             if np.isnan(a).any():
                 break
-            pts = a + t * (b - a)
-            rho = np.hypot(pts[:, 0], pts[:, 1])
-            spare = geom.r_inner - float(rho.max()) - r
-            if rho.max() > limit + 1e-9:
-                az = math.degrees(math.atan2(pts[0, 1], pts[0, 0])) % 360
-                where = ("inside the joint module's wall" if rho.max() >= geom.r_inner
-                         else "against the joint module's bore")
+            rho = np.hypot(*(a + t * (b - a))[:, :2].T)
+            az = math.degrees(math.atan2(a[1], a[0])) % 360
+            at = f"tendon {name} crosses joint {k + 1} at radius {{:.2f}} mm, azimuth {az:.0f} deg"
+            if lim.passage == "bore" and rho.max() > lim.cross_hi + 1e-9:
+                raise DescriptionError(source, _tkey(robot, i), at.format(rho.max()) + ", "
+                                       + _bore_miss(robot, geom, lim, float(rho.max())))
+            if lim.passage == "outside" and rho.min() < lim.cross_lo - 1e-9:
+                where = ("inside the joint module's bore" if rho.min() < geom.r_inner else
+                         "inside the joint module's wall" if rho.min() < geom.r_outer else
+                         "too close to the joint module")
                 raise DescriptionError(
-                    source, _tkey(robot, i),
-                    f"tendon {name} crosses joint {k + 1} at radius {rho.max():.2f} mm, "
-                    f"azimuth {az:.0f} deg, {where} ({geom.r_inner:g}..{geom.r_outer:g} mm), "
-                    f"which has no passage for it (a laser slot from edge to edge would cut "
-                    f"the ring apart); a tendon must cross within "
-                    f"{limit:.2f} mm of the axis")
-            best = min(best, spare)
-    return best
+                    source, _tkey(robot, i), at.format(rho.min()) + f", {where} "
+                    f"({geom.r_inner:g}..{geom.r_outer:g} mm); with the tendons outside the "
+                    f"module (manufacturing.tendon_passage: outside) a tendon must cross "
+                    f"{lim.cross_lo:.2f}..{lim.cross_hi:.2f} mm from the axis, its channel "
+                    f"keeping manufacturing.min_wall of printed face to the module's seat")
+    return float(crossing_spare(robot, geom, np.zeros(2 * robot.n_joints), seg).min())
 
 
-#: Points along each crossing (the largest radius is where it leaves the module: 0.05 mm
-#: along a 10 mm crossing).
-CROSSING_SAMPLES = 201
-#: Poses (signs of alpha, beta) where a crossing swings furthest from the module's axis.
-_EXTREMES = np.array([(1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (-1, 0), (0, 1), (0, -1)])
+def _bore_miss(robot: Robot, geom: JointGeometry, lim: ChannelLimits, rho: float) -> str:
+    """Why a crossing at ``rho`` cannot pass a bore-passage joint, and what would."""
+    cross = f"a tendon must cross within {lim.cross_hi:.2f} mm of the axis"
+    if rho < geom.r_inner:
+        return f"against the joint module's bore ({geom.r_inner:g} mm); {cross}"
+    if rho < geom.r_outer:
+        return (f"inside the joint module's wall ({geom.r_inner:g}..{geom.r_outer:g} mm), "
+                "which has no passage for it (a laser slot from edge to edge would cut the "
+                f"ring apart); {cross}")
+    if robot.manufacturing.tendon_passage == "bore":
+        why = "manufacturing.tendon_passage is bore"
+    elif geom.r_link_outer <= geom.r_outer:
+        why = ("the links are no wider than the tube (give manufacturing.link_outer_diameter "
+               "to carry tendons outside the module)")
+    else:
+        why = "other tendons cross inside the tube, so the passage is bore"
+    return f"outside the joint module, but {why}; {cross}"
 
 
-def crossing_radius(robot: Robot, geom: JointGeometry, q: np.ndarray
-                    ) -> tuple[float, int, int]:
-    """Largest distance (mm) from its joint module's axis of any tendon crossing, counted
-    where the crossing is within the module's height, at the joint angles ``q``
-    ([alpha_1, beta_1, ...], rad); and the (tendon, joint) index where it occurs.
-
-    The module of joint k turns with alpha_k about link k-1's x axis and link k with beta_k
-    about the module's y axis (SPEC: R_k = R_{k-1} Rx(alpha) Ry(beta)), so in the module's
-    frame the crossing runs from Rx(alpha)^T a to Ry(beta) b.
-    """
-    seg = crossing_segments(robot)
-    m, n = seg.shape[:2]
-    alpha, beta = np.asarray(q, dtype=float).reshape(n, 2).T
-    rx, ry = rot_x(alpha), rot_y(beta)
-    a = np.einsum("kji,mkj->mki", rx, seg[:, :, 0])          # Rx(alpha)^T a
-    b = np.einsum("kij,mkj->mki", ry, seg[:, :, 1])          # Ry(beta) b
-    t = np.linspace(0.0, 1.0, CROSSING_SAMPLES)[:, None]
-    pts = a[:, :, None] + t * (b - a)[:, :, None]            # (m, n, samples, 3)
-    theta = np.arctan2(pts[..., 1], pts[..., 0])
-    inside = (pts[..., 2] >= geom.bottom_edge(theta)) & (pts[..., 2] <= geom.top_edge(theta))
-    rho = np.where(inside, np.hypot(pts[..., 0], pts[..., 1]), 0.0)
-    rho = np.nan_to_num(rho, nan=0.0).max(axis=2)            # NaN: past a tendon's end
-    i, k = np.unravel_index(int(np.argmax(rho)), (m, n))
-    return float(rho[i, k]), int(i), int(k)
+def check_flanges(robot: Robot, geom: JointGeometry, source: str) -> float:
+    """The faces of two neighbouring links touch when their tilt reaches
+    ``2 atan(half_gap / link radius)`` (the distal face's rim dips to ``face cos t - R sin t``
+    in the proximal link's frame), which must stay beyond the joint's own stop, both axes at
+    the realized bend limit (tilt ``acos(cos^2 limit)``): the module's relieved edges, not
+    the link faces, stop the joint. Returns the flanges' contact tilt (rad)."""
+    contact = 2 * math.atan2(geom.face, geom.r_link_outer)
+    stop = math.acos(math.cos(geom.realized_bend_limit()) ** 2)
+    if contact <= stop + 1e-6:
+        widest = 2 * geom.face / math.tan(stop / 2)
+        key = ("manufacturing.link_outer_diameter" if geom.r_link_outer > geom.r_outer
+               else "joint.half_gap")
+        raise DescriptionError(
+            source, key, f"links {2 * geom.r_link_outer:g} mm wide touch each other at "
+            f"{math.degrees(contact):.1f} deg of bend, before the joint's stop "
+            f"({math.degrees(stop):.1f} deg with both axes at "
+            f"{math.degrees(geom.realized_bend_limit()):.1f} deg), so the link faces would "
+            f"be the stop; links at most {widest:.2f} mm wide, or a larger joint.half_gap")
+    return contact
 
 
-def crossing_clearance(robot: Robot, q: np.ndarray, geom: JointGeometry | None = None
-                       ) -> tuple[float, str, int]:
-    """At joint angles ``q`` (rad): the smallest clearance (mm; negative: it touches) of a
-    tendon crossing, as wide as a tendon channel, to its joint module's bore; and that
-    tendon's name and joint number (1-based)."""
-    geom = geom or JointGeometry.from_robot(robot)
-    rho, i, k = crossing_radius(robot, geom, q)
-    return channel_limits(robot).bore - rho, robot.tendon_names[i], k + 1
-
-
-def passage_clear_bend(robot: Robot, geom: JointGeometry, step_deg: float = 0.25
+def check_outside_bend(robot: Robot, geom: JointGeometry, source: str
                        ) -> tuple[float, tuple[str, int] | None]:
-    """Largest bend (rad, both axes at once, in ``step_deg`` steps up to the realized bend
-    limit) at which every crossing, as wide as a tendon channel, stays clear of the joint
-    modules' bore; beyond it a tendon touches a module, a contact the straight-crossing
-    model does not have. Also the first (tendon name, joint number) to touch, or None."""
-    top = geom.realized_bend_limit()
-    bends = np.append(np.arange(math.radians(step_deg), top, math.radians(step_deg)), top)
-    clear = 0.0
-    for bend in bends:
-        for signs in _EXTREMES:
-            spare, name, joint = crossing_clearance(
-                robot, np.tile(signs * bend, robot.n_joints), geom)
-            if spare < -1e-9:
-                return clear, (name, joint)
-        clear = float(bend)
-    return clear, None
+    """Outside the module, nothing stops a crossing from keeping clear up to the bend limit:
+    a crossing that touches the module's outer surface at any pose up to it is an error
+    (the bore passage only notes it). Returns ``passage_clear_bend``."""
+    clear_to, contact = passage_clear_bend(robot, geom)
+    if contact is None:
+        return clear_to, None
+    name, joint = contact
+    lim, man = channel_limits(robot), robot.manufacturing
+    least = outside_clear_radius(geom, man.tendon_channel_diameter / 2)
+    wide = 2 * (least + man.tendon_channel_diameter / 2 + man.min_wall)
+    room = (f"the links allow up to {lim.outer:.2f} mm" if least <= lim.outer else
+            f"the links allow only {lim.outer:.2f} mm: manufacturing.link_outer_diameter "
+            f"at least {math.ceil(wide * 100) / 100:.2f} mm, or a thinner tube")
+    raise DescriptionError(
+        source, _tkey(robot, robot.tendon_names.index(name)),
+        f"tendon {name}'s crossing of joint {joint} touches the joint module's outer surface "
+        f"past {math.degrees(clear_to):.2f} deg of bend (joint.bend_limit "
+        f"{robot.joint.bend_limit:g} deg): the straight crossing the model assumes would "
+        f"bear on the module; cross at least {least:.2f} mm from the axis ({room})")
 
 
 def _tkey(robot: Robot, i: int) -> str:
@@ -264,13 +263,15 @@ def _check_link(robot: Robot, geom: JointGeometry, spec: LinkSpec, r: float,
         inner = float(rho.min() - lim.inner) + min_wall
         outer = float(lim.outer - rho.max()) + min_wall
         if min(inner, outer) < min_wall - 1e-9:
-            side = "inner" if inner < outer else "outer"
+            side = ("bore (manufacturing.link_inner_diameter)" if inner < outer else
+                    "outer surface (manufacturing.link_outer_diameter)"
+                    if geom.r_link_outer > geom.r_outer else "outer surface")
             raise DescriptionError(source, _tkey(robot, c.tendon),
                                    f"the channel of tendon {names[c.tendon]} in {spec.name} "
-                                   f"leaves {min(inner, outer):.3f} mm to the tube's {side} "
-                                   f"wall, below manufacturing.min_wall {min_wall:g} mm; keep "
-                                   f"the channel within {lim.inner:g}..."
-                                   f"{lim.outer:g} mm of the axis")
+                                   f"leaves {min(inner, outer):.3f} mm to the link's {side}, "
+                                   f"below manufacturing.min_wall {min_wall:g} mm; keep the "
+                                   f"channel within {lim.inner:.4g}..{lim.outer:.4g} mm of "
+                                   "the axis")
         wall = min(wall, inner, outer)
         pts.append((c.tendon, p))
     for a in range(len(pts)):
@@ -295,7 +296,8 @@ def _check_link(robot: Robot, geom: JointGeometry, spec: LinkSpec, r: float,
             cs, sn = math.cos(azimuth), math.sin(azimuth)
             x, y = p[:, 0] * cs + p[:, 1] * sn, -p[:, 0] * sn + p[:, 1] * cs
             reach = np.abs(y) - r
-            if not ((x > 0) & (reach < geom.neck_half_width)).any() or _in_bore(c, lim.bore):
+            if (not ((x > 0) & (reach < geom.neck_half_width)).any() or _in_bore(c, lim.bore)
+                    or _beyond_tube(c, lim.seat)):
                 continue
             spare = geom.neck_half_width - float(np.abs(y).max()) - r
             if spare < min_wall - 1e-9:
@@ -320,6 +322,13 @@ def _in_bore(c: Channel, bore: float) -> bool:
     R_i - channel/2), clear of the prongs (which stand in the tube wall only)."""
     p = c.at_z(np.linspace(c.z0, c.z1, 41))
     return bool(np.hypot(p[:, 0], p[:, 1]).max() <= bore + 1e-9)
+
+
+def _beyond_tube(c: Channel, seat: float) -> bool:
+    """The channel's cut runs outside the tube (centre line beyond ``seat`` = R_o +
+    channel/2), clear of the prongs (which stand in the tube wall only)."""
+    p = c.at_z(np.linspace(c.z0, c.z1, 41))
+    return bool(np.hypot(p[:, 0], p[:, 1]).min() >= seat - 1e-9)
 
 
 def _segment_distance(a: np.ndarray, b: np.ndarray) -> float:

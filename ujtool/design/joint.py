@@ -48,6 +48,7 @@ class JointGeometry:
     kerf: float
     face: float
     r_link_inner: float  # bore of the printed links (mm), <= r_inner
+    r_link_outer: float  # outer radius of the printed links (mm), >= r_outer
 
     @classmethod
     def from_robot(cls, robot: Robot) -> JointGeometry:
@@ -57,7 +58,8 @@ class JointGeometry:
                    clearance=m.pivot_clearance, socket_web=m.socket_web,
                    neck_half_width=m.neck_width / 2, stop_margin=math.radians(m.stop_margin),
                    kerf=m.kerf, face=robot.joint.half_gap,
-                   r_link_inner=(m.link_inner_diameter or robot.tube.inner_diameter) / 2)
+                   r_link_inner=(m.link_inner_diameter or robot.tube.inner_diameter) / 2,
+                   r_link_outer=robot.outer_diameter / 2)
 
     @property
     def socket_radius(self) -> float:
@@ -185,9 +187,20 @@ class JointGeometry:
         dist, _ = cKDTree(b * scale).query(a * scale)
         return float(dist.min())
 
+    def slot_exit(self) -> float:
+        """Depth (mm from the pivot's centre line) at which a neck slot leaves its socket,
+        the keyhole's narrowest point: at the bore the socket is a circle of radius r_s and
+        the slot's half width h(z) = a + b z, so (a + b z)^2 + z^2 = r_s^2."""
+        a = float(self.slot_half_width(np.array(0.0)))
+        b = float(self.slot_half_width(np.array(1.0))) - a
+        rs = self.socket_radius
+        disc = (a * b) ** 2 - (1 + b * b) * (a * a - rs * rs)
+        return max(0.0, (-a * b + math.sqrt(max(disc, 0.0))) / (1 + b * b))
+
     def narrowest_slot(self) -> float:
-        """Narrowest laser slot (mm): the neck slot where it leaves the socket."""
-        return 2 * float(self.slot_half_width(np.array(0.0)))
+        """Narrowest laser slot (mm): the neck slot where it leaves the socket, at the bore
+        (where a radial cut is narrowest); inside the socket there is no slot to cut."""
+        return 2 * float(self.slot_half_width(np.array(self.slot_exit())))
 
 
 def _cs(polys: list[Array]) -> mf.CrossSection:

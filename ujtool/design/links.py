@@ -1,10 +1,14 @@
-"""Printed links: tube body, the two joint interfaces (neck + lobe per pivot), tendon channels.
+"""Printed links: body, the two joint interfaces (neck + lobe per pivot), tendon channels.
 
 Link k (0-based) is built in its own frame (SPEC section 2): joint k at z = 0, joint k+1 at
 z = l_k. Its proximal interface carries the y-axis lobes of joint k (azimuth 90/270 deg),
 its distal interface the x-axis lobes of joint k+1 (0/180 deg). A lobe is a cylinder about
 the pivot axis (so it turns in the module's socket without touching it), on a neck that
-stands on the link's end face. The base part carries the x-axis lobes of joint 1.
+stands on the link's end face. The base part carries the x-axis lobes of joint 1. The body
+is a tube from the link's bore (``manufacturing.link_inner_diameter``) to its outer radius
+(``manufacturing.link_outer_diameter``; the tube's unless the links are wider, as tendon guide
+discs whose channels run outside the joint module). The necks and lobes stand in the joint
+tube's wall whatever the links' width.
 """
 
 from __future__ import annotations
@@ -126,7 +130,7 @@ def _frame(direction: np.ndarray, origin: np.ndarray) -> np.ndarray:
 def link_solid(spec: LinkSpec, geom: JointGeometry, channel_radius: float) -> mf.Manifold:
     """The printed part of ``spec``: body + prongs - channels."""
     z0, z1 = spec.body
-    parts = [tube(geom.r_link_inner, geom.r_outer, z0, z1)]
+    parts = [tube(geom.r_link_inner, geom.r_link_outer, z0, z1)]
     for azimuth, pivot_z in spec.prongs:
         face = z0 if pivot_z < z0 else z1
         parts.append(prong_solid(geom, azimuth, pivot_z, face))
@@ -141,10 +145,11 @@ def link_volume_estimate(spec: LinkSpec, geom: JointGeometry, channel_radius: fl
     """Volume (mm^3) from the part's definition in closed form: tube body, plus per prong
     the neck and lobe sections in the (tangential y, axial z) plane weighted by the wall's
     radial depth t(y) = sqrt(R_o^2 - y^2) - sqrt(R_i^2 - y^2) (1-D quadrature), minus the
-    channels (pi r^2 x body length / cos tilt)."""
+    channels (pi r^2 x body length / cos tilt). The body runs from the link's bore to its
+    outer radius (wider than the tube for links that carry tendons outside the module)."""
     ro, ri, w, rl = geom.r_outer, geom.r_inner, geom.neck_half_width, geom.lobe_radius
     z0, z1 = spec.body
-    vol = math.pi * (ro ** 2 - geom.r_link_inner ** 2) * (z1 - z0)
+    vol = math.pi * (geom.r_link_outer ** 2 - geom.r_link_inner ** 2) * (z1 - z0)
     y = np.linspace(-rl, rl, 4001)
     depth = np.sqrt(ro ** 2 - y ** 2) - np.sqrt(ri ** 2 - y ** 2)
     half_chord = np.sqrt(np.clip(rl ** 2 - y ** 2, 0, None))

@@ -69,17 +69,40 @@ def build_design(robot: Robot, source: str = "<description>", check: bool = True
     return Design(robot, geom, specs, findings, joint, base, parts, link_of)
 
 
-def pose_assembly(design: Design, joint_angles: np.ndarray | None = None) -> mf.Manifold:
-    """All parts posed at joint angles (rad, [alpha_1, beta_1, ...]; default straight)."""
+@dataclass(frozen=True)
+class Placement:
+    """One part of the assembly: ``kind`` joint/link/base, its number (joint k or link k,
+    1-based; 0 for the base), and the rigid motion taking its own frame to the world."""
+
+    kind: str
+    number: int
+    part: Part
+    rotation: np.ndarray
+    origin: np.ndarray
+
+    def solid(self) -> mf.Manifold:
+        return self.part.solid.transform(np.column_stack([self.rotation, self.origin]))
+
+
+def placements(design: Design, joint_angles: np.ndarray | None = None) -> list[Placement]:
+    """Every part with its pose at joint angles (rad, [alpha_1, beta_1, ...]; default
+    straight): the base at the base frame; joint k's module turned by alpha_k about link
+    k-1's x axis, R_{k-1} Rx(alpha_k), at joint k; link k at its SPEC frame R_k."""
     n = design.robot.n_joints
     q = np.zeros(2 * n) if joint_angles is None else np.asarray(joint_angles, dtype=float)
     frames, origins = link_frames(q, design.robot.link_lengths)
-    placed = [design.base.solid]
+    out = [Placement("base", 0, design.base, np.eye(3), np.zeros(3))]
     previous = np.eye(3)
     for k in range(n):
-        module_frame = previous @ rot_x(q[2 * k])
-        placed.append(design.joint.solid.transform(np.column_stack([module_frame, origins[k]])))
-        link = design.links[design.link_of[k]].solid
-        placed.append(link.transform(np.column_stack([frames[k], origins[k]])))
+        out.append(Placement("joint", k + 1, design.joint, previous @ rot_x(q[2 * k]),
+                             origins[k]))
+        out.append(Placement("link", k + 1, design.links[design.link_of[k]], frames[k],
+                             origins[k]))
         previous = frames[k]
-    return mf.Manifold.batch_boolean(placed, mf.OpType.Add)
+    return out
+
+
+def pose_assembly(design: Design, joint_angles: np.ndarray | None = None) -> mf.Manifold:
+    """All parts posed at joint angles (rad, [alpha_1, beta_1, ...]; default straight)."""
+    return mf.Manifold.batch_boolean([p.solid() for p in placements(design, joint_angles)],
+                                     mf.OpType.Add)

@@ -8,7 +8,7 @@ drawing:
   with equal axes, and a close-up of one joint (the most bent one; joint 1 when straight)
   cut open toward the viewer. The tendon paths are the model's way points posed by
   ``model.kinematics.world_way_points``, one colour per tendon, drawn through the parts
-  (they run inside the tube).
+  (they run inside the links' channels).
 - ``joint.png``: the unrolled cut pattern ``JointGeometry.outline`` (what ``joint.dxf``
   holds, in its coordinates) with its dimensions.
 """
@@ -39,10 +39,10 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 from ..description import tendon_way_points
-from ..model.kinematics import link_frames, rot_x, world_way_points
+from ..model.kinematics import link_frames, world_way_points
 from ..plots import save
 from .joint import SEAM, TUBE_SEGMENTS, JointGeometry
-from .parts import Design, Part
+from .parts import Design, Part, Placement, placements
 
 Array = np.ndarray
 
@@ -67,34 +67,6 @@ VIEW_MARGIN_IN = (0.5, 0.45, 0.3)  # left (tick labels), bottom (label), top (ti
 
 
 # -- the parts, placed as pose_assembly places them -------------------------------------------
-
-@dataclass(frozen=True)
-class Placement:
-    """One part of the assembly: ``kind`` joint/link/base, its number (joint k or link k,
-    1-based; 0 for the base), and the rigid motion taking its own frame to the world."""
-
-    kind: str
-    number: int
-    part: Part
-    rotation: Array
-    origin: Array
-
-
-def placements(design: Design, joint_angles: Array | None = None) -> list[Placement]:
-    """Every part with its pose: the same motions as ``parts.pose_assembly``."""
-    n = design.robot.n_joints
-    q = _state(design, joint_angles)
-    frames, origins = link_frames(q, design.robot.link_lengths)
-    out = [Placement("base", 0, design.base, np.eye(3), np.zeros(3))]
-    previous = np.eye(3)
-    for k in range(n):
-        out.append(Placement("joint", k + 1, design.joint, previous @ rot_x(q[2 * k]),
-                             origins[k]))
-        out.append(Placement("link", k + 1, design.links[design.link_of[k]], frames[k],
-                             origins[k]))
-        previous = frames[k]
-    return out
-
 
 def _state(design: Design, joint_angles: Array | None) -> Array:
     n = design.robot.n_joints
@@ -231,7 +203,7 @@ def assembly_figure(design: Design, joint_angles: Array | None = None) -> Figure
                        label=f"tendon {name}") for i, name in enumerate(tendons)]
     legend.legend(handles=handles, loc="center", ncol=len(handles), fontsize=9,
                   frameon=False, title="tendon paths: the model's posed way points, drawn "
-                  "through the parts (they run inside the tube)", title_fontsize=8)
+                  "through the parts (they run in the links' channels)", title_fontsize=8)
     bend = np.degrees(np.hypot(q[0::2], q[1::2]))
     pose = ("straight" if not bend.any() else
             f"posed: largest bend {bend.max():.2f}\N{DEGREE SIGN} (joint {joint}), "
@@ -376,7 +348,7 @@ def _close_up_half(design: Design) -> float:
     module and the link ends within ``CLOSE_UP_REACH_MM`` of its faces fit in it at any
     orientation."""
     g = design.geometry
-    return math.hypot(g.r_outer, g.face + CLOSE_UP_REACH_MM) * 1.02
+    return math.hypot(g.r_link_outer, g.face + CLOSE_UP_REACH_MM) * 1.02
 
 
 def _close_up(ax: Axes3D, design: Design, placed: list[Placement], joint: int,
@@ -395,8 +367,8 @@ def _close_up(ax: Axes3D, design: Design, placed: list[Placement], joint: int,
     seen = frame.T @ toward
     quarter = int(math.floor(math.degrees(math.atan2(seen[1], seen[0])) / 90.0)) % 4
     reach = g.face + CLOSE_UP_REACH_MM
-    big = 2 * (g.r_outer + 1)
-    keep = (mf.Manifold.cylinder(2 * reach, g.r_outer + 1, quality=TUBE_SEGMENTS)
+    big = 2 * (g.r_link_outer + 1)
+    keep = (mf.Manifold.cylinder(2 * reach, g.r_link_outer + 1, quality=TUBE_SEGMENTS)
             .translate((0, 0, -reach))
             - mf.Manifold.cube((big, big, 2 * reach + 2)).translate((0, 0, -reach - 1))
             .rotate((0, 0, 90.0 * quarter)))
@@ -464,7 +436,7 @@ def pattern_dimensions(geom: JointGeometry) -> dict[str, float]:
     z = material[:, 1]
     ro, ri = geom.r_outer, geom.r_inner
     socket_u = 2 * ro * math.asin(min(1.0, geom.socket_radius / ri))
-    neck_z = slot_exit(geom)
+    neck_z = geom.slot_exit()
     slot_bore = 2 * float(geom.slot_half_width(np.array(neck_z)))
     slot_u = 2 * ro * math.asin(min(1.0, slot_bore / 2 / ri))
     mouth_bore = 2 * float(geom.slot_half_width(np.array(z.max())))
@@ -483,17 +455,6 @@ def pattern_dimensions(geom: JointGeometry) -> dict[str, float]:
         "web": geom.socket_web_realized,
         "face": geom.face,
     }
-
-
-def slot_exit(geom: JointGeometry) -> float:
-    """Depth (mm from the pivot's centre line) at which a neck slot leaves its socket, the
-    keyhole's narrowest point: at the bore the socket is a circle of radius r_s and the slot's
-    half width h(z) = a + b z, so (a + b z)^2 + z^2 = r_s^2."""
-    a = float(geom.slot_half_width(np.array(0.0)))
-    b = float(geom.slot_half_width(np.array(1.0))) - a
-    rs = geom.socket_radius
-    disc = (a * b) ** 2 - (1 + b * b) * (a * a - rs * rs)
-    return max(0.0, (-a * b + math.sqrt(max(disc, 0.0))) / (1 + b * b))
 
 
 def pivot_positions(geom: JointGeometry) -> dict[int, float]:

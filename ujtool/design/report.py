@@ -10,7 +10,7 @@ import numpy as np
 
 from ..description import Robot
 from ..files import output_folder
-from .checks import crossing_clearance
+from .crossings import crossing_clearance
 from .export import export_3mf, export_dxf, export_json, export_stl, export_svg
 from .parts import Design, build_design, pose_assembly
 
@@ -37,17 +37,21 @@ def summary(design: Design, joint_angles: np.ndarray | None = None) -> dict:
         "min_web_mm": round(f.min_web, 4),
         "min_wall_mm": round(f.min_wall, 4),
         "narrowest_slot_mm": round(f.narrowest_slot, 4),
+        "lobe_retention_mm": round(2 * geom.lobe_radius - f.narrowest_slot, 4),
+        "tendon_passage": f.passage,
         "tendon_passage_clearance_mm": round(f.passage_clearance, 4),
         "tendon_passage_clear_to_deg": round(math.degrees(f.passage_clear_to), 2),
         "first_tendon_contact": None if f.first_contact is None else {
             "tendon": f.first_contact[0], "joint": f.first_contact[1]},
         "link_inner_diameter_mm": round(2 * geom.r_link_inner, 4),
+        "link_outer_diameter_mm": round(2 * geom.r_link_outer, 4),
+        "link_flange_contact_deg": round(math.degrees(f.flange_contact), 2),
         "joint": {"axis_offset_mm": 0.0, "link_face_mm": round(geom.face, 4),
                   "half_gap_mm": design.robot.joint.half_gap,
                   "min_half_gap_mm": round(geom.min_face, 4),
                   "socket_web_mm": round(geom.socket_web_realized, 4),
                   "pivot_radius_mm": geom.lobe_radius, "socket_radius_mm": geom.socket_radius,
-                  "module_height_mm": round(2 * geom.z_far - 0.5, 4)},
+                  "module_height_mm": round(_height(design.joint.solid), 4)},
         "pose": posed,
     }
     info["notes"] = design_notes(design, posed)
@@ -60,15 +64,27 @@ def design_notes(design: Design, posed: dict | None = None) -> list[str]:
     notes = []
     if posed is not None and posed["tendon_crossing_clearance_mm"] < 0:
         notes.append(f"at the assembly's pose tendon {posed['closest_tendon']} touches joint "
-                     f"{posed['at_joint']}'s module bore (its crossing reaches "
+                     f"{posed['at_joint']}'s module (its crossing reaches "
                      f"{-posed['tendon_crossing_clearance_mm']:.2f} mm into it)")
+    slot, lobe = f.narrowest_slot, 2 * design.geometry.lobe_radius
+    if slot >= lobe:
+        notes.append(f"the neck slots leave their sockets {slot:.3f} mm wide (at the bore), "
+                     f"no narrower than the {lobe:g} mm lobes: a lobe is held in its socket only "
+                     "while the tendons press the joint together; a narrower "
+                     "manufacturing.neck_width or a larger pivot_radius would snap it in")
     if f.first_contact is None or not math.isfinite(f.passage_clear_to):
         return notes
     name, joint = f.first_contact
     return notes + [f"past {math.degrees(f.passage_clear_to):.2f} deg of bend (about both axes) "
             f"tendon {name} touches joint {joint}'s module bore: the straight crossings the "
-            "model assumes hold up to there; tendons closer to the axis or a smaller "
-            "joint.half_gap keep clear longer"]
+            "model assumes hold up to there; tendons closer to the axis, a smaller "
+            "joint.half_gap or tendons outside the module (manufacturing.link_outer_diameter) "
+            "keep clear longer"]
+
+
+def _height(solid) -> float:
+    box = solid.bounding_box()
+    return float(box[5] - box[2])
 
 
 def write_parts(robot: Robot, out_dir: Path, source: str = "<description>",

@@ -32,7 +32,7 @@ from ..api import FREE, Shape
 from ..description import Robot
 from ..errors import ArgumentError, InfeasibleArgumentError
 from ..model.solve import Chain, Equilibrium, solve
-from .channels import helical_radius_range
+from .channels import helical_radius_range, passage_of
 from .helix import HelixFit, fit_helix, uniform_chain_for
 
 Array = NDArray[np.float64]
@@ -66,17 +66,19 @@ class Request:
             raise ArgumentError("min_turns", f"must be > 0, got {self.min_turns:g}")
         if not self.wall_tolerance > 0:
             raise ArgumentError("wall_tolerance", f"must be > 0 mm, got {self.wall_tolerance:g}")
-        robot_d = robot.tube.outer_diameter
+        robot_d = robot.outer_diameter
         if self.tube_inner_diameter <= robot_d + 2 * ENVELOPE_CLEARANCE:
+            key = ("manufacturing.link_outer_diameter" if robot_d > robot.tube.outer_diameter
+                   else "tube.outer_diameter")
             raise InfeasibleArgumentError(
                 "tube_inner_diameter",
-                f"no helix fits, the robot itself is {robot_d:g} mm wide (tube.outer_diameter); "
-                "the closest achievable pitch is 90 deg (straight); give a bore wider than "
+                f"no helix fits, the robot itself is {robot_d:g} mm wide ({key}); the closest "
+                "achievable pitch is 90 deg (straight); give a bore wider than "
                 f"{robot_d:g} mm", f"{self.tube_inner_diameter:g} mm")
 
     def helix_radius(self, robot: Robot) -> float:
         """Centreline helix radius (mm) whose envelope just touches the bore."""
-        return (self.tube_inner_diameter - robot.tube.outer_diameter) / 2 - ENVELOPE_CLEARANCE
+        return (self.tube_inner_diameter - robot.outer_diameter) / 2 - ENVELOPE_CLEARANCE
 
 
 @dataclass
@@ -115,6 +117,9 @@ class RoutingDesign:
     seconds: float
     evaluations: int
     notes: list[str] = field(default_factory=list)
+    passage: str = "bore"  # how the tendons cross the joints (channels.passage_of)
+    # every passage searched: what it reached, or why not (``to_json``'s "passages")
+    passages: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def pitch_deg(self) -> float:
@@ -123,7 +128,7 @@ class RoutingDesign:
     @property
     def envelope_diameter_mm(self) -> float:
         """Outer diameter of the swept robot about the helix axis (robot diameter included)."""
-        return 2 * float(self.fit.radial_mm.max()) + self.robot.tube.outer_diameter
+        return 2 * float(self.fit.radial_mm.max()) + self.robot.outer_diameter
 
     @property
     def gait_amplitude_mm(self) -> float:
@@ -140,7 +145,7 @@ class RoutingDesign:
     def crossing_clearance(self) -> tuple[float, str, int]:
         """At the helix: the smallest clearance (mm; negative: it touches) of a tendon
         crossing, channel-wide, to its joint module's bore; the tendon and the joint."""
-        from .checks import crossing_clearance  # the CAD side: imported only when asked
+        from .crossings import crossing_clearance  # the CAD side: imported only when asked
 
         return crossing_clearance(self.robot, np.radians(self.shape.joint_angles_deg))
 
@@ -159,7 +164,9 @@ class RoutingDesign:
             "target_helix_radius_mm": round(self.target_radius_mm + ENVELOPE_CLEARANCE, 4),
             "envelope_diameter_mm": round(self.envelope_diameter_mm, 4),
             "tube_inner_diameter_mm": self.request.tube_inner_diameter,
-            "robot_diameter_mm": self.robot.tube.outer_diameter,
+            "robot_diameter_mm": self.robot.outer_diameter,
+            "tendon_passage": self.passage,
+            "passages": self.passages,
             "wall_gap_mm": {"min": round(float(gap.min()), 4), "max": round(float(gap.max()), 4),
                             "mean": round(float(gap.mean()), 4)},
             "presses_along_length": self.presses_along_length,
@@ -312,10 +319,22 @@ def _closed_form_start(ev: _Evaluator, pitch: float, target_r: float, radius: fl
     return math.degrees(twist), max(lead, 1e-2)
 
 
+def searched_passages(robot: Robot) -> list[str]:
+    """The tendon passages `design routing` searches: the description's
+    ``manufacturing.tendon_passage`` when it gives one; otherwise through the joint modules'
+    bore and, on links wider than the tube, outside the modules too."""
+    if robot.manufacturing.tendon_passage is not None:
+        return [robot.manufacturing.tendon_passage]
+    wide = robot.outer_diameter > robot.tube.outer_diameter
+    return ["bore", "outside"] if wide else ["bore"]
+
+
 def design_routing(robot: Robot, request: Request, *,
                    progress: Callable[[str], None] | None = None) -> RoutingDesign:
     """Search the routing (twist, radius, base azimuth) and the pull that make the estimated
-    shape a helix of the requested pitch pressing on the bore.
+    shape a helix of the requested pitch pressing on the bore, along every passage the
+    robot's links allow (``searched_passages``). Of the designs found, the one whose tendon
+    crossings stay clear of the joint modules at the helix wins; then the larger moment arm.
 
     Raises InfeasibleError (naming the closest achievable pitch) when no routing within the
     joint limits and the channel radius range reaches it.
@@ -323,6 +342,82 @@ def design_routing(robot: Robot, request: Request, *,
     request.validate(robot)
     started = time.perf_counter()
     say = progress or (lambda _msg: None)
+    found: dict[str, RoutingDesign] = {}
+    failed: dict[str, InfeasibleArgumentError] = {}
+    unfit: dict[str, bool] = {}  # no tendon radius fits that passage's channel rules
+    count = 0
+    for passage in searched_passages(robot):
+        say(f"searching tendons crossing the joints {_THROUGH[passage]}")
+        trial = robot.with_updates({"manufacturing.tendon_passage": passage})
+        try:
+            found[passage] = design = _route(trial, request, say)
+            count += design.evaluations
+        except InfeasibleArgumentError as exc:
+            failed[passage] = exc
+            unfit[passage] = _no_radius(trial, request)
+    if not found:
+        raise failed.get(passage_of(robot), next(iter(failed.values())))
+    chosen = min(found, key=lambda p: (found[p].crossing_clearance[0] < 0,
+                                       -found[p].routing.radius_mm))
+    design = found[chosen]
+    design.passage = chosen
+    for passage, other in found.items():
+        clearance, name, joint = other.crossing_clearance
+        design.passages[passage] = {
+            "feasible": True, "radius_mm": round(other.routing.radius_mm, 4),
+            "twist_deg": round(other.routing.twist_deg, 4),
+            "tendon_crossing_clearance_mm": round(clearance, 4),
+            "closest_tendon": name, "at_joint": joint}
+    for passage, exc in failed.items():
+        design.passages[passage] = {"feasible": False, "no_radius_fits": unfit[passage],
+                                    "reason": str(exc)}
+    design.seconds = time.perf_counter() - started
+    design.evaluations = count
+    for note in design.notes:
+        warnings.warn(note, stacklevel=2)
+    return design
+
+
+_THROUGH = {"bore": "through the joint modules' bore",
+            "outside": "outside the joint modules"}
+
+
+def passage_summary(design: RoutingDesign) -> str:
+    """One sentence: along which passage the tendons cross the joints, over which other,
+    and why."""
+    chosen = design.passages[design.passage]
+    why = []
+    for passage, seen in design.passages.items():
+        if passage == design.passage:
+            continue
+        if not seen["feasible"]:
+            why.append(f"{passage}: " + ("no tendon radius fits its channels"
+                                         if seen["no_radius_fits"] else
+                                         "no routing reaches the pitch"))
+        elif seen["tendon_crossing_clearance_mm"] < 0:
+            why.append(f"{passage}: tendon {seen['closest_tendon']} would touch joint "
+                       f"{seen['at_joint']}'s module at the helix")
+        else:
+            why.append(f"{passage}: radius {seen['radius_mm']:.2f} mm, a shorter moment arm")
+    if not why:
+        why.append("the only passage searched")
+    return (f"tendons cross the joints {_THROUGH[design.passage]} "
+            f"(manufacturing.tendon_passage: {design.passage}; radius "
+            f"{chosen['radius_mm']:.2f} mm, crossings "
+            f"{chosen['tendon_crossing_clearance_mm']:.2f} mm clear of the modules at the "
+            f"helix); {'; '.join(why)}")
+
+
+def _no_radius(robot: Robot, request: Request) -> bool:
+    """No tendon radius fits the channel rules at the twist of the closed-form helix."""
+    twist = uniform_chain_for(request.helix_radius(robot), request.pitch_deg,
+                              float(robot.link_lengths.mean()))[1]
+    lo, hi = radius_bounds(robot, math.degrees(twist))
+    return lo > hi
+
+
+def _route(robot: Robot, request: Request, say: Callable[[str], None]) -> RoutingDesign:
+    """``design_routing`` along the one passage the description names."""
     names = tendon_names(robot, request.tendons)
     target_r = request.helix_radius(robot)
     low, high = pitch_window(robot, target_r, request.min_turns)
@@ -347,7 +442,6 @@ def design_routing(robot: Robot, request: Request, *,
                            start=(design.routing.twist_deg, design.gait_amplitude_mm))
             if redo is not None and _acceptable(redo, request):
                 design = redo
-    design.seconds = time.perf_counter() - started
     design.evaluations = ev.count
     if not design.presses_along_length:
         gap = design.wall_gap_mm
@@ -356,14 +450,13 @@ def design_routing(robot: Robot, request: Request, *,
             f"friction {robot.model.friction:g} tapers the helix: up to {gap.max():.2f} mm "
             f"off the wall (at {where:.0f} mm of arc; tolerance {request.wall_tolerance:g} "
             f"mm), so it presses on the wall only part of its length")
-        warnings.warn(design.notes[-1], stacklevel=2)
     clearance, name, joint = design.crossing_clearance
     if clearance < 0:
         design.notes.append(
             f"at the helix, tendon {name} touches joint {joint}'s module bore (its crossing "
             f"reaches {-clearance:.2f} mm into it): the straight crossings the model assumes "
-            "do not hold there; a smaller tendon radius or joint.half_gap would keep clear")
-        warnings.warn(design.notes[-1], stacklevel=2)
+            "do not hold there; a smaller tendon radius or joint.half_gap, or links wider "
+            "than the tube (manufacturing.link_outer_diameter) would keep clear")
     return design
 
 
@@ -372,7 +465,7 @@ def _clear_radius(design: RoutingDesign, margin: float = 0.005) -> float | None:
     crossings stay ``margin`` clear of the module bore at the design's joint angles (the
     shape does not depend on the radius without friction); None if even the smallest
     touches."""
-    from .checks import crossing_clearance
+    from .crossings import crossing_clearance
     from .joint import JointGeometry
 
     robot, routing = design.robot, design.routing
@@ -402,7 +495,7 @@ def _search(ev: _Evaluator, request: Request, target_r: float, *,
     twist0 = math.degrees(uniform_chain_for(target_r, pitch, link)[1])
     if radius_bounds(robot, twist0)[0] > radius_bounds(robot, twist0)[1]:
         return None
-    tube_r, robot_r = request.tube_inner_diameter / 2, robot.tube.outer_diameter / 2
+    tube_r, robot_r = request.tube_inner_diameter / 2, robot.outer_diameter / 2
     candidates = []
 
     def at_radius(where: float) -> None:
@@ -506,6 +599,10 @@ def _infeasible_message(robot: Robot, request: Request, target_r: float, low: fl
         why = (f"is not reached by any routing the estimator finds (best: "
                f"{design.pitch_deg:.1f} deg, wall gap up to {design.wall_gap_mm.max():.2f} mm, "
                f"friction {robot.model.friction:g})")
+    elif passage_of(robot) == "outside":
+        why = ("leaves no tendon radius that crosses the joints outside the modules, clear "
+               "of them up to joint.bend_limit, within the links (see "
+               "manufacturing.link_outer_diameter)")
     else:
         why = ("leaves no tendon radius that crosses the joints through the module's bore "
                "and keeps manufacturing.min_wall around the link channels (see "
@@ -538,6 +635,6 @@ def friction_sensitivity(design: RoutingDesign, frictions: Sequence[float] | Non
         out.append({"friction": float(f), "pitch_deg": fit.pitch_deg,
                     "helix_radius_mm": fit.radius_mm,
                     "envelope_diameter_mm": 2 * float(fit.radial_mm.max())
-                    + design.robot.tube.outer_diameter,
+                    + design.robot.outer_diameter,
                     "fit_rms_mm": fit.rms_mm, "feasible": bool(eq.feasible)})
     return out

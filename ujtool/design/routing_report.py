@@ -12,7 +12,7 @@ from ..description import HelicalTendon, WaypointTendon, parse_description
 from ..description_text import dump_description
 from ..files import atomic_write_text
 from ..yamlio import load_yaml_text
-from .routing import RoutingDesign, friction_sensitivity
+from .routing import RoutingDesign, friction_sensitivity, passage_summary
 
 NOT_A_HELIX_MM = 2.0  # fit rms (mm) beyond which a pitch says nothing about the shape
 
@@ -58,7 +58,7 @@ def write_report(design: RoutingDesign, folder: Path, *, source: str, out_yaml: 
 
     folder.mkdir(parents=True, exist_ok=True)
     req, fit = design.request, design.fit
-    tube_r, robot_r = req.tube_inner_diameter / 2, design.robot.tube.outer_diameter / 2
+    tube_r, robot_r = req.tube_inner_diameter / 2, design.robot.outer_diameter / 2
     n = len(fit.radial_mm)
     png = plot_helix_fit(
         folder / "helix.png", design.shape.backbone_mm, fit.points(np.linspace(0, n - 1, 400)),
@@ -79,7 +79,7 @@ def write_report(design: RoutingDesign, folder: Path, *, source: str, out_yaml: 
         ("gap to the wall (mm)", f"<= {req.wall_tolerance:g} along the length",
          f"{gap.min():.3f}...{gap.max():.3f} (mean {gap.mean():.3f})"),
         ("turns over the length", f">= {req.min_turns:g}", f"{design.turns:.2f}"),
-        ("tendon crossings to the module bore (mm)", ">= 0 (clear)",
+        ("tendon crossings to the joint modules (mm)", ">= 0 (clear)",
          "{:.3f} ({} at joint {})".format(*design.crossing_clearance)),
     ]
     lines = [
@@ -99,6 +99,8 @@ def write_report(design: RoutingDesign, folder: Path, *, source: str, out_yaml: 
         f"{data['joints_at_stop']} joint(s) on a stop.",
         "",
         "## Routing",
+        "",
+        passage_summary(design) + ".",
         "",
         "| tendon | radius (mm) | azimuth at the base (deg) | twist (deg/link) |",
         "|---|---|---|---|",
