@@ -22,7 +22,6 @@ from ujtool.design.joint import JointGeometry
 from ujtool.design.links import link_specs
 from ujtool.errors import DescriptionError
 
-
 FAB = PROTOTYPE.parent / "ujtdcr-170-fab.yaml"
 
 

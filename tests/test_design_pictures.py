@@ -7,7 +7,6 @@ import math
 from pathlib import Path
 
 import ezdxf
-import manifold3d as mf
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
@@ -18,7 +17,7 @@ import ujtool
 from ujtool.description import tendon_way_points
 from ujtool.design.export import export_dxf
 from ujtool.design.joint import SEAM
-from ujtool.design.parts import build_design, pose_assembly
+from ujtool.design.parts import build_design
 from ujtool.design.pictures import (
     assembly_figure,
     close_up_joint,
