@@ -368,9 +368,9 @@ def design_routing(robot: Robot, request: Request, *,
             "twist_deg": round(other.routing.twist_deg, 4),
             "tendon_crossing_clearance_mm": round(clearance, 4),
             "closest_tendon": name, "at_joint": joint}
-    for passage, exc in failed.items():
+    for passage, error in failed.items():
         design.passages[passage] = {"feasible": False, "no_radius_fits": unfit[passage],
-                                    "reason": str(exc)}
+                                    "reason": str(error)}
     design.seconds = time.perf_counter() - started
     design.evaluations = count
     for note in design.notes:
