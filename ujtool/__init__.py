@@ -4,10 +4,12 @@ from .api import Estimator, Shape, estimate, load, motion_direction
 from .description import Robot, load_description, parse_description
 from .description_text import dump_description
 from .errors import DescriptionError, InfeasibleError, InputError, UjtoolError
+from .reach import InverseSolver, TipSolution, Workspace, inverse, workspace
 
 __version__ = "0.1.0"
 __all__ = [
-    "DescriptionError", "Estimator", "InfeasibleError", "InputError", "Robot", "Shape",
-    "UjtoolError", "dump_description", "estimate", "load", "load_description",
-    "motion_direction", "parse_description",
+    "DescriptionError", "Estimator", "InfeasibleError", "InputError", "InverseSolver",
+    "Robot", "Shape", "TipSolution", "UjtoolError", "Workspace", "dump_description",
+    "estimate", "inverse", "load", "load_description", "motion_direction",
+    "parse_description", "workspace",
 ]

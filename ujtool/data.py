@@ -355,3 +355,37 @@ def write_dataset_folder(out: str | Path, actuation: pd.DataFrame, fbg: pd.DataF
                                   f"removed ({describe_os_error(exc)}); remove it before "
                                   f"using {out}") from exc
     return out
+
+
+def read_targets(path: str | Path) -> tuple[NDArray[np.int64], Array, Array]:
+    """targets.csv: ``sample, time, x, y, z`` (mm, base frame), in time order: the samples,
+    the times (s) and the targets (N, 3); one-line errors naming the file and column."""
+    path = Path(path)
+    frame = read_csv(path)
+    expected = ["sample", "time", "x", "y", "z"]
+    missing = [c for c in expected if c not in frame.columns]
+    if missing:
+        raise InputError(f"{path}: missing column {missing[0]!r}; expected sample, time, x, y, "
+                         "z (mm, base frame)")
+    unknown = [c for c in frame.columns if c not in expected]
+    if unknown:
+        raise InputError(f"{path}: unknown column {unknown[0]!r}; expected sample, time, x, "
+                         "y, z")
+    if len(frame) == 0:
+        raise InputError(f"{path}: no rows")
+    for col in expected:
+        values = pd.to_numeric(frame[col], errors="coerce").to_numpy(dtype=float)
+        bad = ~np.isfinite(values)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise InputError(f"{path}: column {col!r} line {row + 2}: expected a number, got "
+                             f"{frame[col].iloc[row]!r}")
+        frame[col] = values
+    samples = frame["sample"].to_numpy(float)
+    if np.any(samples != np.round(samples)) or pd.Series(samples).duplicated().any():
+        raise InputError(f"{path}: column 'sample' must hold distinct whole numbers")
+    time = frame["time"].to_numpy(float)
+    if np.any(np.diff(time) < 0):
+        row = int(np.flatnonzero(np.diff(time) < 0)[0]) + 3
+        raise InputError(f"{path}: column 'time' line {row}: times must not decrease")
+    return samples.astype(np.int64), time, frame[["x", "y", "z"]].to_numpy(float)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import matplotlib
 
@@ -100,10 +100,12 @@ def _view_span(view: Axes, points: np.ndarray, a: int, b: int, least: float) -> 
 
 
 def shape_figure(shapes: Sequence, *, title: str = "", tube_radius: float | None = None,
-                 labels: Sequence[str] | None = None) -> Figure:
+                 labels: Sequence[str] | None = None,
+                 targets: np.ndarray | None = None) -> Figure:
     """The figure of plot_shape (not saved): the 3-D view, axes labelled "3-D", and the
     x-z, y-z and x-y views (labelled so), equal axes in mm, base frame; several shapes are
-    coloured by sample with a colour bar."""
+    coloured by sample with a colour bar; ``targets`` (k, 3): tip targets, drawn as black
+    crosses (a line through them when there are several: a path)."""
     several = len(shapes) > 1
     colours, mappable, ticks, tick_labels = _sample_colours(shapes, labels)
     fig = plt.figure(figsize=(12, 7.6))
@@ -148,6 +150,14 @@ def shape_figure(shapes: Sequence, *, title: str = "", tube_radius: float | None
                       zorder=3)
             view.plot(pts[:-1, a], pts[:-1, b], "o", color=colour, ms=3, zorder=3)
             view.plot(pts[-1, a], pts[-1, b], "*", color="crimson", ms=10, zorder=4)
+    if targets is not None and len(targets):
+        goal = np.asarray(targets, dtype=float).reshape(-1, 3)
+        marks: dict[str, Any] = dict(color="black", marker="x", ms=8, mew=1.6,
+                                     ls="-" if len(goal) > 1 else "", lw=0.8, gid="target")
+        ax.plot(*goal.T, label="target" if len(goal) == 1 else "target path", **marks)
+        for view, (_, a, b) in zip(views, SHAPE_VIEWS, strict=True):
+            view.plot(goal[:, a], goal[:, b], zorder=5, **marks)
+        every.append(goal)
     points = np.vstack(every)
     least = 4 * (tube_radius or 5.0)
     _equal_box_3d(ax, points, least)
@@ -177,6 +187,9 @@ def shape_figure(shapes: Sequence, *, title: str = "", tube_radius: float | None
                     Line2D([], [], color="0.3", ls=":", lw=1.2)]
         names = (["backbone (colour: sample)", "joints", *shapes[0].names, "tip",
                   "dotted: slack tendon"])
+        if targets is not None and len(targets):
+            handles.append(Line2D([], [], color="black", marker="x", ms=8, lw=0.8))
+            names.append("target path" if len(targets) > 1 else "target")
     key.legend(handles, names, loc="center", fontsize=9, frameon=False,
                ncol=2 if len(names) > 7 else 1)
     if mappable is not None:
@@ -190,7 +203,8 @@ def shape_figure(shapes: Sequence, *, title: str = "", tube_radius: float | None
 
 
 def plot_shape(path: str | Path, shapes: Sequence, *, title: str = "",
-               tube_radius: float | None = None, labels: Sequence[str] | None = None) -> Path:
+               tube_radius: float | None = None, labels: Sequence[str] | None = None,
+               targets: np.ndarray | None = None) -> Path:
     """Draw estimated shapes in 3-D beside their x-z, y-z and x-y views (equal axes, mm,
     base frame): backbone, joints, link outlines and tendon paths (dotted when slack).
 
@@ -198,7 +212,38 @@ def plot_shape(path: str | Path, shapes: Sequence, *, title: str = "",
     coloured by sample (``shape.sample``) with a colour bar, whose ticks ``labels`` names
     (default: the sample ids); a single shape's ``labels[0]`` names its backbone.
     """
-    return save(shape_figure(shapes, title=title, tube_radius=tube_radius, labels=labels), path)
+    return save(shape_figure(shapes, title=title, tube_radius=tube_radius, labels=labels,
+                             targets=targets), path)
+
+
+def workspace_figure(ws: Any, robot: Any, *, title: str = "") -> Figure:
+    """Reachable tips (``inverse.Workspace``) in the x-z, y-z and x-y views with the
+    straight robot (equal axes, mm, base frame); tips with a joint on its stop in orange."""
+    fig, axes = plt.subplots(1, 3, figsize=(13, 5.2), gridspec_kw={"wspace": 0.3})
+    tips, stop = ws.tips, ws.on_stop
+    straight = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, robot.length_mm]])
+    size = max(1.0, 6.0 / max(1.0, np.sqrt(len(tips) / 500)))
+    for ax, (name, a, b) in zip(axes, SHAPE_VIEWS, strict=True):
+        ax.scatter(tips[~stop, a], tips[~stop, b], s=size, color="#3a6ea5", alpha=0.5,
+                   lw=0, label="reachable tip", gid="tips")
+        ax.scatter(tips[stop, a], tips[stop, b], s=size, color="#e07b39", alpha=0.6, lw=0,
+                   label="a joint on its stop", gid="tips on stop")
+        ax.plot(straight[:, a], straight[:, b], "-", color="0.2", lw=3, label="straight robot",
+                gid="straight")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(f"{'xyz'[a]} (mm)")
+        ax.set_ylabel(f"{'xyz'[b]} (mm)")
+        ax.set_title(name, fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="lower left", fontsize=8, markerscale=3)
+    fig.suptitle((title + "   " if title else "") + f"reach {ws.reach_mm:.1f} mm, lateral "
+                 f"{ws.lateral_reach_mm:.1f} mm, hull {ws.volume_mm3 / 1000:.1f} cm³, on a "
+                 f"stop {100 * ws.on_stop_fraction:.0f}%   (base frame, mm)", fontsize=11)
+    return fig
+
+
+def plot_workspace(path: str | Path, ws: Any, robot: Any, *, title: str = "") -> Path:
+    return save(workspace_figure(ws, robot, title=title), path)
 
 
 # One line style per tendon in plot_plan, solid and widest first, so tendons that share a

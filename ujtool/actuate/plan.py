@@ -50,6 +50,7 @@ class Plan:
     tendons: tuple[str, ...]
     source: str
     rate_hz: float
+    tip_error_mm: float | None = None  # a tip path: the model's largest tip error along it
 
     @property
     def duration_s(self) -> float:
@@ -232,6 +233,35 @@ def hold_plan(robot: Robot, preset: str, *, peak_mm: float, hold_s: float, rate_
                f"{t[-1]:.4g} s")
     source = (f"preset {preset}, peak {peak_mm:g} mm, {len(poses)} poses held {hold_s:g} s")
     return interpolate(t, d, tuple(names), rate_hz, source=source)
+
+
+def tip_path_plan(robot: Robot, path: str | Path, rate_hz: float) -> Plan:
+    """A tip path (``path``: targets.csv, ``sample, time, x, y, z`` mm in the base frame)
+    as a plan: the displacements of the servo-driven tendons that put the tip on each
+    target (``ujtool.InverseSolver``, each from the previous solution, friction from the
+    motion), interpolated at the control rate. A target out of reach refuses the plan,
+    naming the rows: the robot cannot follow that path."""
+    from ..data import read_targets
+    from ..reach import InverseSolver
+
+    names = [s.tendon for s in actuators_of(robot).servos]
+    samples, time_s, targets = read_targets(path)
+    check_rate(rate_hz)
+    check_size(float(time_s[-1] - time_s[0]), rate_hz,
+               f"{path}: column 'time' runs from {time_s[0]:g} to {time_s[-1]:g} s")
+    solver = InverseSolver(robot, tendons=names)
+    sols = solver.solve_path(targets, samples=samples)
+    out = [s for s in sols if not s.reachable]
+    if out:
+        rows = ", ".join(f"{s.sample} ({s.tip_error_mm:.2f} mm, {s.binding})" for s in out[:8])
+        raise InfeasibleError(f"{path}: {len(out)} of {len(sols)} targets are out of reach "
+                              f"(tip error, what binds): samples {rows}"
+                              f"{' ...' if len(out) > 8 else ''}; see `ujtool inverse "
+                              f"--input {path}`")
+    table = np.array([[s.displacements[k] for k in names] for s in sols])
+    plan = interpolate(time_s - time_s[0], table, tuple(names), rate_hz,
+                       source=f"tip path {path} ({len(sols)} targets)")
+    return replace(plan, tip_error_mm=max(s.tip_error_mm for s in sols))
 
 
 def distinct_poses(poses: Array) -> Array:

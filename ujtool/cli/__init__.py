@@ -10,6 +10,7 @@ from . import (  # noqa: F401
     design_routing,  # noqa: F401
     diagnose,
     estimate,  # noqa: F401  (registers the command)
+    inverse,  # noqa: F401
     simulate,
 )
 from ._app import app, install_signal_handlers, print_error

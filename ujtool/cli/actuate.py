@@ -57,6 +57,10 @@ def actuate(
         help="--trajectory: seconds every pose is held (`dataset` makes one sample of "
              "each hold).")] = 2.0,
     steps: Annotated[int, typer.Option(help="--trajectory: poses per ramp.")] = 8,
+    tip_path: Annotated[Path | None, typer.Option(
+        "--tip-path", help="Follow a tip path instead of a sequence: targets.csv (sample, "
+                           "time, x, y, z; mm, base frame), solved by `ujtool inverse`.")
+    ] = None,
     plot: Annotated[Path | None, typer.Option(
         help="Draw the planned displacement over time (PNG).")] = None,
     zero: Annotated[bool, typer.Option(
@@ -71,7 +75,7 @@ def actuate(
     """Drive the tendons with Dynamixel servos: a sequence, a gait, a calibration preset
     with holds, or recording the zero."""
     from ..actuate import check_plan, execute, gait_plan, load_zeros, read_sequence
-    from ..actuate.plan import actuators_of, hold_plan
+    from ..actuate.plan import actuators_of, hold_plan, tip_path_plan
     from ..actuate.run import check_log_folder
     from ..api import load
 
@@ -79,9 +83,10 @@ def actuate(
         raise InputError("--json goes with --dry-run (a run prints its progress and summary)")
     desc = load(robot)
     act = actuators_of(desc, str(robot))
-    if sum([sequence is not None, gait is not None, trajectory is not None, zero]) != 1:
+    if sum([sequence is not None, gait is not None, trajectory is not None,
+            tip_path is not None, zero]) != 1:
         raise InputError("give exactly one of SEQUENCE.csv, --gait helical-roll, "
-                         "--trajectory PRESET or --zero")
+                         "--trajectory PRESET, --tip-path PATH.csv or --zero")
     if zero:
         _zero(desc, robot, port, take_up_slack, dry_run)
         return
@@ -90,7 +95,7 @@ def actuate(
     folder = log or Path("runs") / time.strftime("actuate-%Y%m%d-%H%M%S")
     if log is not None or not dry_run:  # refused before anything is computed or opened
         check_log_folder(folder, force=force, label="--log", force_flag="--force",
-                         inputs=[robot, *([sequence] if sequence is not None else [])])
+                         inputs=[robot, *(p for p in (sequence, tip_path) if p is not None)])
     if gait is not None:
         if amplitude_from is not None:
             if amplitude is not None:
@@ -103,6 +108,8 @@ def actuate(
     elif trajectory is not None:
         plan = hold_plan(desc, trajectory, peak_mm=peak, hold_s=hold, rate_hz=rate,
                          steps=steps)
+    elif tip_path is not None:
+        plan = tip_path_plan(desc, tip_path, rate)
     else:
         assert sequence is not None
         plan = read_sequence(sequence, desc, rate)
@@ -190,7 +197,8 @@ def _plan_json(plan: Plan, report: PlanCheck, desc) -> dict:  # noqa: ANN001
                         for s in servos},
             "model": {"samples_checked": report.model_checks,
                       "max_joint_angle_deg": report.max_joint_angle_deg,
-                      "max_axes_at_stop": report.max_axes_at_stop},
+                      "max_axes_at_stop": report.max_axes_at_stop,
+                      "max_tip_error_mm": plan.tip_error_mm},
             "checks_passed": True}
 
 
@@ -215,7 +223,9 @@ def _print_plan(plan: Plan, report: PlanCheck, desc, zeros: dict[str, int]) -> N
               f"model: {report.model_checks} samples checked, largest joint angle "
               f"{report.max_joint_angle_deg:.1f} deg of {desc.joint.bend_limit:g}, at most "
               f"{report.max_axes_at_stop} axes on a stop (allowed "
-              f"{actuators_of(desc).max_axes_at_stop})")
+              f"{actuators_of(desc).max_axes_at_stop})"
+              + ("" if plan.tip_error_mm is None else
+                 f"; tip path: largest model tip error {plan.tip_error_mm:.4f} mm"))
 
 
 def _routing_amplitude(path: Path) -> float:

@@ -17,22 +17,22 @@ from ..model.solve import SOLVERS
 from ._app import check_picture, command, err, out, print_json, print_warning
 
 
-def parse_displacements(items: list[str]) -> dict[str, float]:
-    """``["h1=3", "h2=2.5"]`` -> {"h1": 3.0, "h2": 2.5}; one-line errors naming --tendon
-    otherwise (unknown names are the estimator's to refuse)."""
+def parse_displacements(items: list[str], flag: str = "--tendon") -> dict[str, float]:
+    """``["h1=3", "h2=2.5"]`` -> {"h1": 3.0, "h2": 2.5}; one-line errors naming the option
+    (``flag``) otherwise (unknown names are the estimator's to refuse)."""
     result: dict[str, float] = {}
     for item in items:
         name, sep, value = item.partition("=")
         name = name.strip()
         if not sep or not name:
-            raise InputError(f"--tendon: expected NAME=MM (e.g. h1=3.0), got {item!r}")
+            raise InputError(f"{flag}: expected NAME=MM (e.g. h1=3.0), got {item!r}")
         try:
             result[name] = float(value)
         except ValueError:
-            raise InputError(f"--tendon {name}: expected a displacement in mm, got "
+            raise InputError(f"{flag} {name}: expected a displacement in mm, got "
                              f"{value!r}") from None
         if not abs(result[name]) <= MAX_DISPLACEMENT_MM:
-            raise InputError(f"--tendon {name}: expected a finite displacement within "
+            raise InputError(f"{flag} {name}: expected a finite displacement within "
                              f"+-{MAX_DISPLACEMENT_MM:g} mm, got {value!r}")
     return result
 

@@ -1,0 +1,86 @@
+"""Time `inverse` along a tip path (warm) and `workspace`, against an SLSQP-over-estimate
+baseline on the same targets.
+
+Run: .venv/bin/python benchmarks/bench_inverse.py
+
+- 10 joints / 3 tendons (designs/ujtdcr-170.yaml): 60 targets along a sweep of shapes
+  (p0 pulled 0..4 mm, h1 at 1 mm), each from the previous solution. Baseline: scipy's
+  SLSQP minimizing the squared tip error over the three displacements, the estimator in the
+  loop (warm), from the previous target's answer.
+- 30 joints / 9 tendons (designs/tdcr-3seg.yaml): a 30 mm circle 15 mm below the straight
+  tip, 60 targets.
+- `workspace` of 10,000 samples of the prototype.
+Targets: at most 1 ms per target (10/3) and 5 ms (30/9) warm; 10,000 workspace samples in
+under 10 s.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import minimize
+
+import ujtool
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _warm(robot: ujtool.Robot, targets: np.ndarray) -> tuple[float, float, int]:
+    solver = ujtool.InverseSolver(robot)
+    solver.solve(targets[0])  # set-up (the seed shapes) outside the timing
+    solver.reset()
+    solver.solve(targets[0])
+    t0 = time.perf_counter()
+    sols = [solver.solve(x) for x in targets[1:]]
+    per = (time.perf_counter() - t0) / len(sols)
+    return per, max(s.tip_error_mm for s in sols), sum(s.reachable for s in sols)
+
+
+def _slsqp(robot: ujtool.Robot, targets: np.ndarray) -> tuple[float, float]:
+    est = ujtool.Estimator(robot)
+    names = robot.tendon_names
+    x = np.zeros(len(names))
+    worst = 0.0
+    t0 = time.perf_counter()
+    for target in targets[1:]:
+        def cost(d: np.ndarray, target: np.ndarray = target) -> float:
+            tip = est.estimate(dict(zip(names, map(float, d), strict=True))).tip_mm
+            return float(np.sum((tip - target) ** 2))
+        res = minimize(cost, x, method="SLSQP", bounds=[(-20, 20)] * len(names),
+                       options={"ftol": 1e-14, "maxiter": 200, "eps": 1e-6})
+        x = res.x
+        worst = max(worst, float(np.sqrt(res.fun)))
+    return (time.perf_counter() - t0) / (len(targets) - 1), worst
+
+
+def main() -> None:
+    proto = ujtool.load(ROOT / "designs/ujtdcr-170.yaml")
+    est = ujtool.Estimator(proto)
+    sweep = np.array([est.estimate({"p0": float(v), "h1": 1.0}).tip_mm
+                      for v in np.linspace(0.0, 4.0, 61)])
+    per, worst, ok = _warm(proto, sweep)
+    base, base_worst = _slsqp(proto, sweep)
+    print("inverse along a path, warm, per target:")
+    print(f"  10 joints, 3 tendons:  {per * 1e3:7.2f} ms (target <= 1 ms), largest tip error "
+          f"{worst:.1e} mm, {ok}/{len(sweep) - 1} reachable")
+    print(f"  SLSQP over estimate:   {base * 1e3:7.2f} ms, largest tip error {base_worst:.1e} mm"
+          f"  (ratio {base / per:.1f}x)")
+    three = ujtool.load(ROOT / "designs/tdcr-3seg.yaml")
+    ring = np.linspace(0, 2 * np.pi, 61)
+    circle = np.column_stack([30 * np.cos(ring), 30 * np.sin(ring),
+                              np.full(61, three.length_mm - 15.0)])
+    per9, worst9, ok9 = _warm(three, circle)
+    print(f"  30 joints, 9 tendons:  {per9 * 1e3:7.2f} ms (target <= 5 ms), largest tip error "
+          f"{worst9:.1e} mm, {ok9}/{len(circle) - 1} reachable")
+    t0 = time.perf_counter()
+    ws = ujtool.workspace(proto, 10_000)
+    dt = time.perf_counter() - t0
+    print(f"workspace, 10,000 samples of the prototype: {dt:.2f} s (target < 10 s); reach "
+          f"{ws.reach_mm:.1f} mm, lateral {ws.lateral_reach_mm:.1f} mm, hull "
+          f"{ws.volume_mm3 / 1000:.0f} cm^3, on a stop {100 * ws.on_stop_fraction:.0f}%")
+
+
+if __name__ == "__main__":
+    main()

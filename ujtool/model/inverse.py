@@ -1,0 +1,261 @@
+"""Inverse kinematics through the model: the tensions, and so the displacements, that put
+the tip at a target (array kernels; ``ujtool.reach`` wraps them).
+
+Why tensions are the unknowns. The shape depends on the tendons only through their
+tensions: ``q = clip(C sum_i t_i tau_i(q))`` (SPEC section 3, ``t`` the base tensions per
+unit joint stiffness). Every displacement set the robot can hold is therefore ``d_i(q(t)) +
+c_i t_i`` for some ``t >= 0`` (``c`` the stretch); a displacement-space search would have
+to stay on that set. In tension space the constraints are simple bounds, ``t >= 0`` (a
+tendon cannot push), and slack is ``t_i = 0``.
+
+The redundancy. Three tendons give a single segment three tensions for two bending degrees
+of freedom; nine tendons give a three-segment robot nine for a 3-D tip. Among the tensions
+that put the tip on the target the solver takes the least, ``min |t|^2``: no co-contraction,
+which only loads the joints and the tendons and, with stretch, moves the shape; with
+friction, lower tension also means less of it lost along the tendon. (A least-displacement
+criterion would depend on where the way points sit; tension is what the tendons and servos
+carry.)
+
+The iteration (Gauss-Newton on the tip with a least-norm step): at ``t`` solve the
+equilibrium ``q(t)`` (Newton on the joint rows of the fast solver's system), take the tip
+Jacobian ``G = d tip / d t = V (dq/dt)`` by the implicit function theorem on those rows,
+and step to ``argmin |t'|^2 subject to G (t' - t) = target - tip`` (least squares when the
+target is out of reach), clamping tensions that would turn negative (active set) and
+holding tendons at their displacement limit (as heavily weighted rows). A backtracking line
+search on the tip error keeps it descending; once the tip is on the target the same step
+drifts along the solutions toward the least tension.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import kinematics
+from .solve import Chain, newton_system
+from .tendons import TendonState
+
+Array = NDArray[np.float64]
+Mask = NDArray[np.bool_]
+
+TIP_TOL_MM = 1e-7        # tip error at which a target counts as met by the iteration
+DRIFT_TOL_MM = 1e-4      # how far a step toward less tension may leave the target
+MAX_OUTER = 60           # Gauss-Newton steps per target
+MAX_INNER = 25           # Newton steps of one equilibrium at given tensions
+LIMIT_WEIGHT = 1e3       # weight of a displacement-limit row against the tip rows (mm/mm)
+TRUST_RAD = 0.5          # largest predicted joint turn of one step, share of the bend limit
+
+
+@dataclass
+class InverseState:
+    """The solution of one target: tensions ``t`` (m,) (tension scale, rad/mm), joint
+    angles ``q`` (2n,) rad, what each tendon takes up ``displacement`` (m,) mm (path plus
+    stretch), the tip (3,) mm, and how the iteration ended."""
+
+    t: Array
+    q: Array
+    displacement: Array
+    tip: Array
+    error_mm: float
+    iterations: int
+    clamped: Mask        # (m,) held at zero tension by the active set (would push)
+    at_limit: Mask       # (m,) held at its displacement limit
+    converged: bool      # the equilibrium at the final tensions solved
+
+
+def equilibrium_at_tensions(chain: Chain, t: Array, gamma: Array, q0: Array
+                            ) -> tuple[Array, bool, Array, TendonState]:
+    """Joint angles ``q`` with ``q = clip(C (t . tau(q) + loads))`` by semismooth Newton
+    from ``q0`` (and, should that not converge, once more from the straight robot's linear
+    response); also whether it converged, dq/dt (2n, m) by the implicit function theorem on
+    those rows, and the tendon state at ``q`` (displacements, their gradients)."""
+    out = _equilibrium(chain, t, gamma, q0)
+    if out[1]:
+        return out
+    n2 = 2 * chain.n_joints
+    st = chain.state(np.zeros(n2), gamma, jacobian=False)
+    cold = np.clip(t @ (st.torque * chain._compliance), -chain.bend_limit, chain.bend_limit)
+    again = _equilibrium(chain, t, gamma, cold)
+    return again if again[1] else out
+
+
+def _equilibrium(chain: Chain, t: Array, gamma: Array, q0: Array
+                 ) -> tuple[Array, bool, Array, TendonState]:
+    n2, m = 2 * chain.n_joints, chain.n_tendons
+    lim = chain.bend_limit
+    zero = np.zeros(m)
+    q = np.clip(np.array(q0, dtype=float), -lim, lim)
+    f, jac, st = newton_system(chain, q, t, zero, gamma)
+    worst = float(np.abs(f[:n2]).max(initial=0.0))
+    for _ in range(MAX_INNER):
+        if worst < 1e-12:
+            break
+        J = jac()[:n2, :n2]
+        try:
+            step = np.linalg.solve(J, -f[:n2])
+        except np.linalg.LinAlgError:
+            step = np.linalg.lstsq(J, -f[:n2], rcond=None)[0]
+        biggest = float(np.abs(step).max(initial=0.0))
+        if biggest > 2 * lim:
+            step *= 2 * lim / biggest
+        alpha = 1.0
+        while True:  # backtracking on the residual (the stops' kinks can overshoot)
+            trial = np.clip(q + alpha * step, -lim, lim)
+            fn, jn, sn = newton_system(chain, trial, t, zero, gamma)
+            wn = float(np.abs(fn[:n2]).max(initial=0.0))
+            if wn < (1 - 1e-4 * alpha) * worst or alpha < 1e-4:
+                break
+            alpha *= 0.5
+        q, f, jac, st, worst = trial, fn, jn, sn, wn
+    J = jac()
+    try:
+        dq_dt = np.linalg.solve(J[:n2, :n2], -J[:n2, n2:])
+    except np.linalg.LinAlgError:
+        dq_dt = np.linalg.lstsq(J[:n2, :n2], -J[:n2, n2:], rcond=None)[0]
+    return q, worst < 1e-9, dq_dt, st
+
+
+def tip_jacobian(chain: Chain, q: Array) -> tuple[Array, Array]:
+    """The tip (3,) and d(tip)/dq (3, 2n) at ``q``."""
+    frames, origins = kinematics.link_frames(q, chain.link_lengths)
+    return origins[-1], kinematics.vertex_jacobian(q, frames, origins)[-1]
+
+
+def least_tension_step(G: Array, r: Array, t: Array, allowed: Mask,
+                       rows: Array | None = None, rhs: Array | None = None,
+                       anchor: Array | None = None) -> tuple[Array, Mask]:
+    """New tensions ``x`` = argmin |x - anchor|^2 subject to G (x - t) = r in the
+    least-squares sense (plus the weighted ``rows x = rhs``), with ``x >= 0``: tensions
+    that would turn negative are held at zero, the most negative first. ``anchor`` t (the
+    smallest change: Gauss-Newton's step) or 0 (the least tension; the default).
+    ``allowed``: (m,) bool, the tendons that may carry tension. Returns x and the mask of
+    tendons held at zero."""
+    m = len(t)
+    a = np.zeros(m) if anchor is None else anchor
+    A = G if rows is None else np.vstack([G, rows])
+    b = r + G @ t if rows is None else np.concatenate([r + G @ t, rhs])
+    free = allowed.copy()
+    x = np.zeros(m)
+    for _ in range(m + 1):
+        x = np.zeros(m)
+        if free.any():
+            x[free] = a[free] + np.linalg.lstsq(A[:, free], b - A[:, free] @ a[free],
+                                                rcond=None)[0]
+        negative = free & (x < 0)
+        if not negative.any():
+            break
+        free[np.argmin(np.where(negative, x, np.inf))] = False
+    return np.maximum(x, 0.0), allowed & ~free
+
+
+def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array,
+                 allowed: Mask, d_max: Array, d_min: Array) -> InverseState:
+    """Tensions that put the tip of ``chain`` at ``target`` (mm, base frame), from the
+    start ``t0``/``q0`` (a nearby solution, or zeros). ``allowed`` (m,) bool: the tendons
+    driven (the others stay slack); ``d_max``/``d_min`` (m,): the displacement range of each
+    driven tendon (mm; +-inf for none)."""
+    c = chain.tendon_stretch
+
+    def evaluate(t: Array, q_start: Array) -> tuple:
+        q, ok, dq_dt, st = equilibrium_at_tensions(chain, t, gamma, q_start)
+        tip, V = tip_jacobian(chain, q)
+        d = st.displacement + c * t
+        viol = np.where(allowed, np.maximum(np.maximum(d - d_max, d_min - d), 0.0), 0.0)
+        err = float(np.linalg.norm(target - tip))
+        merit = err * err + float((LIMIT_WEIGHT * viol) @ (LIMIT_WEIGHT * viol))
+        if not ok:  # no equilibrium found at these tensions: not a step to take
+            merit = np.inf
+        return q, ok, dq_dt, d, tip, V, err, merit, st.grad
+
+    t = np.where(allowed, np.maximum(t0, 0.0), 0.0)
+    q, ok, dq_dt, d, tip, V, err, merit, grad = evaluate(t, q0)
+    scale = tension_scale_for_stop(chain, gamma)  # the tensions' natural sizes
+    clamped = np.zeros(len(t), dtype=bool)
+    lam = 1e-4
+    it = 0
+    while it < MAX_OUTER:
+        it += 1
+        G = V @ dq_dt
+        dd_dt = grad @ dq_dt + np.diag(c)  # d(displacement taken up)/dt
+        high, low = allowed & (d > d_max - 1e-9), allowed & (d < d_min + 1e-9)
+        held = high | low
+        rows = rhs = None
+        if held.any():  # hold them at their limit: d + dd/dt (x - t) = limit
+            bound = np.where(high, d_max, d_min)[held]
+            rows = LIMIT_WEIGHT * dd_dt[held]
+            rhs = LIMIT_WEIGHT * (bound - d[held] + dd_dt[held] @ t)
+        if err < TIP_TOL_MM and not held.any():
+            # on the target: drift along the solutions toward the least tension
+            x, clamped = least_tension_step(G, target - tip, t, allowed, rows, rhs)
+            step = x - t
+            size = float(np.abs(step).max(initial=0.0))
+            if size <= 1e-12 * max(1.0, float(np.abs(t).max(initial=0.0))):
+                break
+            alpha, moved = 1.0, False
+            while alpha > 1e-4:
+                tn = np.maximum(t + alpha * step, 0.0)
+                trial = evaluate(tn, q)
+                # near enough that the next step brings it back onto the target
+                if trial[6] < DRIFT_TOL_MM and float(tn @ tn) < float(t @ t):
+                    moved = True
+                    break
+                alpha *= 0.5
+            if not moved or alpha * size <= 1e-10 * max(1.0, float(np.abs(t).max())):
+                if moved:
+                    t = tn
+                    q, ok, dq_dt, d, tip, V, err, merit, grad = trial
+                break
+            t = tn
+            q, ok, dq_dt, d, tip, V, err, merit, grad = trial
+            continue
+        # toward the target: Levenberg-Marquardt in tensions scaled to their natural size,
+        # projected on t >= 0 (a tension at zero that the step would lower stays there)
+        A = G if rows is None else np.vstack([G, rows])
+        res = target - tip if rows is None else np.concatenate(
+            [target - tip, rhs - rows @ t])
+        As = A * scale
+        H, g = As.T @ As, As.T @ res
+        free = allowed & ~((t <= 0) & (g < 0))
+        clamped = allowed & ~free
+        moved = False
+        for _ in range(16):
+            du = np.zeros(len(t))
+            if free.any():
+                Hf = H[np.ix_(free, free)]
+                damp = lam * (np.diag(Hf) + 1e-9 * np.trace(Hf) + 1e-30)
+                try:
+                    du[free] = np.linalg.solve(Hf + np.diag(damp), g[free])
+                except np.linalg.LinAlgError:
+                    du[free] = np.linalg.lstsq(Hf + np.diag(damp), g[free], rcond=None)[0]
+            step = scale * du
+            turn = float(np.abs(dq_dt @ step).max(initial=0.0))
+            if turn > TRUST_RAD * chain.bend_limit:  # no step turns a joint by more than this
+                step *= TRUST_RAD * chain.bend_limit / turn
+            tn = np.where(allowed, np.maximum(t + step, 0.0), 0.0)
+            trial = evaluate(tn, q)
+            if trial[7] < merit:
+                moved = True
+                lam = max(lam / 3.0, 1e-9)
+                break
+            lam *= 4.0
+        if not moved:
+            break
+        small = float(np.abs(tn - t).max(initial=0.0)) <= 1e-13 * max(
+            1.0, float(np.abs(t).max(initial=0.0)) / float(scale.max()))
+        t = tn
+        q, ok, dq_dt, d, tip, V, err, merit, grad = trial
+        if small:
+            break
+    at_limit = allowed & ((d > d_max - 1e-6) | (d < d_min + 1e-6))
+    return InverseState(t=t, q=q, displacement=d, tip=tip, error_mm=err, iterations=it,
+                        clamped=clamped, at_limit=at_limit, converged=ok)
+
+
+def tension_scale_for_stop(chain: Chain, gamma: Array) -> Array:
+    """Per tendon, the tension (scale) that alone would bend the most-loaded joint axis of
+    the straight robot to its stop: the natural size of a tension sample (m,)."""
+    st = chain.state(np.zeros(2 * chain.n_joints), gamma, jacobian=False)
+    lever = np.abs(st.torque * chain._compliance).max(axis=1)
+    return chain.bend_limit / np.maximum(lever, 1e-12)

@@ -1,0 +1,438 @@
+"""Tip-space use of the model: the displacements that put the tip at a target (``inverse``)
+and the tips the tendons can reach (``workspace``). Thin objects over the array kernels of
+``ujtool.model.inverse``.
+
+>>> import ujtool
+>>> robot = ujtool.load("designs/ujtdcr-170.yaml")
+>>> sol = ujtool.inverse(robot, [20.0, 5.0, 165.0])
+>>> sol.displacements, sol.tip_error_mm, sol.reachable
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .api import FREE, MAX_DISPLACEMENT_MM, Shape
+from .description import Robot
+from .errors import ArgumentError, InputError
+from .model.inverse import equilibrium_at_tensions, solve_target, tension_scale_for_stop
+from .model.solve import Equilibrium, solve
+
+Array = NDArray[np.float64]
+Mask = NDArray[np.bool_]
+
+#: A target counts as reached when the model's tip is this close to it (mm).
+TOLERANCE_MM = 0.01
+#: Shapes sampled once per solver to start far targets from (``InverseSolver._seed``).
+SEEDS = 150       # per driven tendon
+MAX_SEEDS = 600
+RESTARTS = 4      # nearest seeds tried, one after the other, for a target far from here
+UNLIMITED = np.inf
+#: Why an unreachable target is out of reach, in the order they are named.
+BINDINGS = ("max_displacement", "joint_stop", "tension", "workspace")
+
+
+@dataclass
+class TipSolution:
+    """The displacements found for one target, and the model's shape at them.
+
+    ``displacements`` {tendon: mm} of the driven tendons (servo tendons, or all); ``shape``
+    the estimate at those displacements; ``tip_error_mm`` its tip's distance to the
+    target; ``reachable`` whether that is within the solver's tolerance; ``binding`` for
+    an unreachable target, what stops it (``BINDINGS``): a tendon at its displacement limit,
+    joints on their stops, a tendon that would have to push, or none of these (the target
+    is off the shapes the tendons make).
+    """
+
+    target_mm: Array
+    displacements: dict[str, float]
+    shape: Shape
+    reachable: bool
+    binding: str | None
+    iterations: int
+    sample: int | None = None
+    gamma: Array = field(default_factory=lambda: np.ones(0), repr=False)
+
+    @property
+    def tip_mm(self) -> Array:
+        return self.shape.tip_mm
+
+    @property
+    def tip_error_mm(self) -> float:
+        return float(np.linalg.norm(self.shape.tip_mm - self.target_mm))
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "sample": self.sample,
+            "target_mm": [round(float(v), 6) for v in self.target_mm],
+            "tip_mm": [round(float(v), 6) for v in self.tip_mm],
+            "tip_error_mm": round(self.tip_error_mm, 6),
+            "displacements_mm": {k: round(v, 6) for k, v in self.displacements.items()},
+            "tensions": {k: round(v, 6) for k, v in self.shape.tensions.items()},
+            "slack": self.shape.slack,
+            "reachable": self.reachable,
+            "binding": self.binding,
+            "joint_angles_deg": [round(float(v), 6) for v in self.shape.joint_angles_deg],
+            "max_joint_angle_deg": round(float(np.abs(self.shape.joint_angles_deg).max()), 4),
+        }
+
+
+class InverseSolver:
+    """Finds displacements for tip targets, warm-starting from the previous solution.
+
+    Parameters
+    ----------
+    robot : a validated description (``ujtool.load``).
+    tendons : the tendons to drive; default those with a servo (``actuators.servos``), or
+        every tendon when there are none. The others stay loose.
+    tolerance_mm : a target is reachable when the model's tip comes this close to it.
+    """
+
+    def __init__(self, robot: Robot, *, tendons: Iterable[str] | None = None,
+                 tolerance_mm: float = TOLERANCE_MM) -> None:
+        self.robot = robot
+        self.tendons = None if tendons is None else tuple(tendons)
+        self.tolerance_mm = tolerance_mm
+
+    # -- set-up (on first use: no work in __init__) -------------------------------------------
+    def _prepare(self) -> None:
+        if getattr(self, "chain_", None) is not None:
+            return
+        robot = self.robot
+        if not self.tolerance_mm > 0 or not math.isfinite(self.tolerance_mm):
+            raise ArgumentError("tolerance", f"must be a positive distance in mm, got "
+                                f"{self.tolerance_mm:g}")
+        self.chain_, self.commands_ = robot.model_and_commands()
+        self.names_ = tuple(robot.tendon_names)
+        servos = {s.tendon: s for s in (robot.actuators.servos if robot.actuators else [])}
+        if self.tendons is not None:
+            unknown = [k for k in self.tendons if k not in self.names_]
+            if unknown:
+                raise ArgumentError("tendons", f"unknown tendon; tendons: "
+                                    f"{', '.join(self.names_)}", unknown[0])
+            driven = set(self.tendons)
+        else:
+            driven = set(servos) or set(self.names_)
+        self.driven_ = np.array([k in driven for k in self.names_])
+        self.limit_ = np.array([servos[k].max_displacement if k in servos
+                                else MAX_DISPLACEMENT_MM for k in self.names_])
+        self.reset()
+
+    def _seeds_near(self, target: Array, count: int) -> list[tuple[Array, Array, float]]:
+        """The sampled shapes (``SEEDS`` per driven tendon, made once) whose tips are
+        nearest ``target``, nearest first: (tensions, joint angles, distance). A far target
+        is started from there, not from the straight robot: the tip is far from linear in
+        the tensions once joints reach their stops."""
+        if getattr(self, "_seeds", None) is None:
+            # frictionless shapes: near enough to start from, and several times faster
+            size = min(SEEDS * max(int(self.driven_.sum()), 1), MAX_SEEDS)
+            self._seeds = sample_shapes(self.chain_.replace(friction=0.0), self.driven_,
+                                        size, np.random.default_rng(0))
+        t, q, tips = self._seeds
+        dist = np.linalg.norm(tips - target, axis=1)
+        # the nearest of each set of taut tendons among the nearest few: shapes with the
+        # same tip but other tendons pulled lie in other basins of the search
+        picked, seen = [], set()
+        for k in np.argsort(dist)[:8 * count]:
+            pattern = tuple(t[k] > 0)
+            if pattern in seen:
+                continue
+            seen.add(pattern)
+            picked.append((t[k], q[k], float(dist[k])))
+            if len(picked) == count:
+                break
+        return picked
+
+    def reset(self) -> None:
+        """Forget the previous solution: the next target starts from the straight robot."""
+        m, n2 = len(self.robot.tendons), 2 * self.robot.n_joints
+        self._t, self._q = np.zeros(m), np.zeros(n2)
+        self._d = np.zeros(m)
+        self._gamma = np.ones(m)
+        self._last: Equilibrium | None = None
+
+    @property
+    def driven(self) -> tuple[str, ...]:
+        self._prepare()
+        return tuple(k for k, on in zip(self.names_, self.driven_, strict=True) if on)
+
+    def start_from(self, displacements: Mapping[str, float] | None) -> None:
+        """Take the present displacements (mm; unnamed tendons at 0) as the point the next
+        motion starts from: friction then acts against the motion from there."""
+        self._prepare()
+        self.reset()
+        if not displacements:
+            return
+        unknown = [k for k in displacements if k not in self.names_]
+        if unknown:
+            raise ArgumentError("from", f"unknown tendon; tendons: {', '.join(self.names_)}",
+                                unknown[0])
+        self._d = np.array([float(displacements.get(k, 0.0)) for k in self.names_])
+        if not np.isfinite(self._d).all() or np.abs(self._d).max() > MAX_DISPLACEMENT_MM:
+            raise ArgumentError("from", f"displacements must be finite mm within "
+                                f"+-{MAX_DISPLACEMENT_MM:g}")
+        # the shape the robot has there, for the warm start
+        chain_d = self.commands_.single(np.where(self.driven_, self._d, FREE), self._gamma)
+        eq = solve(self.chain_, chain_d, self._gamma)
+        self._q, self._t = eq.joint_angles.copy(), eq.tension_scale.copy()
+
+    # -- solving ------------------------------------------------------------------------------
+    def solve(self, tip: ArrayLike, *, sample: int | None = None) -> TipSolution:
+        """Displacements that put the tip at ``tip`` (mm, base frame), from the previous
+        solution (or the straight robot, or ``start_from``)."""
+        self._prepare()
+        target = _target(tip)
+        chain = self.chain_
+        gamma = self._gamma.copy()
+        state = None
+        here = float(np.linalg.norm(chain.tip(self._q) - target))
+        starts = [(self._t, self._q, here)]
+        seeds = self._seeds_near(target, RESTARTS)
+        if seeds[0][2] < 0.5 * here:  # a sampled shape is much nearer than where we are
+            starts = seeds
+        best: tuple[Any, Array] | None = None
+        for _ in range(3):  # friction acts against the motion, which the solution decides
+            state = self._solve_from(target, gamma, starts)
+            if best is None or state.error_mm < best[0].error_mm - 1e-12:
+                best = (state, gamma)
+            command = self._command(state.displacement, gamma)
+            moved = command - self._d
+            new = np.where(moved > 1e-9, 1.0, np.where(moved < -1e-9, -1.0, gamma))
+            taut = state.t > 0
+            if chain.friction == 0 or np.array_equal(new[taut], gamma[taut]):
+                best = (state, np.where(taut, gamma, new))  # a slack tendon's: any
+                break
+            gamma = new  # solve again with the friction of this motion, from here
+            starts = [(state.t, state.q, state.error_mm)]
+        assert best is not None
+        state, gamma = best
+        command = self._command(state.displacement, gamma)
+        # a tendon held at its servo's limit is commanded exactly there (the iteration holds
+        # it within a fraction of a micrometre): never a command beyond the range
+        command = np.where(self.driven_, np.clip(command, -self.limit_, self.limit_), command)
+        reached = command - 0.5 * self.commands_.backlash * gamma + self.commands_.offset
+        # the estimate at the displacements found, started at the solution's own state
+        chain_d = np.where(self.driven_, reached, FREE)
+        eq = solve(chain, chain_d, gamma, q0=state.q, t0=state.t)
+        if not eq.converged:
+            eq = solve(chain, chain_d, gamma)
+        shape = Shape(eq, self.names_, sample)
+        error = float(np.linalg.norm(shape.tip_mm - target))
+        reachable = error <= self.tolerance_mm and eq.feasible
+        binding = None if reachable else self._binding(state, eq)
+        self._t, self._q, self._d, self._gamma, self._last = (state.t, eq.joint_angles.copy(),
+                                                              command, gamma, eq)
+        displacements = {k: float(v) for k, v, on in zip(self.names_, command, self.driven_,
+                                                          strict=True) if on}
+        return TipSolution(target, displacements, shape, reachable, binding, state.iterations,
+                           sample, gamma)
+
+    def _solve_from(self, target: Array, gamma: Array,
+                    starts: list[tuple[Array, Array, float]]) -> Any:
+        """The kernel from each start in turn until one gets within a tenth of the
+        tolerance: the tip first, free of the servos' range (a way to a target within the
+        range may cross its edge), then, if the solution leaves the range, within it."""
+        lo, hi = self._chain_limits(gamma)
+        state = None
+        for t0, q0, _ in starts:
+            free = np.full(len(self.names_), UNLIMITED)
+            trial = solve_target(self.chain_, target, gamma, t0, q0, self.driven_, free, -free)
+            if np.any(self.driven_ & ((trial.displacement > hi + 1e-9)
+                                      | (trial.displacement < lo - 1e-9))):
+                trial = solve_target(self.chain_, target, gamma, trial.t, trial.q,
+                                     self.driven_, hi, lo)
+            if state is None or trial.error_mm < state.error_mm:
+                state = trial
+            if state.error_mm < 0.1 * self.tolerance_mm:
+                break
+        return state
+
+    def solve_path(self, targets: ArrayLike, *, samples: ArrayLike | None = None,
+                   progress: Callable[[], None] | None = None) -> list[TipSolution]:
+        """Targets (N, 3) in order, each from the previous solution."""
+        table = np.asarray(targets, dtype=float)
+        if table.ndim != 2 or table.shape[1] != 3:
+            raise InputError(f"targets: expected rows of x, y, z (mm), got shape {table.shape}")
+        ids = np.arange(len(table)) if samples is None else np.asarray(samples)
+        out = []
+        for k in range(len(table)):
+            out.append(self.solve(table[k], sample=int(ids[k])))
+            if progress is not None:
+                progress()
+        return out
+
+    # -- pieces -------------------------------------------------------------------------------
+    def _command(self, reached: Array, gamma: Array) -> Array:
+        """Commanded displacement whose part reaching the robot is ``reached``: the inverse
+        of the actuator-side effects (dead band, pretension, backlash taken up in the
+        direction of motion)."""
+        c = self.commands_
+        return reached + 0.5 * c.backlash * gamma - c.offset
+
+    def _chain_limits(self, gamma: Array) -> tuple[Array, Array]:
+        """The servos' range, as the displacement reaching the robot."""
+        c = self.commands_
+        shift = -0.5 * c.backlash * gamma + c.offset
+        return -self.limit_ + shift, self.limit_ + shift
+
+    def _binding(self, state: Any, eq: Equilibrium) -> str:
+        if state.at_limit.any():
+            return "max_displacement"
+        if eq.at_limit.any():
+            return "joint_stop"
+        if state.clamped.any():
+            return "tension"
+        return "workspace"
+
+
+def inverse(robot: Robot, tip: ArrayLike, start: Mapping[str, float] | None = None, *,
+            tendons: Iterable[str] | None = None,
+            tolerance_mm: float = TOLERANCE_MM) -> TipSolution:
+    """The displacements that put the tip at ``tip`` (mm, base frame), moving from ``start``
+    (the present displacements; default all zero); see ``InverseSolver`` for paths."""
+    solver = InverseSolver(robot, tendons=tendons, tolerance_mm=tolerance_mm)
+    solver.start_from(start)
+    return solver.solve(tip)
+
+
+def _target(tip: ArrayLike) -> Array:
+    try:
+        target = np.asarray(tip, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ArgumentError("tip", "expected three numbers x, y, z (mm)") from None
+    if target.shape != (3,) or not np.isfinite(target).all():
+        raise ArgumentError("tip", "expected three finite numbers x, y, z (mm)")
+    return target
+
+
+# -- the workspace ------------------------------------------------------------------------------
+
+@dataclass
+class Workspace:
+    """Tips the tendons reach (``ujtool workspace``).
+
+    ``tips`` (N, 3) mm; ``displacements`` (N, k) mm of the driven ``tendons``; ``on_stop``
+    (N,) a joint axis on its stop; ``rejected``: samples whose displacements fell outside
+    the servos' range (not in ``tips``).
+    """
+
+    tips: Array
+    displacements: Array
+    on_stop: Array
+    tendons: tuple[str, ...]
+    rejected: int
+    length_mm: float
+
+    @property
+    def samples(self) -> int:
+        return len(self.tips)
+
+    @property
+    def reach_mm(self) -> float:
+        """Farthest tip from the base origin (mm)."""
+        return float(np.linalg.norm(self.tips, axis=1).max(initial=0.0))
+
+    @property
+    def lateral_reach_mm(self) -> float:
+        """Farthest tip from the straight robot's axis (mm)."""
+        return float(np.hypot(self.tips[:, 0], self.tips[:, 1]).max(initial=0.0))
+
+    @property
+    def volume_mm3(self) -> float:
+        """Volume of the convex hull of the reachable tips (mm^3); 0 when they span no
+        volume. For a single segment the tips lie on a curved surface (two bending degrees
+        of freedom), and this is the volume of the dome it spans."""
+        if len(self.tips) < 5:
+            return 0.0
+        from scipy.spatial import ConvexHull, QhullError
+
+        try:
+            return float(ConvexHull(self.tips).volume)
+        except (QhullError, ValueError):
+            return 0.0
+
+    @property
+    def on_stop_fraction(self) -> float:
+        return float(self.on_stop.mean()) if len(self.on_stop) else 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"samples": self.samples, "rejected": self.rejected,
+                "reach_mm": round(self.reach_mm, 4),
+                "lateral_reach_mm": round(self.lateral_reach_mm, 4),
+                "volume_mm3": round(self.volume_mm3, 2),
+                "volume_method": "convex hull",
+                "on_stop_fraction": round(self.on_stop_fraction, 4)}
+
+
+def workspace(robot: Robot, samples: int = 10_000, *, seed: int = 0,
+              tendons: Iterable[str] | None = None,
+              progress: Callable[[int], None] | None = None) -> Workspace:
+    """Sample the shapes the driven tendons can hold and their tips.
+
+    Sampled in tension space: every displacement set the robot can hold is the image of a
+    tension set, and a uniform sample of displacements is mostly combinations no shape
+    meets (two antagonists pulled at once), whose estimate is only the closest feasible
+    shape. Each sample pulls a random subset of the driven tendons (each with probability
+    1/2, at least one; the first sample is the straight robot) with tensions uniform up to
+    twice what brings the most-loaded joint to its stop alone, without friction's loss (a
+    tendon pulled from rest). Samples whose displacements leave a servo's range are
+    rejected; the rest are the workspace. ``progress(k)`` is called every 500 samples.
+    """
+    if not 1 <= samples <= 10_000_000:
+        raise ArgumentError("samples", f"must be 1..10000000, got {samples}")
+    solver = InverseSolver(robot, tendons=tendons)
+    solver._prepare()
+    chain, driven = solver.chain_, solver.driven_
+    gamma = np.ones(chain.n_tendons)
+    lo, hi = solver._chain_limits(gamma)
+    tips, disps, stops = [], [], []
+    rejected = 0
+    rng = np.random.default_rng(seed)
+    for k, (_, q, tip, d, ok) in enumerate(_shapes(chain, driven, samples, rng)):
+        if not ok or np.any(driven & ((d > hi + 1e-9) | (d < lo - 1e-9))):
+            rejected += 1
+        else:
+            tips.append(tip)
+            disps.append(solver._command(d, gamma)[driven])
+            stops.append(bool(np.any(np.abs(q) >= chain.bend_limit - 1e-6)))
+        if progress is not None and (k + 1) % 500 == 0:
+            progress(k + 1)
+    names = tuple(np.asarray(solver.names_)[driven])
+    return Workspace(np.array(tips).reshape(-1, 3), np.array(disps).reshape(-1, len(names)),
+                     np.array(stops, dtype=bool), names, rejected, robot.length_mm)
+
+
+def _shapes(chain: Any, driven: Mask, count: int, rng: np.random.Generator
+            ) -> Iterator[tuple[Array, Array, Array, Array, bool]]:
+    """``count`` random shapes the driven tendons can hold (see ``workspace``): yields
+    (tensions, joint angles, tip, displacement taken up, converged); the first is the
+    straight robot."""
+    m, n2 = chain.n_tendons, 2 * chain.n_joints
+    gamma = np.ones(m)
+    scale = 2.0 * tension_scale_for_stop(chain, gamma)
+    active = (rng.random((count, m)) < 0.5) & driven
+    idx = np.flatnonzero(driven)
+    none = ~active.any(axis=1)
+    active[none, idx[rng.integers(0, max(len(idx), 1), int(none.sum()))]] = True
+    tensions = active * rng.random((count, m)) * scale
+    tensions[0] = 0.0
+    torque0 = chain.state(np.zeros(n2), gamma, jacobian=False).torque * chain._compliance
+    for t in tensions:
+        q0 = np.clip(t @ torque0, -chain.bend_limit, chain.bend_limit)
+        q, ok, _, st = equilibrium_at_tensions(chain, t, gamma, q0)
+        yield t, q, chain.tip(q), st.displacement + chain.tendon_stretch * t, ok
+
+
+def sample_shapes(chain: Any, driven: Mask, count: int, rng: np.random.Generator
+                  ) -> tuple[Array, Array, Array]:
+    """Tensions (k, m), joint angles (k, 2n) and tips (k, 3) of ``count`` random shapes
+    (the converged ones)."""
+    rows = [(t, q, tip) for t, q, tip, _, ok in _shapes(chain, driven, count, rng) if ok]
+    t, q, tip = (np.array(col) for col in zip(*rows, strict=True))
+    return t, q, tip
