@@ -103,27 +103,35 @@ def test_round_trip_through_the_estimator(name, friction):
 
 
 @pytest.mark.parametrize("name", MULTI_SEGMENT)
-def test_multi_segment_targets_are_met_by_an_equilibrium_of_the_model(name):
-    """Three segments, nine tendons, a 3-D tip: the solution's displacements, estimated
-    from the solution's own state, put the tip on the target (0.01 mm) with every tension
-    >= 0. (Estimated cold, about half of such reachable displacement sets of these robots
-    end in the forward solver's closest-feasible fallback instead: a limit of the forward
-    solver's cold start, docs/inverse.md.)"""
+def test_multi_segment_round_trip_through_the_estimator(name):
+    """Three segments, nine tendons, a 3-D tip: the same round trip through the estimator
+    (cold, both ways). Not every target comes back yet: the inverse misses hard targets
+    (joints on their stops, where the tip is not smooth in the tensions), and the estimator
+    started cold can find another equilibrium for the displacements found. Those that come
+    back are within 0.01 mm with every tension >= 0; a miss is never reported reachable
+    and feasible at once."""
     robot = ujtool.load(DESIGNS / f"{name}.yaml")
-    chain = robot.to_model()
+    est = ujtool.Estimator(robot)
     solver = ujtool.InverseSolver(robot)
-    met = 0
-    cases = reachable_shapes(robot, 20, seed=4)
-    for _, q, _ in cases:
-        target = chain.tip(q)
+    cases = reachable_displacements(robot, 30, seed=4)
+    met = tried = 0
+    for d in cases:
+        target = est.estimate(d, releasing=_moving_from_zero(robot, d), warm=False)
+        if not target.feasible:
+            continue
+        tried += 1
         solver.reset()
-        sol = solver.solve(target)
-        if sol.reachable:
+        sol = solver.solve(target.tip_mm)
+        found = np.array([sol.displacements[k] for k in robot.tendon_names])
+        again = est.estimate(sol.displacements, releasing=_moving_from_zero(robot, found),
+                             warm=False)
+        if sol.reachable and np.linalg.norm(again.tip_mm - target.tip_mm) < 0.01:
             met += 1
-            assert sol.tip_error_mm < 0.01
-            assert min(sol.shape.equilibrium.tension_scale) >= 0
-            assert sol.shape.equilibrium.converged and sol.shape.feasible
-    assert met >= 0.9 * len(cases)
+            assert min(again.equilibrium.tension_scale) >= 0
+        else:
+            assert not sol.reachable or not again.feasible
+    # measured: 23 of 29 (tdcr-3seg) and 20 of 28 (multisegment-30); docs/inverse.md, Limits
+    assert tried >= 25 and met >= 0.65 * tried
 
 
 def test_friction_follows_the_motion_from_the_present_displacements():

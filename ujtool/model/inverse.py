@@ -41,7 +41,6 @@ Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
 
 TIP_TOL_MM = 1e-7        # tip error at which a target counts as met by the iteration
-DRIFT_TOL_MM = 1e-4      # how far a step toward less tension may leave the target
 MAX_OUTER = 60           # Gauss-Newton steps per target
 MAX_INNER = 25           # Newton steps of one equilibrium at given tensions
 LIMIT_WEIGHT = 1e3       # weight of a displacement-limit row against the tip rows (mm/mm)
@@ -197,8 +196,7 @@ def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array
             while alpha > 1e-4:
                 tn = np.maximum(t + alpha * step, 0.0)
                 trial = evaluate(tn, q)
-                # near enough that the next step brings it back onto the target
-                if trial[6] < DRIFT_TOL_MM and float(tn @ tn) < float(t @ t):
+                if trial[6] < TIP_TOL_MM and float(tn @ tn) < float(t @ t):
                     moved = True
                     break
                 alpha *= 0.5
@@ -259,3 +257,62 @@ def tension_scale_for_stop(chain: Chain, gamma: Array) -> Array:
     st = chain.state(np.zeros(2 * chain.n_joints), gamma, jacobian=False)
     lever = np.abs(st.torque * chain._compliance).max(axis=1)
     return chain.bend_limit / np.maximum(lever, 1e-12)
+
+
+def solve_displacements(chain: Chain, commanded: Array, gamma: Array, t0: Array, q0: Array,
+                        max_iter: int = 80) -> tuple[Array, Array, float, int, bool]:
+    """The equilibrium for commanded displacements, found in tension space: ``t >= 0``
+    with, per tendon, ``d_i(q(t)) + c_i t_i = commanded_i`` while taut and
+    ``d_i(q(t)) <= commanded_i`` while slack (loose tendons, ``-inf``, stay slack).
+    Levenberg-Marquardt on those residuals, as ``solve_target`` does on the tip's. The
+    forward solver's fallback when its Newton iteration on (q, t) fails (it does, from a
+    cold start, for about half of the reachable displacement sets of the bundled
+    three-segment robots). Returns tensions, joint angles, the largest residual (mm),
+    iterations and whether the equilibrium at the end converged."""
+    c = chain.tendon_stretch
+    m = chain.n_tendons
+    loose = ~np.isfinite(commanded)
+    scale = tension_scale_for_stop(chain, gamma)
+
+    def evaluate(t: Array, q_start: Array) -> tuple:
+        q, ok, dq_dt, st = equilibrium_at_tensions(chain, t, gamma, q_start)
+        gap = np.where(loose, 0.0, st.displacement + c * t - np.where(loose, 0.0, commanded))
+        r = np.where(t > 0, gap, np.maximum(gap, 0.0))
+        jac = st.grad @ dq_dt + np.diag(c)
+        return q, ok, dq_dt, r, jac, (float(r @ r) if ok else np.inf)
+
+    t = np.where(loose, 0.0, np.maximum(t0, 0.0))
+    q, ok, dq_dt, r, jac, merit = evaluate(t, q0)
+    lam = 1e-3
+    it = 0
+    while it < max_iter and merit > 1e-22:
+        it += 1
+        rows = (t > 0) | (r > 0)  # the residuals that count at this point
+        A = (jac * rows[:, None]) * scale
+        H, g = A.T @ A, -(A.T @ r)
+        free = ~loose & ~((t <= 0) & (g < 0))
+        moved = False
+        for _ in range(16):
+            du = np.zeros(m)
+            if free.any():
+                Hf = H[np.ix_(free, free)]
+                damp = lam * (np.diag(Hf) + 1e-12 * np.trace(Hf) + 1e-30)
+                try:
+                    du[free] = np.linalg.solve(Hf + np.diag(damp), g[free])
+                except np.linalg.LinAlgError:
+                    du[free] = np.linalg.lstsq(Hf + np.diag(damp), g[free], rcond=None)[0]
+            step = scale * du
+            turn = float(np.abs(dq_dt @ step).max(initial=0.0))
+            if turn > TRUST_RAD * chain.bend_limit:
+                step *= TRUST_RAD * chain.bend_limit / turn
+            tn = np.where(loose, 0.0, np.maximum(t + step, 0.0))
+            trial = evaluate(tn, q)
+            if trial[5] < merit:
+                moved, lam = True, max(lam / 3.0, 1e-9)
+                break
+            lam *= 4.0
+        if not moved:
+            break
+        t = tn
+        q, ok, dq_dt, r, jac, merit = trial
+    return t, q, float(np.abs(r).max(initial=0.0)), it, ok

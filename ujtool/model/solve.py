@@ -607,8 +607,29 @@ def solve(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
     eq = solve_fast(chain, commanded, gamma, **kwargs)  # type: ignore[arg-type]
     if eq.feasible and eq.converged:
         return eq
+    rescued = _by_tensions(chain, np.asarray(commanded, dtype=float), gamma)
+    if rescued is not None:
+        return rescued
     return _closest_feasible(chain, np.asarray(commanded, dtype=float), gamma, solve_fast, eq,
                              precision)
+
+
+def _by_tensions(chain: Chain, commanded: Array, gamma: ArrayLike | None
+                 ) -> Equilibrium | None:
+    """The equilibrium searched in tension space (``inverse.solve_displacements``) when the
+    Newton iteration on (q, t) fails, from the straight robot; None unless it meets every
+    command to 1e-7 mm."""
+    from .inverse import solve_displacements  # the tension-space kernels build on this module
+
+    m, n2 = chain.n_tendons, 2 * chain.n_joints
+    cmd = _as_vector(commanded, m, 0.0)
+    g = _as_vector(gamma, m, 1.0)
+    t, q, residual, it, ok = solve_displacements(chain, cmd, g, np.zeros(m), np.zeros(n2))
+    if not ok or residual > 1e-7:
+        return None
+    st = chain.state(q, g, jacobian=False)
+    eq = _result(chain, q, t, st, cmd, g, True, "fast", it, residual)
+    return eq if eq.feasible else None
 
 
 def _closest_feasible(chain: Chain, commanded: Array, gamma: ArrayLike | None,
