@@ -219,18 +219,7 @@ def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array
         clamped = allowed & ~free
         moved = False
         for _ in range(16):
-            du = np.zeros(len(t))
-            if free.any():
-                Hf = H[np.ix_(free, free)]
-                damp = lam * (np.diag(Hf) + 1e-9 * np.trace(Hf) + 1e-30)
-                try:
-                    du[free] = np.linalg.solve(Hf + np.diag(damp), g[free])
-                except np.linalg.LinAlgError:
-                    du[free] = np.linalg.lstsq(Hf + np.diag(damp), g[free], rcond=None)[0]
-            step = scale * du
-            turn = float(np.abs(dq_dt @ step).max(initial=0.0))
-            if turn > TRUST_RAD * chain.bend_limit:  # no step turns a joint by more than this
-                step *= TRUST_RAD * chain.bend_limit / turn
+            step = damped_step(H, g, free, lam, scale, dq_dt, chain.bend_limit)
             tn = np.where(allowed, np.maximum(t + step, 0.0), 0.0)
             trial = evaluate(tn, q)
             if trial[7] < merit:
@@ -249,6 +238,27 @@ def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array
     at_limit = allowed & ((d > d_max - 1e-6) | (d < d_min + 1e-6))
     return InverseState(t=t, q=q, displacement=d, tip=tip, error_mm=err, iterations=it,
                         clamped=clamped, at_limit=at_limit, converged=ok)
+
+
+def damped_step(H: Array, g: Array, free: Mask, lam: float, scale: Array, dq_dt: Array,
+                bend_limit: float) -> Array:
+    """One Levenberg-Marquardt step in tensions scaled by ``scale`` (``H``, ``g``: the
+    scaled Gauss-Newton matrix and gradient), on the ``free`` tensions only, damped by
+    ``lam`` relative to H's diagonal; shortened so that no joint is predicted to turn by
+    more than ``TRUST_RAD`` of its range."""
+    du = np.zeros(len(g))
+    if free.any():
+        Hf = H[np.ix_(free, free)]
+        damped = Hf + np.diag(lam * (np.diag(Hf) + 1e-12 * np.trace(Hf) + 1e-30))
+        try:
+            du[free] = np.linalg.solve(damped, g[free])
+        except np.linalg.LinAlgError:
+            du[free] = np.linalg.lstsq(damped, g[free], rcond=None)[0]
+    step = scale * du
+    turn = float(np.abs(dq_dt @ step).max(initial=0.0))
+    if turn > TRUST_RAD * bend_limit:
+        step *= TRUST_RAD * bend_limit / turn
+    return step
 
 
 def tension_scale_for_stop(chain: Chain, gamma: Array) -> Array:
@@ -270,7 +280,6 @@ def solve_displacements(chain: Chain, commanded: Array, gamma: Array, t0: Array,
     three-segment robots). Returns tensions, joint angles, the largest residual (mm),
     iterations and whether the equilibrium at the end converged."""
     c = chain.tendon_stretch
-    m = chain.n_tendons
     loose = ~np.isfinite(commanded)
     scale = tension_scale_for_stop(chain, gamma)
 
@@ -293,18 +302,7 @@ def solve_displacements(chain: Chain, commanded: Array, gamma: Array, t0: Array,
         free = ~loose & ~((t <= 0) & (g < 0))
         moved = False
         for _ in range(16):
-            du = np.zeros(m)
-            if free.any():
-                Hf = H[np.ix_(free, free)]
-                damp = lam * (np.diag(Hf) + 1e-12 * np.trace(Hf) + 1e-30)
-                try:
-                    du[free] = np.linalg.solve(Hf + np.diag(damp), g[free])
-                except np.linalg.LinAlgError:
-                    du[free] = np.linalg.lstsq(Hf + np.diag(damp), g[free], rcond=None)[0]
-            step = scale * du
-            turn = float(np.abs(dq_dt @ step).max(initial=0.0))
-            if turn > TRUST_RAD * chain.bend_limit:
-                step *= TRUST_RAD * chain.bend_limit / turn
+            step = damped_step(H, g, free, lam, scale, dq_dt, chain.bend_limit)
             tn = np.where(loose, 0.0, np.maximum(t + step, 0.0))
             trial = evaluate(tn, q)
             if trial[5] < merit:
