@@ -155,7 +155,6 @@ class InverseSolver:
         self._t, self._q = np.zeros(m), np.zeros(n2)
         self._d = np.zeros(m)
         self._gamma = np.ones(m)
-        self._last: Equilibrium | None = None
 
     @property
     def driven(self) -> tuple[str, ...]:
@@ -216,9 +215,8 @@ class InverseSolver:
         # a tendon held at its servo's limit is commanded exactly there (the iteration holds
         # it within a fraction of a micrometre): never a command beyond the range
         command = np.where(self.driven_, np.clip(command, -self.limit_, self.limit_), command)
-        reached = command - 0.5 * self.commands_.backlash * gamma + self.commands_.offset
         # the estimate at the displacements found, started at the solution's own state
-        chain_d = np.where(self.driven_, reached, FREE)
+        chain_d = np.where(self.driven_, self.commands_.single(command, gamma), FREE)
         eq = solve(chain, chain_d, gamma, q0=state.q, t0=state.t)
         if not eq.converged:
             eq = solve(chain, chain_d, gamma)
@@ -226,8 +224,7 @@ class InverseSolver:
         error = float(np.linalg.norm(shape.tip_mm - target))
         reachable = error <= self.tolerance_mm and eq.feasible
         binding = None if reachable else self._binding(state, eq)
-        self._t, self._q, self._d, self._gamma, self._last = (state.t, eq.joint_angles.copy(),
-                                                              command, gamma, eq)
+        self._t, self._q, self._d, self._gamma = state.t, eq.joint_angles.copy(), command, gamma
         displacements = {k: float(v) for k, v, on in zip(self.names_, command, self.driven_,
                                                           strict=True) if on}
         return TipSolution(target, displacements, shape, reachable, binding, state.iterations,
@@ -270,16 +267,14 @@ class InverseSolver:
     # -- pieces -------------------------------------------------------------------------------
     def _command(self, reached: Array, gamma: Array) -> Array:
         """Commanded displacement whose part reaching the robot is ``reached``: the inverse
-        of the actuator-side effects (dead band, pretension, backlash taken up in the
-        direction of motion)."""
-        c = self.commands_
-        return reached + 0.5 * c.backlash * gamma - c.offset
+        of the actuator-side effects (``CommandEffects.single``: dead band, pretension,
+        backlash taken up in the direction of motion), which are a shift."""
+        return reached - (self.commands_.single(np.zeros_like(reached), gamma))
 
     def _chain_limits(self, gamma: Array) -> tuple[Array, Array]:
         """The servos' range, as the displacement reaching the robot."""
-        c = self.commands_
-        shift = -0.5 * c.backlash * gamma + c.offset
-        return -self.limit_ + shift, self.limit_ + shift
+        single = self.commands_.single
+        return single(-self.limit_, gamma), single(self.limit_, gamma)
 
     def _binding(self, state: Any, eq: Equilibrium) -> str:
         if state.at_limit.any():

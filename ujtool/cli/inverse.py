@@ -4,7 +4,6 @@ the tendons reach. Thin commands over ``ujtool.inverse``."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -180,6 +179,8 @@ def workspace(
     with Status("sampling the workspace", after=2.0) as status:
         ws = sample_workspace(desc, samples, seed=seed,
                               progress=lambda k: status.update(f"{k} of {samples} shapes"))
+    if ws.samples == 0:  # before anything is written
+        raise InputError(f"{robot}: no sampled shape stays within the servos' range")
     if out_csv is not None:
         import pandas as pd
 
@@ -205,5 +206,3 @@ def workspace(
 
         plot_workspace(plot, ws, desc, title=f"{desc.name}: {ws.samples} reachable tips")
         err.print(f"wrote {plot}")
-    if not math.isfinite(ws.reach_mm) or ws.samples == 0:
-        raise InputError(f"{robot}: no sampled shape stays within the servos' range")

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..description import Robot
 from ..errors import DescriptionError
-from .channels import ChannelLimits, channel_limits
+from .channels import ChannelLimits, channel_limits, crossing_radii
 from .crossings import crossing_segments, crossing_spare, outside_clear_radius, passage_clear_bend
 from .joint import JointGeometry
 from .links import Channel, LinkSpec
@@ -140,12 +140,13 @@ def check_design(robot: Robot, geom: JointGeometry, specs: list[LinkSpec],
     wall = math.inf
     for spec in specs:
         wall = min(wall, _check_link(robot, geom, spec, r, man.min_wall, source))
-    if channel_limits(robot).passage == "outside":
+    passage_kind = channel_limits(robot).passage
+    if passage_kind == "outside":
         clear_to, contact = check_outside_bend(robot, geom, source)
     else:
         clear_to, contact = passage_clear_bend(robot, geom)
     return Findings(min_web=web, min_wall=wall, bend_limit=geom.realized_bend_limit(),
-                    narrowest_slot=geom.narrowest_slot(), passage=channel_limits(robot).passage,
+                    narrowest_slot=geom.narrowest_slot(), passage=passage_kind,
                     passage_clearance=passage, passage_clear_to=clear_to,
                     first_contact=contact, flange_contact=flange)
 
@@ -158,24 +159,25 @@ def check_passages(robot: Robot, geom: JointGeometry, source: str) -> float:
     smallest clearance (mm) from a crossing's channel-sized envelope to the module, straight."""
     lim = channel_limits(robot)
     seg = crossing_segments(robot)
-    t = np.linspace(0.0, 1.0, 21)[:, None]
+    nearest = crossing_radii(robot)  # a crossing's radius is largest at one of its ends
+    farthest = np.hypot(seg[..., 0], seg[..., 1]).max(axis=2)
     for i, name in enumerate(robot.tendon_names):
         for k in range(seg.shape[1]):
-            a, b = seg[i, k]
+            a = seg[i, k, 0]
             if np.isnan(a).any():
                 break
-            rho = np.hypot(*(a + t * (b - a))[:, :2].T)
             az = math.degrees(math.atan2(a[1], a[0])) % 360
             at = f"tendon {name} crosses joint {k + 1} at radius {{:.2f}} mm, azimuth {az:.0f} deg"
-            if lim.passage == "bore" and rho.max() > lim.cross_hi + 1e-9:
-                raise DescriptionError(source, _tkey(robot, i), at.format(rho.max()) + ", "
-                                       + _bore_miss(robot, geom, lim, float(rho.max())))
-            if lim.passage == "outside" and rho.min() < lim.cross_lo - 1e-9:
-                where = ("inside the joint module's bore" if rho.min() < geom.r_inner else
-                         "inside the joint module's wall" if rho.min() < geom.r_outer else
+            low, high = float(nearest[i, k]), float(farthest[i, k])
+            if lim.passage == "bore" and high > lim.cross_hi + 1e-9:
+                raise DescriptionError(source, _tkey(robot, i), at.format(high) + ", "
+                                       + _bore_miss(robot, geom, lim, high))
+            if lim.passage == "outside" and low < lim.cross_lo - 1e-9:
+                where = ("inside the joint module's bore" if low < geom.r_inner else
+                         "inside the joint module's wall" if low < geom.r_outer else
                          "too close to the joint module")
                 raise DescriptionError(
-                    source, _tkey(robot, i), at.format(rho.min()) + f", {where} "
+                    source, _tkey(robot, i), at.format(low) + f", {where} "
                     f"({geom.r_inner:g}..{geom.r_outer:g} mm); with the tendons outside the "
                     f"module (manufacturing.tendon_passage: outside) a tendon must cross "
                     f"{lim.cross_lo:.2f}..{lim.cross_hi:.2f} mm from the axis, its channel "
