@@ -8,22 +8,20 @@ c_i t_i`` for some ``t >= 0`` (``c`` the stretch); a displacement-space search w
 to stay on that set. In tension space the constraints are simple bounds, ``t >= 0`` (a
 tendon cannot push), and slack is ``t_i = 0``.
 
-The redundancy. Three tendons give a single segment three tensions for two bending degrees
-of freedom; nine tendons give a three-segment robot nine for a 3-D tip. Among the tensions
-that put the tip on the target the solver takes the least, ``min |t|^2``: no co-contraction,
-which only loads the joints and the tendons and, with stretch, moves the shape; with
-friction, lower tension also means less of it lost along the tendon. (A least-displacement
-criterion would depend on where the way points sit; tension is what the tendons and servos
-carry.)
+The redundancy. A robot may have more tendons than tip coordinates (nine tendons for a
+three-segment robot's 3-D tip). Once the tip is on the target the solver drifts toward
+less tension, ``min |t|^2``: no co-contraction, which only loads the joints and the
+tendons. The drift is local: it takes only steps that keep the tip on the target, and is
+not a guaranteed least-tension solution.
 
-The iteration (Gauss-Newton on the tip with a least-norm step): at ``t`` solve the
-equilibrium ``q(t)`` (Newton on the joint rows of the fast solver's system), take the tip
-Jacobian ``G = d tip / d t = V (dq/dt)`` by the implicit function theorem on those rows,
-and step to ``argmin |t'|^2 subject to G (t' - t) = target - tip`` (least squares when the
-target is out of reach), clamping tensions that would turn negative (active set) and
-holding tendons at their displacement limit (as heavily weighted rows). A backtracking line
-search on the tip error keeps it descending; once the tip is on the target the same step
-drifts along the solutions toward the least tension.
+The iteration: at ``t`` solve the equilibrium ``q(t)`` (Newton on the joint rows of the
+fast solver's system) and take the tip Jacobian ``G = d tip / d t = V (dq/dt)`` by the
+implicit function theorem on those rows. Away from the target, a Levenberg-Marquardt step
+on the tip error (plus heavily weighted rows holding tendons at their displacement limit)
+in tensions scaled to their natural size, projected on ``t >= 0``, with a trust region in
+joint space (``damped_step``). On the target, the least-norm step of ``least_tension_step``
+drifts along the solutions. ``solve_displacements`` runs the same Levenberg-Marquardt
+iteration on the displacement equations: the forward solver's fallback.
 """
 
 from __future__ import annotations
@@ -122,26 +120,19 @@ def tip_jacobian(chain: Chain, q: Array) -> tuple[Array, Array]:
     return origins[-1], kinematics.vertex_jacobian(q, frames, origins)[-1]
 
 
-def least_tension_step(G: Array, r: Array, t: Array, allowed: Mask,
-                       rows: Array | None = None, rhs: Array | None = None,
-                       anchor: Array | None = None) -> tuple[Array, Mask]:
-    """New tensions ``x`` = argmin |x - anchor|^2 subject to G (x - t) = r in the
-    least-squares sense (plus the weighted ``rows x = rhs``), with ``x >= 0``: tensions
-    that would turn negative are held at zero, the most negative first. ``anchor`` t (the
-    smallest change: Gauss-Newton's step) or 0 (the least tension; the default).
-    ``allowed``: (m,) bool, the tendons that may carry tension. Returns x and the mask of
-    tendons held at zero."""
+def least_tension_step(G: Array, r: Array, t: Array, allowed: Mask) -> tuple[Array, Mask]:
+    """New tensions ``x`` = argmin |x|^2 subject to G (x - t) = r in the least-squares
+    sense, with ``x >= 0``: tensions that would turn negative are held at zero, the most
+    negative first. ``allowed``: (m,) bool, the tendons that may carry tension. Returns x
+    and the mask of tendons held at zero."""
     m = len(t)
-    a = np.zeros(m) if anchor is None else anchor
-    A = G if rows is None else np.vstack([G, rows])
-    b = r + G @ t if rows is None else np.concatenate([r + G @ t, rhs])
+    b = r + G @ t
     free = allowed.copy()
     x = np.zeros(m)
     for _ in range(m + 1):
         x = np.zeros(m)
         if free.any():
-            x[free] = a[free] + np.linalg.lstsq(A[:, free], b - A[:, free] @ a[free],
-                                                rcond=None)[0]
+            x[free] = np.linalg.lstsq(G[:, free], b, rcond=None)[0]
         negative = free & (x < 0)
         if not negative.any():
             break
@@ -187,7 +178,7 @@ def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array
             rhs = LIMIT_WEIGHT * (bound - d[held] + dd_dt[held] @ t)
         if err < TIP_TOL_MM and not held.any():
             # on the target: drift along the solutions toward the least tension
-            x, clamped = least_tension_step(G, target - tip, t, allowed, rows, rhs)
+            x, clamped = least_tension_step(G, target - tip, t, allowed)
             step = x - t
             size = float(np.abs(step).max(initial=0.0))
             if size <= 1e-12 * max(1.0, float(np.abs(t).max(initial=0.0))):
@@ -200,13 +191,13 @@ def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array
                     moved = True
                     break
                 alpha *= 0.5
-            if not moved or alpha * size <= 1e-10 * max(1.0, float(np.abs(t).max())):
-                if moved:
-                    t = tn
-                    q, ok, dq_dt, d, tip, V, err, merit, grad = trial
+            if not moved:
                 break
+            last = float(np.abs(t).max())
             t = tn
             q, ok, dq_dt, d, tip, V, err, merit, grad = trial
+            if alpha * size <= 1e-10 * max(1.0, last):
+                break
             continue
         # toward the target: Levenberg-Marquardt in tensions scaled to their natural size,
         # projected on t >= 0 (a tension at zero that the step would lower stays there)
