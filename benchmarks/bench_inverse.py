@@ -6,7 +6,8 @@ Run: .venv/bin/python benchmarks/bench_inverse.py
 - 10 joints / 3 tendons (designs/ujtdcr-170.yaml): 60 targets along a sweep of shapes
   (p0 pulled 0..4 mm, h1 at 1 mm), each from the previous solution. Baseline: scipy's
   SLSQP minimizing the squared tip error over the three displacements, the estimator in the
-  loop (warm), from the previous target's answer.
+  loop (warm), from the previous target's answer (the first from the inverse's, the start
+  the inverse has too). Times: the median of three runs along the path.
 - 30 joints / 9 tendons (designs/tdcr-3seg.yaml): a 30 mm circle 15 mm below the straight
   tip, 60 targets.
 - `workspace` of 10,000 samples of the prototype.
@@ -27,21 +28,30 @@ import ujtool
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _warm(robot: ujtool.Robot, targets: np.ndarray) -> tuple[float, float, int]:
+def _warm(robot: ujtool.Robot, targets: np.ndarray, repeats: int = 3
+          ) -> tuple[float, float, int]:
+    """Per-target time along the path (the median of ``repeats`` runs, each from the same
+    first solution), the largest tip error and the reachable count."""
     solver = ujtool.InverseSolver(robot)
     solver.solve(targets[0])  # set-up (the seed shapes) outside the timing
-    solver.reset()
-    solver.solve(targets[0])
-    t0 = time.perf_counter()
-    sols = [solver.solve(x) for x in targets[1:]]
-    per = (time.perf_counter() - t0) / len(sols)
-    return per, max(s.tip_error_mm for s in sols), sum(s.reachable for s in sols)
+    times = []
+    for _ in range(repeats):
+        solver.reset()
+        solver.solve(targets[0])
+        t0 = time.perf_counter()
+        sols = [solver.solve(x) for x in targets[1:]]
+        times.append((time.perf_counter() - t0) / len(sols))
+    return float(np.median(times)), max(s.tip_error_mm for s in sols), sum(
+        s.reachable for s in sols)
 
 
 def _slsqp(robot: ujtool.Robot, targets: np.ndarray) -> tuple[float, float]:
+    """SLSQP over the displacements, the estimator in the loop, from the inverse's answer
+    to the first target (the same start the inverse has), then each from the last."""
     est = ujtool.Estimator(robot)
     names = robot.tendon_names
-    x = np.zeros(len(names))
+    first = ujtool.inverse(robot, targets[0])
+    x = np.array([first.displacements.get(k, 0.0) for k in names])
     worst = 0.0
     t0 = time.perf_counter()
     for target in targets[1:]:

@@ -14,18 +14,21 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from scipy.optimize import minimize
 from typer.testing import CliRunner
 
 import ujtool
 from ujtool.cli import app
 from ujtool.errors import ArgumentError
 from ujtool.model.inverse import equilibrium_at_tensions, tension_scale_for_stop
+from ujtool.model import kinematics
+from ujtool.model.solve import solve
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGNS = ROOT / "designs"
 SINGLE_SEGMENT = ["ujtdcr-170", "ujtdcr-170-fab", "locomotion-helix"]
 MULTI_SEGMENT = ["tdcr-3seg", "multisegment-30"]
-ROUND_TRIPS = 60
+ROUND_TRIPS = 500
 runner = CliRunner()
 
 
@@ -76,62 +79,85 @@ def _with_friction(robot: ujtool.Robot, mu: float) -> ujtool.Robot:
     return robot.with_updates({"model.friction": mu})
 
 
-@pytest.mark.parametrize("name,friction", [(name, 0.0) for name in SINGLE_SEGMENT]
-                         + [("ujtdcr-170-fab", 0.1)])
+def _round_trip(robot: ujtool.Robot, est: ujtool.Estimator, solver: ujtool.InverseSolver,
+                d: np.ndarray) -> tuple[ujtool.TipSolution, np.ndarray, object]:
+    """Displacements ``d`` -> the tip estimated cold -> inverse from the straight robot ->
+    (the solution, the target, the estimate at the displacements found, cold)."""
+    target = est.estimate(d, releasing=_moving_from_zero(robot, d), warm=False).tip_mm
+    solver.reset()
+    sol = solver.solve(target)
+    found = np.array([sol.displacements[k] for k in robot.tendon_names])
+    again = est.estimate(sol.displacements, releasing=_moving_from_zero(robot, found),
+                         warm=False)
+    return sol, target, again
+
+
+@pytest.mark.parametrize("name,friction", [(name, mu) for name in SINGLE_SEGMENT
+                                           for mu in (0.0, 0.1)])
 def test_round_trip_through_the_estimator(name, friction):
-    """Random reachable displacements -> the estimated tip -> inverse -> the estimate at
-    the displacements found puts the tip on that target (0.01 mm), with no tendon
-    pushing and every displacement within the servos' range."""
+    """500 random reachable displacement sets -> the estimated tip -> inverse -> the
+    estimate at the displacements found puts the tip on that target (0.01 mm), with no
+    tendon pushing and every displacement within the servos' range. Without friction every
+    one; with it (mu = 0.1) all but a few of the helix design's, where releasing tendons
+    leave only solutions whose friction contradicts their own motion. Those few are
+    reported unreachable, with the tip the estimate gives (measured: 500, 500 and 498 of
+    500)."""
     robot = _with_friction(ujtool.load(DESIGNS / f"{name}.yaml"), friction)
     est = ujtool.Estimator(robot)
     solver = ujtool.InverseSolver(robot)
-    worst = 0.0
+    met = 0
     for d in reachable_displacements(robot, ROUND_TRIPS, seed=3):
-        target = est.estimate(d, releasing=_moving_from_zero(robot, d), warm=False).tip_mm
-        solver.reset()
-        sol = solver.solve(target)
-        found = np.array([sol.displacements[k] for k in robot.tendon_names])
-        again = est.estimate(sol.displacements, releasing=_moving_from_zero(robot, found),
-                             warm=False)
+        sol, target, again = _round_trip(robot, est, solver, d)
         error = float(np.linalg.norm(again.tip_mm - target))
-        worst = max(worst, error)
-        assert sol.reachable and error < 0.01, (name, friction, d, sol.tip_error_mm, error)
         assert min(again.equilibrium.tension_scale) >= 0
         for k, v in sol.displacements.items():
             assert abs(v) <= _limit(robot, k) + 1e-9
-    assert worst < 0.01
+        # friction acts against the motion it reports: a taut tendon pulled from zero has
+        # gamma +1, one released -1
+        taut = np.array([sol.shape.tensions[k] > 0 for k in robot.tendon_names])
+        moved = np.sign([sol.displacements[k] for k in robot.tendon_names])
+        if friction > 0:
+            assert np.all((sol.gamma == moved)[taut & (moved != 0)])
+        if sol.reachable and error < 0.01:
+            met += 1
+            continue
+        # a miss is never claimed: unreachable, and the tip it reports is the estimate's
+        assert not sol.reachable, (name, friction, d, sol.tip_error_mm, error)
+        assert np.linalg.norm(sol.tip_mm - again.tip_mm) < 0.01
+    assert met == ROUND_TRIPS if friction == 0 else met >= 0.99 * ROUND_TRIPS
 
 
 @pytest.mark.parametrize("name", MULTI_SEGMENT)
 def test_multi_segment_round_trip_through_the_estimator(name):
-    """Three segments, nine tendons, a 3-D tip: the same round trip through the estimator
-    (cold, both ways). Not every target comes back yet: the inverse misses hard targets
-    (joints on their stops, where the tip is not smooth in the tensions), and the estimator
-    started cold can find another equilibrium for the displacements found. Those that come
-    back are within 0.01 mm with every tension >= 0; a miss is never reported reachable
-    and feasible at once."""
+    """Three segments, nine tendons, a 3-D tip: 100 random reachable displacement sets.
+    The inverse reaches all but a few targets, and the displacements it finds hold the
+    shape it reports: the estimate started there stays there (an equilibrium of the
+    forward model). Started cold, the estimator finds another equilibrium for a few of
+    them (docs/inverse.md, Limits); a miss is never reported reachable and feasible at
+    once. Measured: 99 of 99 and 98 of 99 met through the cold estimate."""
     robot = ujtool.load(DESIGNS / f"{name}.yaml")
     est = ujtool.Estimator(robot)
     solver = ujtool.InverseSolver(robot)
-    cases = reachable_displacements(robot, 30, seed=4)
-    met = tried = 0
-    for d in cases:
-        target = est.estimate(d, releasing=_moving_from_zero(robot, d), warm=False)
-        if not target.feasible:
+    chain = robot.to_model()
+    reached = met = tried = 0
+    for d in reachable_displacements(robot, 100, seed=4):
+        if not est.estimate(d, releasing=_moving_from_zero(robot, d), warm=False).feasible:
             continue
         tried += 1
-        solver.reset()
-        sol = solver.solve(target.tip_mm)
-        found = np.array([sol.displacements[k] for k in robot.tendon_names])
-        again = est.estimate(sol.displacements, releasing=_moving_from_zero(robot, found),
-                             warm=False)
-        if sol.reachable and np.linalg.norm(again.tip_mm - target.tip_mm) < 0.01:
+        sol, target, again = _round_trip(robot, est, solver, d)
+        if sol.reachable:
+            reached += 1
+            eq = sol.shape.equilibrium
+            stays = solve(chain, eq.commanded, eq.gamma, q0=eq.joint_angles,
+                          t0=eq.tension_scale)
+            assert stays.converged and stays.feasible
+            assert np.linalg.norm(stays.tip - target) < 0.01
+        if sol.reachable and np.linalg.norm(again.tip_mm - target) < 0.01:
             met += 1
             assert min(again.equilibrium.tension_scale) >= 0
         else:
             assert not sol.reachable or not again.feasible
-    # measured: 23 of 29 (tdcr-3seg) and 20 of 28 (multisegment-30); docs/inverse.md, Limits
-    assert tried >= 25 and met >= 0.65 * tried
+    assert tried >= 90 and reached >= 0.98 * tried and met >= 0.95 * tried
 
 
 def test_friction_follows_the_motion_from_the_present_displacements():
@@ -149,6 +175,49 @@ def test_friction_follows_the_motion_from_the_present_displacements():
     assert np.linalg.norm(back.tip_mm - target) < 0.01
     pulled = ujtool.inverse(robot, target)
     assert abs(pulled.displacements["p0"] - released.displacements["p0"]) > 0.01
+
+
+@pytest.mark.parametrize("n", [10, 30])
+def test_the_tip_jacobian_is_the_derivative_of_the_tip(n):
+    """The inverse's tip Jacobian: the last row of the backbone's, and the tip's finite
+    differences."""
+    rng = np.random.default_rng(n)
+    q, lengths = rng.uniform(-0.4, 0.4, 2 * n), rng.uniform(5.0, 20.0, n)
+    tip, jac = kinematics.tip_jacobian(q, lengths)
+    frames, origins = kinematics.link_frames(q, lengths)
+    np.testing.assert_allclose(tip, origins[-1], atol=1e-12)
+    np.testing.assert_allclose(jac, kinematics.vertex_jacobian(q, frames, origins)[-1],
+                               atol=1e-10)
+    fd = np.column_stack([(kinematics.tip_position(q + h, lengths)
+                           - kinematics.tip_position(q - h, lengths)) / 2e-6
+                          for h in np.eye(2 * n) * 1e-6])
+    np.testing.assert_allclose(jac, fd, atol=1e-6)
+
+
+def test_a_redundant_robot_gets_the_least_tension_near_its_solution():
+    """Nine tendons for a 3-D tip: among the tensions that hold the tip on the target, the
+    solution's are the least (|t|^2), checked by SLSQP minimizing |t|^2 under the tip
+    equality and t >= 0 from the solution itself (finite-difference gradients through the
+    equilibrium at given tensions)."""
+    robot = ujtool.load(DESIGNS / "tdcr-3seg.yaml")
+    chain = robot.to_model()
+    target = np.array([25.0, -10.0, robot.length_mm - 12.0])
+    sol = ujtool.inverse(robot, target)
+    assert sol.reachable
+    t0 = sol.shape.equilibrium.tension_scale
+    gamma, q_start = np.ones(chain.n_tendons), sol.shape.equilibrium.joint_angles
+    scale = float(t0.max())
+
+    def tip(u: np.ndarray) -> np.ndarray:
+        q = equilibrium_at_tensions(chain, u * scale, gamma, q_start)[0]
+        return chain.tip(q) - target
+
+    res = minimize(lambda u: float(u @ u), t0 / scale, method="SLSQP",
+                   constraints=[{"type": "eq", "fun": tip}],
+                   bounds=[(0.0, None)] * chain.n_tendons,
+                   options={"ftol": 1e-12, "maxiter": 200})
+    assert np.linalg.norm(tip(res.x)) < 1e-3
+    assert float(t0 @ t0) <= (res.x @ res.x) * scale ** 2 * (1 + 1e-3)
 
 
 def _brute_force(robot, samples: int) -> np.ndarray:

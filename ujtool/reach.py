@@ -22,7 +22,7 @@ from .api import FREE, MAX_DISPLACEMENT_MM, Shape
 from .description import Robot
 from .errors import ArgumentError, InputError
 from .model.inverse import equilibrium_at_tensions, solve_target, tension_scale_for_stop
-from .model.solve import Equilibrium, solve
+from .model.solve import Equilibrium, equilibrium_from, solve
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
@@ -34,6 +34,8 @@ SEEDS = 150       # per driven tendon
 MAX_SEEDS = 600
 RESTARTS = 4      # nearest seeds tried, one after the other, for a target far from here
 UNLIMITED = np.inf
+CONTINUATION = 8   # steps of the walk to a target no start reaches directly
+KERNEL_SHARE = 1e-2  # the iteration stops at this share of the tolerance
 #: Why an unreachable target is out of reach, in the order they are named.
 BINDINGS = ("max_displacement", "joint_stop", "tension", "workspace")
 
@@ -122,20 +124,27 @@ class InverseSolver:
         self.driven_ = np.array([k in driven for k in self.names_])
         self.limit_ = np.array([servos[k].max_displacement if k in servos
                                 else MAX_DISPLACEMENT_MM for k in self.names_])
+        self._scales: dict[bytes, Array] = {}  # tension_scale_for_stop per friction
         self.reset()
 
-    def _seeds_near(self, target: Array, count: int) -> list[tuple[Array, Array, float]]:
+    def _seeds_near(self, target: Array, count: int, nearer_than: float = np.inf
+                    ) -> list[tuple[Array, Array, float]]:
         """The sampled shapes (``SEEDS`` per driven tendon, made once) whose tips are
-        nearest ``target``, nearest first: (tensions, joint angles, distance). A far target
-        is started from there, not from the straight robot: the tip is far from linear in
-        the tensions once joints reach their stops."""
+        nearest ``target``, nearest first: (tensions, joint angles, distance); none unless
+        the nearest is closer than ``nearer_than`` (mm). A far target is started from
+        there, not from the straight robot: the tip is far from linear in the tensions once
+        joints reach their stops."""
         if getattr(self, "_seeds", None) is None:
             # frictionless shapes: near enough to start from, and several times faster
             size = min(SEEDS * max(int(self.driven_.sum()), 1), MAX_SEEDS)
             self._seeds = sample_shapes(self.chain_.replace(friction=0.0), self.driven_,
                                         size, np.random.default_rng(0))
         t, q, tips = self._seeds
-        dist = np.linalg.norm(tips - target, axis=1)
+        gap = tips - target
+        dist2 = np.einsum("ij,ij->i", gap, gap)
+        if not dist2.min() < nearer_than * nearer_than:
+            return []
+        dist = np.sqrt(dist2)
         # the nearest of each set of taut tendons among the nearest few: shapes with the
         # same tip but other tendons pulled lie in other basins of the search
         picked, seen = [], set()
@@ -155,6 +164,7 @@ class InverseSolver:
         self._t, self._q = np.zeros(m), np.zeros(n2)
         self._d = np.zeros(m)
         self._gamma = np.ones(m)
+        self._last = None
 
     @property
     def driven(self) -> tuple[str, ...]:
@@ -190,65 +200,129 @@ class InverseSolver:
         chain = self.chain_
         gamma = self._gamma.copy()
         state = None
-        here = float(np.linalg.norm(chain.tip(self._q) - target))
+        last = getattr(self, "_last", None)
+        tip_now = chain.tip(self._q) if last is None else last.tip
+        here = float(np.linalg.norm(tip_now - target))
         starts = [(self._t, self._q, here)]
-        seeds = self._seeds_near(target, RESTARTS)
-        if seeds[0][2] < 0.5 * here:  # a sampled shape is much nearer than where we are
-            starts = seeds
-        best: tuple[Any, Array] | None = None
-        for _ in range(3):  # friction acts against the motion, which the solution decides
-            state = self._solve_from(target, gamma, starts)
-            if best is None or state.error_mm < best[0].error_mm - 1e-12:
-                best = (state, gamma)
+        # from sampled shapes when one is much nearer the target than where we are
+        starts = self._seeds_near(target, RESTARTS, nearer_than=0.5 * here) or starts
+        # Friction acts against each tendon's motion, which the solution decides. First
+        # with the friction of the last motion; should the solution move a taut tendon the
+        # other way, again with the friction of that motion, the tendons then kept from
+        # turning back (a displacement bound at where they are): consistent by
+        # construction wherever the target allows it.
+        # If none is, the best is kept with the friction of its own motion (the estimate
+        # there then says how far from the target it really is).
+        best: tuple[Any, Array, bool, Array] | None = None
+        bounds = None
+        for _ in range(3):
+            state = self._solve_from(target, gamma, starts, bounds)
             command = self._command(state.displacement, gamma)
             moved = command - self._d
             new = np.where(moved > 1e-9, 1.0, np.where(moved < -1e-9, -1.0, gamma))
             taut = state.t > 0
-            if chain.friction == 0 or np.array_equal(new[taut], gamma[taut]):
-                best = (state, np.where(taut, gamma, new))  # a slack tendon's: any
+            consistent = chain.friction == 0 or bool(np.array_equal(new[taut], gamma[taut]))
+            # (a slack tendon's friction: either)
+            pick = (state, gamma, consistent, np.where(taut, gamma, new) if consistent else new)
+            if best is None or _better(pick, best, self.tolerance_mm):
+                best = pick
+            if consistent:
                 break
-            gamma = new  # solve again with the friction of this motion, from here
-            starts = [(state.t, state.q, state.error_mm)]
+            gamma = new
+            here_now = self.commands_.single(self._d, gamma)  # where each tendon is now
+            bounds = (np.where(gamma > 0, here_now, -np.inf), np.where(gamma < 0, here_now,
+                                                                       np.inf))
+            starts = [(state.t, state.q, state.error_mm), *self._seeds_near(target, RESTARTS)]
         assert best is not None
-        state, gamma = best
-        command = self._command(state.displacement, gamma)
+        state, solved, consistent, gamma = best
+        command = self._command(state.displacement, solved)
         # a tendon held at its servo's limit is commanded exactly there (the iteration holds
         # it within a fraction of a micrometre): never a command beyond the range
         command = np.where(self.driven_, np.clip(command, -self.limit_, self.limit_), command)
-        # the estimate at the displacements found, started at the solution's own state
+        # the shape at the displacements found: the iteration's own equilibrium when it
+        # converged and the commands reach it (a tendon at zero tension is commanded to be
+        # just taut, a switch where a fresh Newton start may find a co-contracted twin);
+        # else the estimate, from there
         chain_d = np.where(self.driven_, self.commands_.single(command, gamma), FREE)
-        eq = solve(chain, chain_d, gamma, q0=state.q, t0=state.t)
-        if not eq.converged:
-            eq = solve(chain, chain_d, gamma)
+        taut = self.driven_ & (state.t > 0)
+        if consistent and state.converged and np.allclose(
+                chain_d[taut], state.displacement[taut], rtol=0.0, atol=1e-7):
+            eq = equilibrium_from(chain, state.q, state.t, chain_d, gamma, state.iterations,
+                                  state.tendons)
+        else:
+            eq = solve(chain, chain_d, gamma, q0=state.q, t0=state.t)
+            if not eq.converged:
+                eq = solve(chain, chain_d, gamma)
         shape = Shape(eq, self.names_, sample)
         error = float(np.linalg.norm(shape.tip_mm - target))
         reachable = error <= self.tolerance_mm and eq.feasible
         binding = None if reachable else self._binding(state, eq)
         self._t, self._q, self._d, self._gamma = state.t, eq.joint_angles.copy(), command, gamma
+        self._last = state
         displacements = {k: float(v) for k, v, on in zip(self.names_, command, self.driven_,
                                                           strict=True) if on}
         return TipSolution(target, displacements, shape, reachable, binding, state.iterations,
                            sample, gamma)
 
     def _solve_from(self, target: Array, gamma: Array,
-                    starts: list[tuple[Array, Array, float]]) -> Any:
+                    starts: list[tuple[Array, Array, float]],
+                    bounds: tuple[Array, Array] | None = None) -> Any:
         """The kernel from each start in turn until one gets within a tenth of the
         tolerance: the tip first, free of the servos' range (a way to a target within the
         range may cross its edge), then, if the solution leaves the range, within it."""
-        lo, hi = self._chain_limits(gamma)
         state = None
+        last = getattr(self, "_last", None)
         for t0, q0, _ in starts:
-            free = np.full(len(self.names_), UNLIMITED)
-            trial = solve_target(self.chain_, target, gamma, t0, q0, self.driven_, free, -free)
-            if np.any(self.driven_ & ((trial.displacement > hi + 1e-9)
-                                      | (trial.displacement < lo - 1e-9))):
-                trial = solve_target(self.chain_, target, gamma, trial.t, trial.q,
-                                     self.driven_, hi, lo)
+            warm = last if (last is not None and t0 is last.t
+                            and np.array_equal(gamma, self._gamma)) else None
+            trial = self._kernel(target, gamma, t0, q0, bounds, warm)
             if state is None or trial.error_mm < state.error_mm:
                 state = trial
             if state.error_mm < 0.1 * self.tolerance_mm:
-                break
+                return state
+        # Still off: from the straight robot (a start no sampled shape biases), then walk
+        # to the target from the best start's tip in CONTINUATION steps,
+        # each from the last. Joints on their stops make the tip piecewise smooth in the
+        # tensions; a short step stays within reach of the next piece.
+        assert state is not None
+        m, n2 = len(self.names_), 2 * self.chain_.n_joints
+        straight = self._kernel(target, gamma, np.zeros(m), np.zeros(n2), bounds)
+        if straight.error_mm < state.error_mm:
+            state = straight
+            if state.error_mm < 0.1 * self.tolerance_mm:
+                return state
+        t, q = starts[0][0], starts[0][1]
+        origin = self.chain_.tip(q)
+        walked = None
+        for k in range(1, CONTINUATION + 1):
+            walked = self._kernel(origin + (target - origin) * k / CONTINUATION, gamma, t, q,
+                                  bounds)
+            t, q = walked.t, walked.q
+        if walked is not None and walked.error_mm < state.error_mm:
+            state = walked
         return state
+
+    def _kernel(self, target: Array, gamma: Array, t0: Array, q0: Array,
+                bounds: tuple[Array, Array] | None = None, warm: Any = None) -> Any:
+        """``solve_target`` free of the servos' range first (a way to a target within the
+        range may cross its edge), then within it (and ``bounds``, chain-side displacements
+        (lo, hi), if given) if the solution leaves it."""
+        lo, hi = self._chain_limits(gamma)
+        if bounds is not None:
+            lo, hi = np.maximum(lo, bounds[0]), np.minimum(hi, bounds[1])
+        tol = KERNEL_SHARE * self.tolerance_mm
+        free = np.full(len(self.names_), UNLIMITED)
+        key = gamma.tobytes()
+        if key not in self._scales:
+            self._scales[key] = tension_scale_for_stop(self.chain_, gamma)
+        scale = self._scales[key]
+        trial = solve_target(self.chain_, target, gamma, t0, q0, self.driven_, free, -free,
+                             tol, warm, scale)
+        if np.any(self.driven_ & ((trial.displacement > hi + 1e-9)
+                                  | (trial.displacement < lo - 1e-9))):
+            trial = solve_target(self.chain_, target, gamma, trial.t, trial.q,
+                                 self.driven_, hi, lo, tol, scale=scale)
+        return trial
 
     def solve_path(self, targets: ArrayLike, *, samples: ArrayLike | None = None,
                    progress: Callable[[], None] | None = None) -> list[TipSolution]:
@@ -294,6 +368,15 @@ def inverse(robot: Robot, tip: ArrayLike, start: Mapping[str, float] | None = No
     solver = InverseSolver(robot, tendons=tendons, tolerance_mm=tolerance_mm)
     solver.start_from(start)
     return solver.solve(tip)
+
+
+def _better(a: tuple[Any, ...], b: tuple[Any, ...], tol: float) -> bool:
+    """Whether solution ``a`` (state, friction directions, consistent, ...) beats ``b``: on
+    the target with friction consistent with the motion first, then the smaller tip
+    error."""
+    def rank(x: tuple[Any, ...]) -> tuple[bool, float]:
+        return (not (x[2] and x[0].error_mm <= tol), x[0].error_mm)
+    return rank(a) < rank(b)
 
 
 def _target(tip: ArrayLike) -> Array:

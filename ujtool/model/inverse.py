@@ -11,37 +11,49 @@ tendon cannot push), and slack is ``t_i = 0``.
 The redundancy. A robot may have more tendons than tip coordinates (nine tendons for a
 three-segment robot's 3-D tip). Once the tip is on the target the solver drifts toward
 less tension, ``min |t|^2``: no co-contraction, which only loads the joints and the
-tendons. The drift is local: it takes only steps that keep the tip on the target, and is
-not a guaranteed least-tension solution.
+tendons. The drift is local: least-norm steps on the linearized tip equation, each
+allowed to leave a tip error (``DRIFT_TOL_MM``) that the next steps take back, until a step
+gains less than ``DRIFT_GAIN`` or after ``MAX_DRIFT`` steps.
 
-The iteration: at ``t`` solve the equilibrium ``q(t)`` (Newton on the joint rows of the
-fast solver's system) and take the tip Jacobian ``G = d tip / d t = V (dq/dt)`` by the
-implicit function theorem on those rows. Away from the target, a Levenberg-Marquardt step
-on the tip error (plus heavily weighted rows holding tendons at their displacement limit)
-in tensions scaled to their natural size, projected on ``t >= 0``, with a trust region in
-joint space (``damped_step``). On the target, the least-norm step of ``least_tension_step``
-drifts along the solutions. ``solve_displacements`` runs the same Levenberg-Marquardt
-iteration on the displacement equations: the forward solver's fallback.
+The iteration (``solve_target``): one Newton system in (q, t). The joint equations are
+linearized with the tip rather than solved between steps, ``dq = a + B dt`` (``a`` the
+Newton correction of the angles, ``B = dq/dt`` by the implicit function theorem), so a
+step costs one evaluation of the fast solver's system (``newton_system``). Away from the
+target, a Levenberg-Marquardt step on the tip error (plus heavily weighted rows holding
+tendons at their displacement limit, let go once the step would take them back inside)
+in tensions scaled to their natural size, a tension the step would take below zero fixed
+at zero (``damped_step``), with a trust region in joint space. The merit adds the joints'
+imbalance as a tip distance. At the end the joints are balanced exactly at the tensions
+found (Newton on q alone). ``solve_displacements`` runs a Levenberg-Marquardt iteration on
+the displacement equations with the equilibrium solved at every step
+(``equilibrium_at_tensions``): the forward solver's fallback.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import kinematics
-from .solve import Chain, newton_system
+from .solve import Chain, _gesv, newton_system
 from .tendons import TendonState
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
 
-TIP_TOL_MM = 1e-7        # tip error at which a target counts as met by the iteration
+TIP_TOL_MM = 1e-6        # tip error at which a target counts as met (default)
+DRIFT_FROM_MM = 1e-4     # tip error below which the drift starts (its steps need it)
+DRIFT_TOL_MM = 0.3       # tip error a drift step may leave (the next steps take it back)
+DRIFT_GAIN = 1e-4        # the drift stops once a step would lower |t|^2 by less than this share
+MAX_DRIFT = 10           # drift steps per target at most
+POLISH_RAD = 1e-12       # equilibrium residual (rad) the answer is balanced to
 MAX_OUTER = 60           # Gauss-Newton steps per target
 MAX_INNER = 25           # Newton steps of one equilibrium at given tensions
 LIMIT_WEIGHT = 1e3       # weight of a displacement-limit row against the tip rows (mm/mm)
+LAMBDA0 = 1e-6           # first Levenberg-Marquardt damping, relative to the diagonal
 TRUST_RAD = 0.5          # largest predicted joint turn of one step, share of the bend limit
 
 
@@ -60,6 +72,8 @@ class InverseState:
     clamped: Mask        # (m,) held at zero tension by the active set (would push)
     at_limit: Mask       # (m,) held at its displacement limit
     converged: bool      # the equilibrium at the final tensions solved
+    tendons: TendonState | None = None  # the tendon state at q, when the iteration has it
+    last: _Point | None = field(default=None, repr=False)  # its last iterate, to go on from
 
 
 def equilibrium_at_tensions(chain: Chain, t: Array, gamma: Array, q0: Array
@@ -116,8 +130,7 @@ def _equilibrium(chain: Chain, t: Array, gamma: Array, q0: Array
 
 def tip_jacobian(chain: Chain, q: Array) -> tuple[Array, Array]:
     """The tip (3,) and d(tip)/dq (3, 2n) at ``q``."""
-    frames, origins = kinematics.link_frames(q, chain.link_lengths)
-    return origins[-1], kinematics.vertex_jacobian(q, frames, origins)[-1]
+    return kinematics.tip_jacobian(q, chain.link_lengths)
 
 
 def least_tension_step(G: Array, r: Array, t: Array, allowed: Mask) -> tuple[Array, Mask]:
@@ -141,110 +154,227 @@ def least_tension_step(G: Array, r: Array, t: Array, allowed: Mask) -> tuple[Arr
 
 
 def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array,
-                 allowed: Mask, d_max: Array, d_min: Array) -> InverseState:
+                 allowed: Mask, d_max: Array, d_min: Array, tol_mm: float = TIP_TOL_MM,
+                 warm: InverseState | None = None, scale: Array | None = None
+                 ) -> InverseState:
     """Tensions that put the tip of ``chain`` at ``target`` (mm, base frame), from the
     start ``t0``/``q0`` (a nearby solution, or zeros). ``allowed`` (m,) bool: the tendons
     driven (the others stay slack); ``d_max``/``d_min`` (m,): the displacement range of each
-    driven tendon (mm; +-inf for none)."""
-    c = chain.tendon_stretch
+    driven tendon (mm; +-inf for none). ``tol_mm``: the tip error (and the equilibrium
+    residual as a tip distance) at which the target is met. ``warm``: the solution this
+    start is (same chain and friction directions), whose last iterate is then not
+    evaluated again. ``scale``: ``tension_scale_for_stop`` of this chain and friction, if
+    the caller keeps it.
 
-    def evaluate(t: Array, q_start: Array) -> tuple:
-        q, ok, dq_dt, st = equilibrium_at_tensions(chain, t, gamma, q_start)
+    One Newton system in (q, t): the equilibrium rows are not solved to the end between
+    steps but linearized with the tip, ``dq = a + B dt`` (``a`` the equilibrium correction,
+    ``B = dq/dt``), so a step costs one evaluation of the fast solver's system. The merit
+    adds the equilibrium residual, as a tip distance (rad times the robot's length)."""
+    c = chain.tendon_stretch
+    n2, m = 2 * chain.n_joints, chain.n_tendons
+    lim = chain.bend_limit
+    zero = np.zeros(m)
+    length = float(np.sum(chain.link_lengths))
+
+    def point(t: Array, q: Array) -> _Point:
+        f, jac, st = newton_system(chain, q, t, zero, gamma)
         tip, V = tip_jacobian(chain, q)
-        d = st.displacement + c * t
-        viol = np.where(allowed, np.maximum(np.maximum(d - d_max, d_min - d), 0.0), 0.0)
-        err = float(np.linalg.norm(target - tip))
-        merit = err * err + float((LIMIT_WEIGHT * viol) @ (LIMIT_WEIGHT * viol))
-        if not ok:  # no equilibrium found at these tensions: not a step to take
-            merit = np.inf
-        return q, ok, dq_dt, d, tip, V, err, merit, st.grad
+        fq = f[:n2]
+        return scored(_Point(t, q, fq, jac, st, tip, V, st.displacement + c * t, 0.0,
+                             float(np.abs(fq).max(initial=0.0)), 0.0))
+
+    def scored(p: _Point) -> _Point:  # the tip error and merit for this target
+        viol = np.where(allowed, np.maximum(np.maximum(p.d - d_max, d_min - p.d), 0.0), 0.0)
+        p.err = float(np.linalg.norm(target - p.tip))
+        p.merit = (p.err * p.err + float((LIMIT_WEIGHT * viol) @ (LIMIT_WEIGHT * viol))
+                   + length * length * float(p.fq @ p.fq))
+        return p
 
     t = np.where(allowed, np.maximum(t0, 0.0), 0.0)
-    q, ok, dq_dt, d, tip, V, err, merit, grad = evaluate(t, q0)
-    scale = tension_scale_for_stop(chain, gamma)  # the tensions' natural sizes
-    clamped = np.zeros(len(t), dtype=bool)
-    lam = 1e-4
+    if warm is not None and warm.last is not None and warm.last.t is warm.t:
+        here = scored(replace(warm.last))
+    else:
+        here = point(t, np.clip(np.array(q0, dtype=float), -lim, lim))
+    if here.balance * length > 1.0:  # the start is far from its equilibrium: solve it first
+        q_eq, ok = equilibrium_at_tensions(chain, t, gamma, here.q)[:2]
+        if ok:
+            here = point(t, q_eq)
+    if scale is None:
+        scale = tension_scale_for_stop(chain, gamma)  # the tensions' natural sizes
+    clamped = np.zeros(m, dtype=bool)
+    lam = LAMBDA0
     it = 0
+    drifting, drifts = True, 0
+    linear: tuple[_Point, Array, Array] | None = None
     while it < MAX_OUTER:
         it += 1
-        G = V @ dq_dt
-        dd_dt = grad @ dq_dt + np.diag(c)  # d(displacement taken up)/dt
-        high, low = allowed & (d > d_max - 1e-9), allowed & (d < d_min + 1e-9)
+        done = here.merit < tol_mm ** 2 and here.balance * length < tol_mm
+        if done and drifting and linear is not None:
+            # whether a drift can gain, from the last linearization: not worth a new one
+            # when the tensions are already the least for the tip (no redundancy left)
+            x = least_tension_step(here.V @ linear[2], np.zeros(3), here.t, allowed)[0]
+            drifting = float(here.t @ here.t) - float(x @ x) > DRIFT_GAIN * float(
+                here.t @ here.t)
+        if done and not drifting:
+            break  # on the target, in equilibrium, every held tendon at its limit
+        if linear is None or linear[0] is not here:
+            linear = (here, *_linearize(here, n2))
+        _, a, B = linear
+        G = here.V @ B
+        r = target - here.tip - here.V @ a           # the tip's linear miss after dq = a
+        dd_dt = here.st.grad @ B + np.diag(c)        # d(displacement taken up)/dt
+        d_lin = here.d + here.st.grad @ a
+        high = allowed & (here.d > d_max - 1e-9)
+        low = allowed & (here.d < d_min + 1e-9)
         held = high | low
-        rows = rhs = None
-        if held.any():  # hold them at their limit: d + dd/dt (x - t) = limit
-            bound = np.where(high, d_max, d_min)[held]
-            rows = LIMIT_WEIGHT * dd_dt[held]
-            rhs = LIMIT_WEIGHT * (bound - d[held] + dd_dt[held] @ t)
-        if err < TIP_TOL_MM and not held.any():
-            # on the target: drift along the solutions toward the least tension
-            x, clamped = least_tension_step(G, target - tip, t, allowed)
-            step = x - t
-            size = float(np.abs(step).max(initial=0.0))
-            if size <= 1e-12 * max(1.0, float(np.abs(t).max(initial=0.0))):
-                break
-            alpha, moved = 1.0, False
-            while alpha > 1e-4:
-                tn = np.maximum(t + alpha * step, 0.0)
-                trial = evaluate(tn, q)
-                if trial[6] < TIP_TOL_MM and float(tn @ tn) < float(t @ t):
-                    moved = True
-                    break
-                alpha *= 0.5
-            if not moved:
-                break
-            last = float(np.abs(t).max())
-            t = tn
-            q, ok, dq_dt, d, tip, V, err, merit, grad = trial
-            if alpha * size <= 1e-10 * max(1.0, last):
-                break
+        t = here.t
+        if drifting and done and here.err < DRIFT_FROM_MM and not held.any():
+            # on the target: drift along the solutions toward the least tension; a step
+            # also takes back the tip error the last one left, and the Levenberg-Marquardt
+            # steps below what it leaves itself
+            norm = float(t @ t)
+            x = least_tension_step(G, np.zeros(3), t, allowed)[0]  # the drift alone
+            moved = False
+            if norm - float(x @ x) > DRIFT_GAIN * norm and drifts < MAX_DRIFT:
+                drifts += 1
+                x, clamped = least_tension_step(G, r, t, allowed)
+                alpha = 1.0
+                while alpha > 1e-3:
+                    tn = np.maximum(t + alpha * (x - t), 0.0)
+                    trial = point(tn, _advance(q=here.q, a=a, B=B, dt=tn - t, lim=lim))
+                    if trial.err < DRIFT_TOL_MM and float(tn @ tn) < norm:
+                        moved = True
+                        break
+                    alpha *= 0.5
+            if moved:
+                here = trial
+            else:
+                drifting = False  # no more to gain: the least tension near here
             continue
+        if done and not drifting:
+            break
         # toward the target: Levenberg-Marquardt in tensions scaled to their natural size,
         # projected on t >= 0 (a tension at zero that the step would lower stays there)
-        A = G if rows is None else np.vstack([G, rows])
-        res = target - tip if rows is None else np.concatenate(
-            [target - tip, rhs - rows @ t])
+        if held.any():
+            # a bound, not an equality: a tendon the step without the holds takes back
+            # inside its range is let go
+            As, gs = G * scale, (G * scale).T @ r
+            free = allowed & ~((t <= 0) & (gs < 0))
+            inward = dd_dt @ damped_step(As.T @ As, gs, free, lam, scale, B, lim, t)
+            held &= ~((high & (d_lin + inward < d_max)) | (low & (d_lin + inward > d_min)))
+        if held.any():  # hold them at their limit: d_lin + dd/dt dt = limit
+            bound = np.where(high, d_max, d_min)[held]
+            A = np.vstack([G, LIMIT_WEIGHT * dd_dt[held]])
+            res = np.concatenate([r, LIMIT_WEIGHT * (bound - d_lin[held])])
+        else:
+            A, res = G, r
         As = A * scale
         H, g = As.T @ As, As.T @ res
         free = allowed & ~((t <= 0) & (g < 0))
         clamped = allowed & ~free
         moved = False
-        for _ in range(16):
-            step = damped_step(H, g, free, lam, scale, dq_dt, chain.bend_limit)
+        for k in range(16):
+            step = damped_step(H, g, free, lam, scale, B, lim, t)
             tn = np.where(allowed, np.maximum(t + step, 0.0), 0.0)
-            trial = evaluate(tn, q)
-            if trial[7] < merit:
+            # the equilibrium correction is damped too once the step alone fails
+            trial = point(tn, _advance(here.q, a * 0.5 ** max(k - 3, 0), B, tn - t, lim))
+            if trial.merit < here.merit:
                 moved = True
                 lam = max(lam / 3.0, 1e-9)
                 break
-            lam *= 4.0
+            lam = max(lam * 10.0, 1e-4)
         if not moved:
             break
-        small = float(np.abs(tn - t).max(initial=0.0)) <= 1e-13 * max(
-            1.0, float(np.abs(t).max(initial=0.0)) / float(scale.max()))
-        t = tn
-        q, ok, dq_dt, d, tip, V, err, merit, grad = trial
-        if small:
+        here = trial
+    for _ in range(3):  # balance the joints exactly at the tensions found (Newton on q)
+        if here.balance < POLISH_RAD:
             break
-    at_limit = allowed & ((d > d_max - 1e-6) | (d < d_min + 1e-6))
-    return InverseState(t=t, q=q, displacement=d, tip=tip, error_mm=err, iterations=it,
-                        clamped=clamped, at_limit=at_limit, converged=ok)
+        J = here.jac()[:n2, :n2]
+        _, _, a, info = _gesv(J, -here.fq)
+        if info != 0 or not np.isfinite(a).all():
+            break
+        polished = point(here.t, _advance(here.q, a, np.zeros((n2, 0)), np.zeros(0), lim))
+        if polished.balance >= here.balance:
+            break
+        here = polished
+    at_limit = allowed & ((here.d > d_max - 1e-6) | (here.d < d_min + 1e-6))
+    return InverseState(t=here.t, q=here.q, displacement=here.d, tip=here.tip,
+                        error_mm=here.err, iterations=it, clamped=clamped,
+                        at_limit=at_limit, converged=here.balance * length < tol_mm,
+                        tendons=here.st, last=here)
+
+
+@dataclass
+class _Point:
+    """One iterate of ``solve_target``: tensions, angles, the equilibrium rows' residual
+    and deferred Jacobian, the tendon state, the tip and its Jacobian, displacements, tip
+    error, largest equilibrium residual, merit."""
+
+    t: Array
+    q: Array
+    fq: Array
+    jac: Any
+    st: TendonState
+    tip: Array
+    V: Array
+    d: Array
+    err: float
+    balance: float
+    merit: float
+
+
+def _linearize(p: _Point, n2: int) -> tuple[Array, Array]:
+    """The equilibrium rows linearized at ``p``: dq = a + B dt, with ``a`` the Newton
+    correction of the angles and ``B`` = dq/dt (implicit function theorem)."""
+    J = p.jac()
+    rhs = np.empty((n2, J.shape[1] - n2 + 1))
+    rhs[:, 0] = -p.fq
+    rhs[:, 1:] = -J[:n2, n2:]
+    _, _, sol, info = _gesv(J[:n2, :n2], rhs)
+    if info != 0 or not np.isfinite(sol).all():
+        sol = np.linalg.lstsq(J[:n2, :n2], rhs, rcond=None)[0]
+    return sol[:, 0], sol[:, 1:]
+
+
+def _advance(q: Array, a: Array, B: Array, dt: Array, lim: float) -> Array:
+    """The angles after a step: q + a + B dt, within the stops; the correction ``a`` is
+    shortened so that no joint turns by more than the bend limit at once."""
+    dq = a + B @ dt
+    biggest = float(np.abs(dq).max(initial=0.0))
+    if biggest > 2 * lim:
+        dq *= 2 * lim / biggest
+    return np.clip(q + dq, -lim, lim)
 
 
 def damped_step(H: Array, g: Array, free: Mask, lam: float, scale: Array, dq_dt: Array,
-                bend_limit: float) -> Array:
+                bend_limit: float, t: Array | None = None) -> Array:
     """One Levenberg-Marquardt step in tensions scaled by ``scale`` (``H``, ``g``: the
     scaled Gauss-Newton matrix and gradient), on the ``free`` tensions only, damped by
     ``lam`` relative to H's diagonal; shortened so that no joint is predicted to turn by
-    more than ``TRUST_RAD`` of its range."""
-    du = np.zeros(len(g))
-    if free.any():
-        Hf = H[np.ix_(free, free)]
-        damped = Hf + np.diag(lam * (np.diag(Hf) + 1e-12 * np.trace(Hf) + 1e-30))
+    more than ``TRUST_RAD`` of its range. With the tensions ``t``, a tension the step would
+    take below zero is set to zero and the others solved again with it fixed there (a step
+    clipped afterwards would not be a Newton step on the tendons that stay taut)."""
+    m = len(g)
+    du = np.zeros(m)
+    fixed = np.zeros(m, dtype=bool)
+    for _ in range(m + 1):
+        solve = free & ~fixed
+        if not solve.any():
+            break
+        Hf = H[solve][:, solve]
+        damped = Hf + (lam * np.trace(Hf) / len(Hf) + 1e-30) * np.eye(len(Hf))
+        rhs = g[solve] - H[solve][:, fixed] @ du[fixed] if fixed.any() else g[solve]
         try:
-            du[free] = np.linalg.solve(damped, g[free])
+            du[solve] = np.linalg.solve(damped, rhs)
         except np.linalg.LinAlgError:
-            du[free] = np.linalg.lstsq(damped, g[free], rcond=None)[0]
+            du[solve] = np.linalg.lstsq(damped, rhs, rcond=None)[0]
+        if t is None:
+            break
+        below = solve & (t + scale * du < 0)
+        if not below.any():
+            break
+        fixed |= below
+        du[below] = -t[below] / scale[below]
     step = scale * du
     turn = float(np.abs(dq_dt @ step).max(initial=0.0))
     if turn > TRUST_RAD * bend_limit:
@@ -293,7 +423,7 @@ def solve_displacements(chain: Chain, commanded: Array, gamma: Array, t0: Array,
         free = ~loose & ~((t <= 0) & (g < 0))
         moved = False
         for _ in range(16):
-            step = damped_step(H, g, free, lam, scale, dq_dt, chain.bend_limit)
+            step = damped_step(H, g, free, lam, scale, dq_dt, chain.bend_limit, t)
             tn = np.where(loose, 0.0, np.maximum(t + step, 0.0))
             trial = evaluate(tn, q)
             if trial[5] < merit:

@@ -139,6 +139,29 @@ def vertex_jacobian(q: ArrayLike, frames: ArrayLike, origins: ArrayLike) -> Arra
     return out
 
 
+def tip_jacobian(q: ArrayLike, link_lengths: ArrayLike) -> tuple[Array, Array]:
+    """The tip (3,) and d(tip)/dq (3, 2n) of one state: the last row of
+    ``vertex_jacobian``, with the frames built in place (the inverse solver's inner loop
+    calls it once per iterate)."""
+    lengths = np.asarray(link_lengths, dtype=float)
+    q = np.asarray(q, dtype=float)
+    rel = joint_rotations(q)
+    n = len(lengths)
+    frames = np.empty((n + 1, 3, 3))  # the base's, then every link's
+    current = frames[0] = np.eye(3)
+    for k in range(n):
+        current = frames[k + 1] = current @ rel[k]
+    steps = frames[1:, :, 2] * lengths[:, None]
+    reach = np.cumsum(steps, axis=0)
+    tip = reach[-1]
+    prev, alpha = frames[:-1], q[0::2]
+    axes = np.empty((n, 2, 3))  # per joint: the proximal x, its y turned by alpha (SPEC 2)
+    axes[:, 0] = prev[:, :, 0]
+    axes[:, 1] = prev[:, :, 1] * np.cos(alpha)[:, None] + prev[:, :, 2] * np.sin(alpha)[:, None]
+    lever = (tip - reach + steps)[:, None, :]      # tip minus each joint's centre
+    return tip, cross(axes, lever).reshape(2 * n, 3).T
+
+
 def backbone(q: ArrayLike, link_lengths: ArrayLike) -> Array:
     """Backbone polyline: base origin, joints 2..n, tip; shape (n+1, 3), mm."""
     return link_frames(q, link_lengths)[1]

@@ -464,6 +464,15 @@ def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
     return dx[:n2, 0], dx[:n2, 1], dx[:n2, 2:]
 
 
+def equilibrium_from(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Array,
+                     iterations: int = 0, state: TendonState | None = None) -> Equilibrium:
+    """The ``Equilibrium`` of joint angles ``q`` and tensions ``t`` that balance (found by
+    another iteration, e.g. the inverse's) for ``commanded`` displacements; ``state``: the
+    tendon state at ``q`` if the caller has it."""
+    st = chain.state(q, gamma, jacobian=False) if state is None else state
+    return _result(chain, q, t, st, commanded, gamma, True, "fast", iterations, 0.0)
+
+
 def _result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
             gamma: Array, converged: bool, solver: str, it: int, residual: float) -> Equilibrium:
     _, _, t_max = chain._scales
