@@ -11,6 +11,10 @@ Run: .venv/bin/python benchmarks/bench_inverse.py
 - 30 joints / 9 tendons (designs/tdcr-3seg.yaml): a 30 mm circle 15 mm below the straight
   tip, 60 targets.
 - `workspace` of 10,000 samples of the prototype.
+- Round trips: 500 random reachable displacement sets per bundled design (and with friction
+  0.1 on the single segments) -> the tip estimated cold -> inverse from the straight robot
+  -> the displacements found estimated cold: how many come back within 0.01 mm, and how
+  many the inverse itself reached (its answer an equilibrium of the model).
 Targets: at most 1 ms per target (10/3) and 5 ms (30/9) warm; 10,000 workspace samples in
 under 10 s.
 """
@@ -24,6 +28,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 import ujtool
+from ujtool.reach import reachable_displacements
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,6 +70,32 @@ def _slsqp(robot: ujtool.Robot, targets: np.ndarray) -> tuple[float, float]:
     return (time.perf_counter() - t0) / (len(targets) - 1), worst
 
 
+def _round_trips(robot: ujtool.Robot, count: int) -> tuple[int, int, int, float]:
+    """(tried, reached by the inverse, back within 0.01 mm through the cold estimate, ms
+    per inverse)."""
+    est, solver = ujtool.Estimator(robot), ujtool.InverseSolver(robot)
+    names = robot.tendon_names
+    tried = reached = back = 0
+    spent = 0.0
+    for d in reachable_displacements(robot, count, seed=3):
+        releasing = [k for k, v in zip(names, d, strict=True) if v < 0]
+        target = est.estimate(d, releasing=releasing, warm=False)
+        if not target.feasible:
+            continue
+        tried += 1
+        solver.reset()
+        t0 = time.perf_counter()
+        sol = solver.solve(target.tip_mm)
+        spent += time.perf_counter() - t0
+        found = [sol.displacements[k] for k in names]
+        again = est.estimate(sol.displacements, releasing=[k for k, v in zip(names, found,
+                                                                          strict=True)
+                                                           if v < 0], warm=False)
+        reached += sol.reachable
+        back += bool(sol.reachable and np.linalg.norm(again.tip_mm - target.tip_mm) < 0.01)
+    return tried, reached, back, 1e3 * spent / max(tried, 1)
+
+
 def main() -> None:
     proto = ujtool.load(ROOT / "designs/ujtdcr-170.yaml")
     est = ujtool.Estimator(proto)
@@ -90,6 +121,18 @@ def main() -> None:
     print(f"workspace, 10,000 samples of the prototype: {dt:.2f} s (target < 10 s); reach "
           f"{ws.reach_mm:.1f} mm, lateral {ws.lateral_reach_mm:.1f} mm, hull "
           f"{ws.volume_mm3 / 1000:.0f} cm^3, on a stop {100 * ws.on_stop_fraction:.0f}%")
+    print("round trips, 500 random reachable displacement sets each (cold both ways):")
+    # the single segments without and with friction; the three-segment ones as they are
+    for name, frictions in (("ujtdcr-170", (0.0, 0.1)), ("ujtdcr-170-fab", (0.0, 0.1)),
+                            ("locomotion-helix", (0.0, 0.1)), ("tdcr-3seg", (None,)),
+                            ("multisegment-30", (None,))):
+        robot = ujtool.load(ROOT / f"designs/{name}.yaml")
+        for mu in frictions:
+            case = robot if mu is None else robot.with_updates({"model.friction": mu})
+            tried, reached, back, ms = _round_trips(case, 500)
+            label = f"{name}" + ("" if mu is None else f", friction {mu:g}")
+            print(f"  {label:32s} {back}/{tried} within 0.01 mm, {reached} reached by the "
+                  f"inverse; {ms:.1f} ms per cold target")
 
 
 if __name__ == "__main__":

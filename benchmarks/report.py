@@ -20,8 +20,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "performance.md"
 BENCHES = ["bench_estimate.py", "bench_cli.py", "bench_calibrate.py", "bench_diagnose.py",
-           "bench_real.py", "bench_design.py", "bench_dataset.py", "bench_inverse.py"]
-PACKAGES = ["numpy", "scipy", "pandas", "manifold3d", "trimesh", "typer", "pydantic"]
+           "bench_real.py", "bench_design.py", "bench_dataset.py", "bench_inverse.py",
+           "bench_sweep.py"]
+PACKAGES = ["numpy", "scipy", "pandas", "manifold3d", "trimesh", "typer", "pydantic", "dask",
+            "distributed", "pyarrow"]
 
 
 def _docstring(path: Path) -> str:

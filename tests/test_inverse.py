@@ -20,8 +20,8 @@ from typer.testing import CliRunner
 import ujtool
 from ujtool.cli import app
 from ujtool.errors import ArgumentError
-from ujtool.model.inverse import equilibrium_at_tensions, tension_scale_for_stop
 from ujtool.model import kinematics
+from ujtool.model.inverse import equilibrium_at_tensions
 from ujtool.model.solve import solve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,31 +37,10 @@ def run(*args):
 
 
 def reachable_displacements(robot: ujtool.Robot, count: int, seed: int) -> np.ndarray:
-    """Displacements (count, m) of random shapes the tendons can hold within the servos'
-    range (``reachable_shapes``)."""
-    return np.array([d for _, _, d in reachable_shapes(robot, count, seed)])
-
-
-def reachable_shapes(robot: ujtool.Robot, count: int, seed: int) -> list:
-    """(tensions, joint angles, displacements) of random shapes the tendons can hold within
-    the servos' range: random tensions on a random subset of tendons (up to what alone
-    brings a joint to its stop), the equilibrium at them, and what each tendon then takes
-    up."""
-    chain = robot.to_model()
-    rng = np.random.default_rng(seed)
-    gamma = np.ones(chain.n_tendons)
-    scale = tension_scale_for_stop(chain, gamma)
-    limit = np.array([_limit(robot, k) for k in robot.tendon_names])
-    out = []
-    while len(out) < count:
-        t = (rng.random(chain.n_tendons) < 0.5) * rng.random(chain.n_tendons) * scale
-        if not t.any():
-            continue
-        q, ok, _, st = equilibrium_at_tensions(chain, t, gamma, np.zeros(2 * chain.n_joints))
-        d = st.displacement + chain.tendon_stretch * t
-        if ok and np.all(np.abs(d) <= limit):
-            out.append((t, q, d))
-    return out
+    """Displacements (count, m) of random shapes the tendons hold within the servos' range:
+    random tensions, the equilibrium there, what each tendon takes up
+    (``ujtool.reach.reachable_displacements``)."""
+    return ujtool.reach.reachable_displacements(robot, count, seed=seed)
 
 
 def _limit(robot: ujtool.Robot, tendon: str) -> float:

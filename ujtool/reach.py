@@ -486,6 +486,31 @@ def workspace(robot: Robot, samples: int = 10_000, *, seed: int = 0,
                      np.array(stops, dtype=bool), names, rejected, robot.length_mm)
 
 
+def reachable_displacements(robot: Robot, count: int, *, seed: int = 0) -> Array:
+    """Displacements (count, m) of random shapes the tendons hold within the servos' range,
+    for round-trip checks: random tensions on a random half of the tendons (each up to what
+    alone brings a joint to its stop), the equilibrium at them from the straight robot, and
+    what each tendon then takes up (path plus stretch); a set leaving a servo's range, or
+    whose equilibrium is not found, is drawn again."""
+    chain = robot.to_model()
+    rng = np.random.default_rng(seed)
+    gamma = np.ones(chain.n_tendons)
+    scale = tension_scale_for_stop(chain, gamma)
+    servos = {s.tendon: s.max_displacement for s in (robot.actuators.servos
+                                                     if robot.actuators else [])}
+    limit = np.array([servos.get(k, np.inf) for k in robot.tendon_names])
+    out: list[Array] = []
+    while len(out) < count:
+        t = (rng.random(chain.n_tendons) < 0.5) * rng.random(chain.n_tendons) * scale
+        if not t.any():
+            continue
+        q, ok, _, st = equilibrium_at_tensions(chain, t, gamma, np.zeros(2 * chain.n_joints))
+        d = st.displacement + chain.tendon_stretch * t
+        if ok and np.all(np.abs(d) <= limit):
+            out.append(d)
+    return np.array(out).reshape(-1, chain.n_tendons)
+
+
 def _shapes(chain: Any, driven: Mask, count: int, rng: np.random.Generator
             ) -> Iterator[tuple[Array, Array, Array, Array, bool]]:
     """``count`` random shapes the driven tendons can hold (see ``workspace``): yields

@@ -12,6 +12,7 @@ from . import (  # noqa: F401
     estimate,  # noqa: F401  (registers the command)
     inverse,  # noqa: F401
     simulate,
+    sweep,  # noqa: F401
 )
 from ._app import app, install_signal_handlers, print_error
 

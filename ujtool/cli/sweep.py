@@ -1,0 +1,242 @@
+"""``ujtool sweep``: a design-space or tolerance study on Dask. A thin command over
+``ujtool.sweep``."""
+# ruff: noqa: B008  (typer declares options as call defaults)
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import typer
+
+from ..errors import InputError
+from ..files import check_output_file
+from ._app import check_picture, command, err, out, print_json, print_warning
+
+#: The Pareto plot's default measures, the first pair present.
+DEFAULT_PARETO = (("workspace.reach_mm", "workspace.lateral_reach_mm"),
+                  ("helix.pitch_deg", "-helix.envelope_mm"),
+                  ("workspace.lateral_reach_mm", "-workspace.on_stop_fraction"))
+
+
+def parse_pareto(text: str | None, names: list[str], measures: tuple[str, ...]
+                 ) -> tuple[str, str, tuple[bool, bool]] | None:
+    """``"a,-b"`` -> (a, b, (maximize a, minimize b)); checked against the columns."""
+    numeric = [n for n in names if n.split(".")[0] in measures]
+    if text is None:
+        for pair in DEFAULT_PARETO:
+            if all(p.lstrip("-") in numeric for p in pair):
+                text = ",".join(pair)
+                break
+        else:
+            return None
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 2 or not all(parts):
+        raise InputError(f"--pareto: expected two measures X,Y (a leading - to minimize), "
+                         f"got {text!r}")
+    for p in parts:
+        if p.lstrip("-") not in numeric:
+            raise InputError(f"--pareto: {p.lstrip('-')!r} is not a measure of this sweep; "
+                             f"measures: {', '.join(numeric)}")
+    (a, b) = (p.lstrip("-") for p in parts)
+    return a, b, (not parts[0].startswith("-"), not parts[1].startswith("-"))
+
+
+@command()
+def sweep(
+    spec_file: Path = typer.Argument(..., metavar="SWEEP", help="The sweep (YAML): base, "
+                                     "vary, measure."),
+    out_file: Path = typer.Option(..., "--out", help="Results (Parquet), one row per "
+                                  "design; a rerun with the same file resumes."),
+    scheduler: str | None = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                         help="An existing Dask scheduler, e.g. "
+                                              "tcp://host:8786 (default: a local cluster)."),
+    workers: int | None = typer.Option(None, "--workers", metavar="N",
+                                       help="Processes of the local cluster (default: the "
+                                            "cores; 0: run in this process)."),
+    batch: int | None = typer.Option(None, "--batch", metavar="N",
+                                     help="Designs per task (default: a few tasks per "
+                                          "worker, at most 64 designs each)."),
+    plot: Path | None = typer.Option(None, help="Draw the Pareto front of two measures "
+                                     "(PNG/SVG/PDF)."),
+    pareto: str | None = typer.Option(None, "--pareto", metavar="X,Y",
+                                      help="The plot's two measures, e.g. "
+                                           "workspace.reach_mm,-helix.envelope_mm (a "
+                                           "leading - minimizes)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Measure many variants of one robot description (a grid, random or Monte Carlo
+    study), in parallel on Dask, from a laptop to a cluster."""
+    from ..study import SweepSpec
+    from ..study import sweep as run_sweep
+    from ..study.run import schema
+
+    check_output_file(out_file, "--out", [spec_file], suffixes=(".parquet",))
+    check_picture(plot, "--plot", [spec_file, out_file])
+    if workers is not None and not 0 <= workers <= 512:
+        raise InputError(f"--workers: expected 0..512 processes, got {workers}")
+    if batch is not None and not 1 <= batch <= 100_000:
+        raise InputError(f"--batch: expected 1..100000 designs per task, got {batch}")
+    if scheduler is not None and workers is not None:
+        raise InputError("--workers: not with --scheduler (the cluster has its workers)")
+    spec = SweepSpec.from_file(spec_file)
+    names = schema(spec).names
+    chosen = parse_pareto(pareto, names, spec.measures) if plot is not None or pareto else None
+    if plot is not None and chosen is None:
+        raise InputError("--plot: name two measures with --pareto X,Y")
+    client, where = _client(scheduler, workers)
+    start = time.perf_counter()
+    before: list[int] = []
+    try:
+        frame = _run(run_sweep, spec, client, out_file, batch, before)
+    finally:
+        if client is not None:
+            _close(client, scheduler is None)
+    seconds = time.perf_counter() - start
+    resumed = before[0] if before else 0
+    report = _report(spec, frame, out_file, where, seconds, resumed)
+    if plot is not None and chosen is not None:
+        from ..plots import plot_pareto
+        from ..study.measures import pareto_front
+
+        x, y, maximize = chosen
+        # the front of what can be built (when the sweep says): any other is no choice
+        usable = np.array(frame["error"].isna(), dtype=bool)
+        if "buildable.ok" in frame:
+            usable &= np.array(frame["buildable.ok"].fillna(False), dtype=bool)
+        front = pareto_front(np.where(usable, frame[x].to_numpy(float), np.nan),
+                             frame[y].to_numpy(float), maximize=maximize)
+        plot_pareto(plot, frame, x, y, front, maximize=maximize,
+                    title=f"{Path(spec_file).name}: {len(frame)} designs",
+                    label_columns=spec.columns)
+        report["pareto"] = {"x": x, "y": y, "maximize": list(maximize),
+                            "designs": [int(frame["design"].iloc[k]) for k in front]}
+        err.print(f"wrote {plot}")
+    if json_out:
+        print_json(report)
+    else:
+        _print(report)
+    if report["failed"]:
+        print_warning(f"{report['failed']} of {len(frame)} designs failed; the first: design "
+                      f"{report['failures'][0]['design']}: {report['failures'][0]['error']}")
+
+
+def _client(scheduler: str | None, workers: int | None) -> tuple[Any, str]:
+    if scheduler is not None:
+        from dask.distributed import Client
+
+        try:
+            client = Client(scheduler, timeout="15s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(f"--scheduler {scheduler}: cannot connect ({exc}); start one "
+                             "with 'dask scheduler' and workers with 'dask worker "
+                             f"{scheduler}'") from None
+        return client, f"scheduler {scheduler}"
+    count = (os.cpu_count() or 1) if workers is None else workers
+    if count == 0:
+        return None, "this process"
+    from ..study import local_client
+
+    err.print(f"starting a local Dask cluster of {count} worker processes")
+    return local_client(count), f"local cluster, {count} workers"
+
+
+def _close(client: Any, local: bool) -> None:
+    cluster = client.cluster if local else None
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+def _run(run_sweep: Any, spec: Any, client: Any, out_file: Path, batch: int | None,
+         before: list[int]) -> Any:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    with Progress("designs", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=err, transient=True, disable=not err.is_terminal) as bar:
+        task = bar.add_task("sweep", total=spec.size)
+
+        def progress(done: int, total: int) -> None:
+            if not before:
+                before.append(done)
+                if done:
+                    err.print(f"resuming: {done} of {total} designs already in {out_file}")
+            bar.update(task, completed=done)
+
+        return run_sweep(spec, client, out=out_file, batch=batch, progress=progress)
+
+
+def _report(spec: Any, frame: Any, out_file: Path, where: str, seconds: float,
+            resumed: int) -> dict[str, Any]:
+    from ..study import summarize
+
+    ok = frame["error"].isna()
+    computed = len(frame) - resumed
+    report: dict[str, Any] = {
+        "designs": int(len(frame)), "computed": int(computed), "resumed": int(resumed),
+        "failed": int((~ok).sum()), "out": str(out_file), "ran_on": where,
+        "seconds": round(seconds, 3),
+        "designs_per_second": round(computed / seconds, 3) if seconds > 0 else None,
+        "seconds_per_design": round(float(frame["seconds"].mean()), 4) if len(frame) else None,
+        "failures": [{"design": int(d), "error": e} for d, e in
+                     frame.loc[~ok, ["design", "error"]].head(10).itertuples(index=False)],
+        "measures": {},
+    }
+    for col in frame.columns:
+        head = col.split(".")[0]
+        if head not in spec.measures or head == "tip_spread" or col.endswith(".seconds"):
+            continue
+        values = frame.loc[ok, col]
+        if values.dtype == bool or str(values.dtype) == "boolean":
+            report["measures"][col] = {"true": int(values.fillna(False).astype(bool).sum()),
+                                       "of": int(len(values))}
+        elif values.dtype.kind in "fi":
+            v = values.dropna()
+            if len(v):
+                report["measures"][col] = {"min": float(v.min()), "median": float(v.median()),
+                                           "max": float(v.max())}
+    if "tip_spread" in spec.measures and spec.samples:  # a spread needs drawn designs
+        settings = spec.settings["tip_spread"]
+        table = summarize(frame, [c for c, _, _ in spec.grid_axes],
+                          len(settings["commands"]), settings["quantile"])
+        report["tip_spread"] = [{k: (None if isinstance(v, float) and math.isnan(v) else v)
+                                 for k, v in row.items()} for row in table.to_dict("records")]
+    return report
+
+
+def _print(report: dict[str, Any]) -> None:
+    from rich.table import Table
+
+    out.print(f"{report['designs']} designs in {report['out']} ({report['computed']} computed "
+              f"now on {report['ran_on']}, {report['resumed']} from before, "
+              f"{report['failed']} failed): {report['seconds']:.1f} s, "
+              f"{report['designs_per_second'] or 0:.2f} designs/s")
+    if report["measures"]:
+        table = Table(title="measures over the designs")
+        for name in ("measure", "min", "median", "max"):
+            table.add_column(name, justify="left" if name == "measure" else "right")
+        for col, s in report["measures"].items():
+            if "true" in s:
+                table.add_row(col, f"{s['true']} of {s['of']} true", "", "")
+            else:
+                table.add_row(col, f"{s['min']:.4g}", f"{s['median']:.4g}", f"{s['max']:.4g}")
+        out.print(table)
+    if report.get("tip_spread"):
+        rows = report["tip_spread"]
+        keys = [k for k in rows[0] if k not in ("command", "samples", "quantile", "radius_mm",
+                                                 "mean_offset_mm", "mean_error_mm")]
+        table = Table(title=f"tip spread ({round(rows[0]['quantile'] * 100)}% radius "
+                            f"around the nominal tip)")
+        for name in (*keys, "command", "samples", "radius (mm)", "mean offset (mm)",
+                     "its error (mm)"):
+            table.add_column(name, justify="right")
+        for r in rows:
+            table.add_row(*(f"{r[k]:g}" if isinstance(r[k], float) else str(r[k])
+                            for k in keys), str(r["command"]), str(r["samples"]),
+                          f"{r['radius_mm']:.4f}", f"{r['mean_offset_mm']:.4f}",
+                          "" if r["mean_error_mm"] is None else f"{r['mean_error_mm']:.4f}")
+        out.print(table)

@@ -1,0 +1,312 @@
+"""Running a sweep: designs batched into tasks, in-process or on a Dask cluster, each
+finished task's rows written at once, so that nothing finished is lost and a rerun with the
+same results file goes on where the last one stopped.
+
+The results file is Parquet. Finished tasks are written as parts beside it
+(``<out>.parts/part-<first design>.parquet``, each written to a temporary name and renamed),
+and at the end gathered into ``<out>``; both carry the sweep's fingerprint in their
+metadata, so that the designs of another sweep are never mixed in.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import shutil
+import time
+import traceback
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InputError, OutputError, UjtoolError, shorten
+from .measures import columns as measure_columns
+from .measures import measure
+from .spec import Design, SweepSpec
+
+FINGERPRINT = b"ujtool.sweep.fingerprint"
+MAX_BATCH = 64     # designs per task at most
+TASKS_PER_WORKER = 4
+
+Progress = Callable[[int, int], None]
+
+
+def as_spec(spec: SweepSpec | str | Path | Mapping[str, Any]) -> SweepSpec:
+    """A ``SweepSpec`` from itself, a SWEEP.yaml path or its content (a mapping; a relative
+    ``base`` is then taken from the working folder)."""
+    if isinstance(spec, SweepSpec):
+        return spec
+    if isinstance(spec, (str, Path)):
+        return SweepSpec.from_file(spec)
+    return SweepSpec.from_mapping(spec, folder=Path.cwd())
+
+
+def schema(spec: SweepSpec) -> Any:
+    """The results' columns and types (pyarrow), the same for every task."""
+    import pyarrow as pa
+
+    kinds = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "str": pa.string()}
+    fields = [pa.field("design", pa.int64(), nullable=False)]
+    if spec.samples is not None:
+        fields.append(pa.field("sample", pa.int64()))
+    for col, values, axis in spec.grid_axes:
+        fields.append(pa.field(col, _kind(values if col == axis.key else (1.0,), pa)))
+    for axis in spec.axes:
+        if axis.drawn:
+            fields += [pa.field(k, pa.float64()) for k in (axis.items or (axis.key,))]
+    for m in spec.measures:
+        for col, kind in measure_columns(m, spec.settings[m]).items():
+            fields.append(pa.field(col, kinds[kind]))
+        fields.append(pa.field(f"{m}.seconds", pa.float64()))
+    fields += [pa.field("error", pa.string()), pa.field("seconds", pa.float64())]
+    return pa.schema(fields, metadata={FINGERPRINT: spec.fingerprint().encode()})
+
+
+def _kind(values: Iterable[Any], pa: Any) -> Any:
+    values = list(values)
+    if all(isinstance(v, str) for v in values):
+        return pa.string()
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        return pa.int64()
+    return pa.float64()
+
+
+def run_batch(spec: SweepSpec, designs: list[Design]) -> list[dict[str, Any]]:
+    """The rows of ``designs``: every measure of each, or its ``error`` (one line) if the
+    description or a measure fails. Runs on a worker."""
+    cache: dict[Any, Any] = {}
+    rows = []
+    for design in designs:
+        start = time.perf_counter()
+        row: dict[str, Any] = {"design": design.id, **design.values}
+        if spec.samples is not None:
+            row["sample"] = design.sample
+        try:
+            robot = spec.robot(design.updates, source=f"design {design.id}")
+            nominal = None
+            if any(a.drawn for a in spec.axes):
+                key = ("nominal", design.point)
+                if key not in cache:
+                    cache[key] = spec.robot(design.nominal, source=f"design {design.id} "
+                                            "(nominal)")
+                nominal = cache[key]
+            for m in spec.measures:
+                began = time.perf_counter()
+                row.update(measure(m, robot, spec.settings[m], nominal=nominal, cache=cache,
+                                   key=design.point))
+                row[f"{m}.seconds"] = time.perf_counter() - began
+            row["error"] = None
+        except UjtoolError as exc:
+            row["error"] = shorten(" ".join(str(exc).split()), 500)
+        except Exception as exc:  # noqa: BLE001 - one design's failure is its row's, not the sweep's
+            where = traceback.extract_tb(exc.__traceback__)[-1]
+            row["error"] = shorten(f"{type(exc).__name__}: {exc} ({Path(where.filename).name}:"
+                                   f"{where.lineno})", 500)
+        row["seconds"] = time.perf_counter() - start
+        rows.append(row)
+    return rows
+
+
+class Store:
+    """The results file and its parts: which designs are done, and adding finished rows."""
+
+    def __init__(self, out: Path, spec: SweepSpec) -> None:
+        self.out = Path(out)
+        self.parts = self.out.with_name(self.out.name + ".parts")
+        self.schema = schema(spec)
+        self.fingerprint = spec.fingerprint().encode()
+
+    def _check(self, path: Path, table_schema: Any) -> None:
+        meta = table_schema.metadata or {}
+        if meta.get(FINGERPRINT) != self.fingerprint:
+            raise InputError(f"{self.out}: written by another sweep (other designs, measures "
+                             f"or settings: {path.name}); use another --out or remove it")
+
+    def tables(self) -> list[Any]:
+        import pyarrow.parquet as pq
+
+        found = []
+        files = [self.out] if self.out.exists() else []
+        if self.parts.is_dir():
+            files += sorted(p for p in self.parts.glob("part-*.parquet"))
+        for path in files:
+            try:
+                table = pq.read_table(path)
+            except (OSError, ValueError) as exc:
+                raise InputError(f"{path}: not a readable Parquet file ({exc}); remove it to "
+                                 "compute its designs again") from None
+            self._check(path, table.schema)
+            found.append(table)
+        return found
+
+    def done(self) -> set[int]:
+        return {int(i) for t in self.tables() for i in t.column("design").to_pylist()}
+
+    def add(self, rows: list[dict[str, Any]]) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        if not rows:
+            return
+        self.parts.mkdir(parents=True, exist_ok=True)
+        table = pa.Table.from_pylist([_clean(r) for r in rows], schema=self.schema)
+        first = min(int(r["design"]) for r in rows)
+        final = self.parts / f"part-{first:08d}.parquet"
+        tmp = final.with_suffix(".parquet.tmp")
+        try:
+            pq.write_table(table, tmp)
+            os.replace(tmp, final)
+        except OSError as exc:  # a full disk: the parts written so far stay
+            raise OutputError(f"{final}: cannot write ({exc.strerror or exc}); the "
+                              f"designs finished before are kept, a rerun resumes") from None
+        finally:
+            tmp.unlink(missing_ok=True)
+
+    def finish(self) -> pd.DataFrame:
+        """Gather everything into the results file (atomically) and return it."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        tables = self.tables()
+        table = (pa.concat_tables([t.cast(self.schema) for t in tables]) if tables
+                 else self.schema.empty_table())
+        frame = table.to_pandas()
+        frame = frame.drop_duplicates("design").sort_values("design").reset_index(drop=True)
+        table = pa.Table.from_pandas(frame, schema=self.schema, preserve_index=False)
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.out.with_name(self.out.name + ".tmp")
+        try:
+            pq.write_table(table, tmp)
+            os.replace(tmp, self.out)
+        except OSError as exc:  # the parts stay: nothing finished is lost
+            raise OutputError(f"{self.out}: cannot write ({exc.strerror or exc}); the "
+                              f"finished designs are kept in {self.parts}, a rerun "
+                              "resumes") from None
+        finally:
+            tmp.unlink(missing_ok=True)
+        shutil.rmtree(self.parts, ignore_errors=True)
+        return frame
+
+
+def _clean(row: dict[str, Any]) -> dict[str, Any]:
+    """numpy scalars as Python values (for pyarrow)."""
+    out = {}
+    for k, v in row.items():
+        if isinstance(v, np.generic):
+            v = v.item()
+        out[k] = v
+    return out
+
+
+def batches(designs: list[Design], workers: int, size: int | None = None) -> list[list[Design]]:
+    """Designs in tasks: ``size`` each, or enough tasks for ``TASKS_PER_WORKER`` per worker,
+    at most ``MAX_BATCH`` designs each. Designs of one grid point stay together where they
+    can (their nominal design is shared)."""
+    if not designs:
+        return []
+    if size is None:
+        size = max(1, min(MAX_BATCH, math.ceil(len(designs) / (TASKS_PER_WORKER
+                                                               * max(workers, 1)))))
+    return [designs[k:k + size] for k in range(0, len(designs), size)]
+
+
+def sweep(spec: SweepSpec | str | Path | Mapping[str, Any], client: Any = None, *,
+          out: str | Path | None = None, batch: int | None = None,
+          progress: Progress | None = None) -> pd.DataFrame:
+    """Run a sweep and return one row per design (see ``docs/sweep.md``).
+
+    ``client``: a ``dask.distributed.Client`` to run on; None runs in this process.
+    ``out``: the results file (Parquet), written as tasks finish; designs already in it
+    (from an interrupted run of the same sweep) are not computed again. ``batch``: designs
+    per task (default: a few tasks per worker). ``progress(done, total)`` after each task.
+    Ctrl-C cancels the tasks not finished and keeps the finished ones in ``out``.
+    """
+    spec = as_spec(spec)
+    if batch is not None and not 1 <= batch <= 100_000:
+        raise InputError(f"batch: expected 1..100000 designs per task, got {batch}")
+    designs = list(spec.designs())
+    store = Store(Path(out), spec) if out is not None else None
+    done = store.done() if store is not None else set()
+    todo = [d for d in designs if d.id not in done]
+    rows: list[dict[str, Any]] = []
+    count = len(designs) - len(todo)
+
+    def finished(new: list[dict[str, Any]]) -> None:
+        nonlocal count
+        if store is not None:
+            store.add(new)
+        else:
+            rows.extend(new)
+        count += len(new)
+        if progress is not None:
+            progress(count, len(designs))
+
+    if progress is not None:
+        progress(count, len(designs))
+    workers = _workers(client)
+    tasks = batches(todo, workers, batch)
+    if client is None:
+        try:
+            for task in tasks:
+                finished(run_batch(spec, task))
+        except BaseException:  # Ctrl-C, a signal, a full disk: keep what is finished
+            if store is not None:
+                with contextlib.suppress(OutputError):
+                    store.finish()
+            raise
+    else:
+        _on_cluster(client, spec, tasks, finished, store)
+    if store is not None:
+        return store.finish()
+    return _frame(rows, spec)
+
+
+def _on_cluster(client: Any, spec: SweepSpec, tasks: list[list[Design]],
+                finished: Callable[[list[dict[str, Any]]], None], store: Store | None) -> None:
+    from dask.distributed import as_completed
+
+    remote = client.scatter(spec, broadcast=True) if tasks else None
+    futures = [client.submit(run_batch, remote, task, pure=False) for task in tasks]
+    try:
+        for future in as_completed(futures):
+            finished(future.result())
+            future.release()
+    except BaseException:  # Ctrl-C, a signal, a full disk: stop the rest, keep the finished
+        client.cancel(futures)
+        if store is not None:
+            with contextlib.suppress(OutputError):
+                store.finish()
+        raise
+
+
+def _workers(client: Any) -> int:
+    if client is None:
+        return 1
+    try:
+        return max(1, len(client.scheduler_info().get("workers", {})))
+    except Exception:  # noqa: BLE001 - a count for batching only
+        return 1
+
+
+def _frame(rows: list[dict[str, Any]], spec: SweepSpec) -> pd.DataFrame:
+    import pyarrow as pa
+
+    table = pa.Table.from_pylist([_clean(r) for r in rows], schema=schema(spec))
+    frame = table.to_pandas()
+    return frame.sort_values("design").reset_index(drop=True)
+
+
+def local_client(workers: int) -> Any:
+    """A ``Client`` on a local cluster of ``workers`` processes, one thread each (the model
+    is numpy-bound: processes, not threads, scale it)."""
+    import logging
+
+    from dask.distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster)
