@@ -7,7 +7,8 @@ Run: .venv/bin/python benchmarks/bench_inverse.py
   (p0 pulled 0..4 mm, h1 at 1 mm), each from the previous solution. Baseline: scipy's
   SLSQP minimizing the squared tip error over the three displacements, the estimator in the
   loop (warm), from the previous target's answer (the first from the inverse's, the start
-  the inverse has too). Times: the median of three runs along the path.
+  the inverse has too). Times: the best of five runs along the path (three for the
+  baseline), timeit's convention: a slower run measures the machine's other load.
 - 30 joints / 9 tendons (designs/tdcr-3seg.yaml): a 30 mm circle 15 mm below the straight
   tip, 60 targets.
 - `workspace` of 10,000 samples of the prototype.
@@ -33,10 +34,11 @@ from ujtool.reach import reachable_displacements
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _warm(robot: ujtool.Robot, targets: np.ndarray, repeats: int = 3
+def _warm(robot: ujtool.Robot, targets: np.ndarray, repeats: int = 5
           ) -> tuple[float, float, int]:
-    """Per-target time along the path (the median of ``repeats`` runs, each from the same
-    first solution), the largest tip error and the reachable count."""
+    """Per-target time along the path (the best of ``repeats`` runs, each from the same
+    first solution: timeit's convention, a slower run measures the machine's other load),
+    the largest tip error and the reachable count."""
     solver = ujtool.InverseSolver(robot)
     solver.solve(targets[0])  # set-up (the seed shapes) outside the timing
     times = []
@@ -46,28 +48,33 @@ def _warm(robot: ujtool.Robot, targets: np.ndarray, repeats: int = 3
         t0 = time.perf_counter()
         sols = [solver.solve(x) for x in targets[1:]]
         times.append((time.perf_counter() - t0) / len(sols))
-    return float(np.median(times)), max(s.tip_error_mm for s in sols), sum(
+    return min(times), max(s.tip_error_mm for s in sols), sum(
         s.reachable for s in sols)
 
 
-def _slsqp(robot: ujtool.Robot, targets: np.ndarray) -> tuple[float, float]:
+def _slsqp(robot: ujtool.Robot, targets: np.ndarray, repeats: int = 3
+           ) -> tuple[float, float]:
     """SLSQP over the displacements, the estimator in the loop, from the inverse's answer
-    to the first target (the same start the inverse has), then each from the last."""
-    est = ujtool.Estimator(robot)
+    to the first target (the same start the inverse has), then each from the last; the
+    best of ``repeats`` runs."""
     names = robot.tendon_names
     first = ujtool.inverse(robot, targets[0])
-    x = np.array([first.displacements.get(k, 0.0) for k in names])
-    worst = 0.0
-    t0 = time.perf_counter()
-    for target in targets[1:]:
-        def cost(d: np.ndarray, target: np.ndarray = target) -> float:
-            tip = est.estimate(dict(zip(names, map(float, d), strict=True))).tip_mm
-            return float(np.sum((tip - target) ** 2))
-        res = minimize(cost, x, method="SLSQP", bounds=[(-20, 20)] * len(names),
-                       options={"ftol": 1e-14, "maxiter": 200, "eps": 1e-6})
-        x = res.x
-        worst = max(worst, float(np.sqrt(res.fun)))
-    return (time.perf_counter() - t0) / (len(targets) - 1), worst
+    times, worst = [], 0.0
+    for _ in range(repeats):
+        est = ujtool.Estimator(robot)
+        x = np.array([first.displacements.get(k, 0.0) for k in names])
+        t0 = time.perf_counter()
+        for target in targets[1:]:
+            def cost(d: np.ndarray, target: np.ndarray = target,
+                     est: ujtool.Estimator = est) -> float:
+                tip = est.estimate(dict(zip(names, map(float, d), strict=True))).tip_mm
+                return float(np.sum((tip - target) ** 2))
+            res = minimize(cost, x, method="SLSQP", bounds=[(-20, 20)] * len(names),
+                           options={"ftol": 1e-14, "maxiter": 200, "eps": 1e-6})
+            x = res.x
+            worst = max(worst, float(np.sqrt(res.fun)))
+        times.append((time.perf_counter() - t0) / (len(targets) - 1))
+    return min(times), worst
 
 
 def _round_trips(robot: ujtool.Robot, count: int) -> tuple[int, int, int, float]:

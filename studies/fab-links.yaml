@@ -1,6 +1,5 @@
 # A design study of the fab robot: link count and bend limit on a grid. What each variant
-# reaches, whether its parts can be cut and printed, and the helix it bends into in the
-# 21 mm pipe.
+# reaches, and whether its parts can be cut and printed.
 #   ujtool sweep studies/fab-links.yaml --out fab-links.parquet --plot fab-links.png
 base: ../designs/ujtdcr-170-fab.yaml
 vary:

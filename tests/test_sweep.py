@@ -103,6 +103,15 @@ def test_designs_are_the_grid_product_then_the_samples(tmp_path):
     ({"vary": {"links.count": {"range": [8, 12]}}, "measure": "buildable"},
      ["range", "[start, stop, steps]"]),
     ({"vary": {"links.count": [8]}, "measure": "buildable", "speed": 3}, ["speed", "valid"]),
+    ({"vary": {"links.count": [8]}, "measure": "workspace", "workspace": {"sample": 3}},
+     ["workspace.sample", "samples, seed"]),
+    ({"vary": {"links.count": [8]}, "samples": 3, "measure": "buildable"},
+     ["samples", "only for drawn keys"]),
+    ({"vary": {"links.count": [8]}, "measure": "buildable", "workspace": {"samples": 3}},
+     ["workspace", "not in 'measure'"]),
+    ({"vary": {"tendons.*.radius": {"normal": [7, 0.1]}, "tendons.h1.radius":
+               {"normal": [7, 0.1]}}, "samples": 2, "measure": "buildable"},
+     ["tendons.h1.radius", "varied twice"]),
 ])
 def test_a_bad_sweep_is_one_line_before_anything_runs(tmp_path, data, words):
     path = write(tmp_path, data)
@@ -161,15 +170,24 @@ def test_measures_agree_with_the_commands_they_stand_for(tmp_path):
 
 
 def test_the_helix_measure_is_the_routing_helix_in_the_tube(tmp_path):
-    """For the bundled helix design in the 21 mm pipe: the pitch design routing gave it
-    (75 deg, within the search's tolerance), an envelope 0.05 mm inside the bore."""
-    loco = ROOT / "designs" / "locomotion-helix.yaml"
-    (tmp_path / "s.yaml").write_text(f"base: {loco}\nvary: {{links.count: [20, 12]}}\n"
+    """The rolling robot routed by `design routing` for a 75 deg helix in the 21 mm pipe:
+    the sweep's helix of that design is the routed one (pitch, envelope, the pull routing
+    printed, turns); with fewer links, fewer turns."""
+    from ujtool.design.routing import Request, design_routing
+
+    routed = design_routing(ujtool.load(ROOT / "designs" / "locomotion-helix.yaml"),
+                            Request(75.0, 21.0))
+    base = tmp_path / "routed.yaml"
+    base.write_text(ujtool.dump_description(routed.robot))
+    (tmp_path / "s.yaml").write_text(f"base: {base}\nvary: {{links.count: [20, 12]}}\n"
                                      "measure: [helix]\nhelix: {tube: 21}\n")
     frame = ujtool.sweep(tmp_path / "s.yaml")
     first = frame.iloc[0]
-    assert first["helix.fits"] and first["helix.envelope_mm"] == pytest.approx(20.9, abs=1e-3)
-    assert 70 < first["helix.pitch_deg"] < 90 and first["helix.turns"] >= 1
+    assert first["helix.fits"]
+    assert first["helix.pitch_deg"] == pytest.approx(routed.pitch_deg, abs=0.01)
+    assert first["helix.envelope_mm"] == pytest.approx(routed.envelope_diameter_mm, abs=1e-3)
+    assert first["helix.lead_mm"] == pytest.approx(routed.gait_amplitude_mm, rel=1e-4)
+    assert first["helix.turns"] == pytest.approx(routed.turns, rel=1e-4)
     assert frame.iloc[1]["helix.turns"] < first["helix.turns"]
 
 

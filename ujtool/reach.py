@@ -124,7 +124,7 @@ class InverseSolver:
         self.driven_ = np.array([k in driven for k in self.names_])
         self.limit_ = np.array([servos[k].max_displacement if k in servos
                                 else MAX_DISPLACEMENT_MM for k in self.names_])
-        self._scales: dict[bytes, Array] = {}  # tension_scale_for_stop per friction
+        self._scales: dict[Any, Any] = {}  # tension scales and limits per friction
         self.reset()
 
     def _seeds_near(self, target: Array, count: int, nearer_than: float = np.inf
@@ -245,10 +245,10 @@ class InverseSolver:
         # else the estimate, from there
         chain_d = np.where(self.driven_, self.commands_.single(command, gamma), FREE)
         taut = self.driven_ & (state.t > 0)
-        if consistent and state.converged and np.allclose(
-                chain_d[taut], state.displacement[taut], rtol=0.0, atol=1e-7):
+        if consistent and state.converged and float(np.abs(
+                chain_d[taut] - state.displacement[taut]).max(initial=0.0)) <= 1e-7:
             eq = equilibrium_from(chain, state.q, state.t, chain_d, gamma, state.iterations,
-                                  state.tendons)
+                                  state.tendons, state.last.backbone if state.last else None)
         else:
             eq = solve(chain, chain_d, gamma, q0=state.q, t0=state.t)
             if not eq.converged:
@@ -312,7 +312,7 @@ class InverseSolver:
             lo, hi = np.maximum(lo, bounds[0]), np.minimum(hi, bounds[1])
         tol = KERNEL_SHARE * self.tolerance_mm
         free = np.full(len(self.names_), UNLIMITED)
-        key = gamma.tobytes()
+        key = ("scale", gamma.tobytes())
         if key not in self._scales:
             self._scales[key] = tension_scale_for_stop(self.chain_, gamma)
         scale = self._scales[key]
@@ -346,9 +346,12 @@ class InverseSolver:
         return reached - (self.commands_.single(np.zeros_like(reached), gamma))
 
     def _chain_limits(self, gamma: Array) -> tuple[Array, Array]:
-        """The servos' range, as the displacement reaching the robot."""
-        single = self.commands_.single
-        return single(-self.limit_, gamma), single(self.limit_, gamma)
+        """The servos' range, as the displacement reaching the robot (per friction)."""
+        key = ("limits", gamma.tobytes())
+        if key not in self._scales:
+            single = self.commands_.single
+            self._scales[key] = (single(-self.limit_, gamma), single(self.limit_, gamma))
+        return self._scales[key]
 
     def _binding(self, state: Any, eq: Equilibrium) -> str:
         if state.at_limit.any():

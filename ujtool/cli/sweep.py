@@ -19,7 +19,7 @@ from ._app import check_picture, command, err, out, print_json, print_warning
 
 #: The Pareto plot's default measures, the first pair present.
 DEFAULT_PARETO = (("workspace.reach_mm", "workspace.lateral_reach_mm"),
-                  ("helix.pitch_deg", "-helix.envelope_mm"),
+                  ("helix.turns", "-helix.lead_mm"),
                   ("workspace.lateral_reach_mm", "-workspace.on_stop_fraction"))
 
 
@@ -99,8 +99,7 @@ def sweep(
     seconds = time.perf_counter() - start
     resumed = before[0] if before else 0
     report = _report(spec, frame, out_file, where, seconds, resumed)
-    if plot is not None and chosen is not None:
-        from ..plots import plot_pareto
+    if chosen is not None:
         from ..study.measures import pareto_front
 
         x, y, maximize = chosen
@@ -110,12 +109,15 @@ def sweep(
             usable &= np.array(frame["buildable.ok"].fillna(False), dtype=bool)
         front = pareto_front(np.where(usable, frame[x].to_numpy(float), np.nan),
                              frame[y].to_numpy(float), maximize=maximize)
-        plot_pareto(plot, frame, x, y, front, maximize=maximize,
-                    title=f"{Path(spec_file).name}: {len(frame)} designs",
-                    label_columns=spec.columns)
         report["pareto"] = {"x": x, "y": y, "maximize": list(maximize),
                             "designs": [int(frame["design"].iloc[k]) for k in front]}
-        err.print(f"wrote {plot}")
+        if plot is not None:
+            from ..plots import plot_pareto
+
+            plot_pareto(plot, frame, x, y, front, maximize=maximize,
+                        title=f"{Path(spec_file).name}: {len(frame)} designs",
+                        label_columns=spec.columns)
+            err.print(f"wrote {plot}")
     if json_out:
         print_json(report)
     else:

@@ -31,6 +31,7 @@ the displacement equations with the equilibrium solved at every step
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -178,14 +179,15 @@ def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array
 
     def point(t: Array, q: Array) -> _Point:
         f, jac, st = newton_system(chain, q, t, zero, gamma)
-        tip, V = tip_jacobian(chain, q)
+        vertices, V = kinematics.backbone_and_tip_jacobian(q, chain.link_lengths)
         fq = f[:n2]
-        return scored(_Point(t, q, fq, jac, st, tip, V, st.displacement + c * t, 0.0,
-                             float(np.abs(fq).max(initial=0.0)), 0.0))
+        return scored(_Point(t, q, fq, jac, st, vertices[-1], V, st.displacement + c * t,
+                             0.0, float(np.abs(fq).max(initial=0.0)), 0.0, vertices))
 
     def scored(p: _Point) -> _Point:  # the tip error and merit for this target
         viol = np.where(allowed, np.maximum(np.maximum(p.d - d_max, d_min - p.d), 0.0), 0.0)
-        p.err = float(np.linalg.norm(target - p.tip))
+        miss = target - p.tip
+        p.err = math.sqrt(float(miss @ miss))
         p.merit = (p.err * p.err + float((LIMIT_WEIGHT * viol) @ (LIMIT_WEIGHT * viol))
                    + length * length * float(p.fq @ p.fq))
         return p
@@ -222,7 +224,8 @@ def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array
         _, a, B = linear
         G = here.V @ B
         r = target - here.tip - here.V @ a           # the tip's linear miss after dq = a
-        dd_dt = here.st.grad @ B + np.diag(c)        # d(displacement taken up)/dt
+        dd_dt = here.st.grad @ B                     # d(displacement taken up)/dt
+        dd_dt.flat[:: m + 1] += c
         d_lin = here.d + here.st.grad @ a
         high = allowed & (here.d > d_max - 1e-9)
         low = allowed & (here.d < d_min + 1e-9)
@@ -321,6 +324,7 @@ class _Point:
     err: float
     balance: float
     merit: float
+    backbone: Array | None = None
 
 
 def _linearize(p: _Point, n2: int) -> tuple[Array, Array]:
@@ -343,7 +347,7 @@ def _advance(q: Array, a: Array, B: Array, dt: Array, lim: float) -> Array:
     biggest = float(np.abs(dq).max(initial=0.0))
     if biggest > 2 * lim:
         dq *= 2 * lim / biggest
-    return np.clip(q + dq, -lim, lim)
+    return np.minimum(np.maximum(q + dq, -lim), lim)
 
 
 def damped_step(H: Array, g: Array, free: Mask, lam: float, scale: Array, dq_dt: Array,
@@ -362,7 +366,8 @@ def damped_step(H: Array, g: Array, free: Mask, lam: float, scale: Array, dq_dt:
         if not solve.any():
             break
         Hf = H[solve][:, solve]
-        damped = Hf + (lam * np.trace(Hf) / len(Hf) + 1e-30) * np.eye(len(Hf))
+        damped = Hf.copy()
+        damped.flat[:: len(Hf) + 1] += lam * np.trace(Hf) / len(Hf) + 1e-30
         rhs = g[solve] - H[solve][:, fixed] @ du[fixed] if fixed.any() else g[solve]
         try:
             du[solve] = np.linalg.solve(damped, rhs)

@@ -139,16 +139,27 @@ def vertex_jacobian(q: ArrayLike, frames: ArrayLike, origins: ArrayLike) -> Arra
     return out
 
 
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+
+
 def tip_jacobian(q: ArrayLike, link_lengths: ArrayLike) -> tuple[Array, Array]:
     """The tip (3,) and d(tip)/dq (3, 2n) of one state: the last row of
     ``vertex_jacobian``, with the frames built in place (the inverse solver's inner loop
     calls it once per iterate)."""
+    vertices, jac = backbone_and_tip_jacobian(q, link_lengths)
+    return vertices[-1], jac
+
+
+def backbone_and_tip_jacobian(q: ArrayLike, link_lengths: ArrayLike) -> tuple[Array, Array]:
+    """The backbone vertices (n+1, 3) and d(tip)/dq (3, 2n) of one state (see
+    ``tip_jacobian``)."""
     lengths = np.asarray(link_lengths, dtype=float)
     q = np.asarray(q, dtype=float)
     rel = joint_rotations(q)
     n = len(lengths)
     frames = np.empty((n + 1, 3, 3))  # the base's, then every link's
-    current = frames[0] = np.eye(3)
+    current = frames[0] = _EYE3
     for k in range(n):
         current = frames[k + 1] = current @ rel[k]
     steps = frames[1:, :, 2] * lengths[:, None]
@@ -159,7 +170,10 @@ def tip_jacobian(q: ArrayLike, link_lengths: ArrayLike) -> tuple[Array, Array]:
     axes[:, 0] = prev[:, :, 0]
     axes[:, 1] = prev[:, :, 1] * np.cos(alpha)[:, None] + prev[:, :, 2] * np.sin(alpha)[:, None]
     lever = (tip - reach + steps)[:, None, :]      # tip minus each joint's centre
-    return tip, cross(axes, lever).reshape(2 * n, 3).T
+    vertices = np.empty((n + 1, 3))
+    vertices[0] = 0.0
+    vertices[1:] = reach
+    return vertices, cross(axes, lever).reshape(2 * n, 3).T
 
 
 def backbone(q: ArrayLike, link_lengths: ArrayLike) -> Array:

@@ -465,12 +465,16 @@ def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
 
 
 def equilibrium_from(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Array,
-                     iterations: int = 0, state: TendonState | None = None) -> Equilibrium:
+                     iterations: int = 0, state: TendonState | None = None,
+                     backbone: Array | None = None) -> Equilibrium:
     """The ``Equilibrium`` of joint angles ``q`` and tensions ``t`` that balance (found by
-    another iteration, e.g. the inverse's) for ``commanded`` displacements; ``state``: the
-    tendon state at ``q`` if the caller has it."""
+    another iteration, e.g. the inverse's) for ``commanded`` displacements; ``state`` and
+    ``backbone``: the tendon state and backbone at ``q`` if the caller has them."""
     st = chain.state(q, gamma, jacobian=False) if state is None else state
-    return _result(chain, q, t, st, commanded, gamma, True, "fast", iterations, 0.0)
+    eq = _result(chain, q, t, st, commanded, gamma, True, "fast", iterations, 0.0)
+    if backbone is not None and np.array_equal(eq.joint_angles, q):
+        eq.__dict__["backbone"] = backbone  # the cached property, already known
+    return eq
 
 
 def _result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,

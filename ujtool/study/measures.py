@@ -5,8 +5,9 @@
 - ``buildable``: the checks ``ujtool design parts`` runs before it writes a file (joint
   geometry, link specs, ``design.checks.check_design``); the first that fails, by name.
 - ``helix``: the helix the robot bends into in a tube, as ``design routing`` aims for it:
-  the helical-roll gait's lead tendon pulled until the envelope is 0.05 mm inside the bore,
-  then the helix fitted to the backbone there (``design.helix.fit_helix``).
+  the helical-roll gait's lead tendon pulled until the outermost vertex (routing's smooth
+  upper bound of it) is 0.05 mm inside the bore, then the helix fitted to the backbone
+  there (``design.helix.fit_helix``).
 - ``tip_spread``: the tip for each of a fixed list of commands, and its distance from the
   nominal design's (the grid point with every drawn key at its centre); the spread over
   the samples of a grid point is ``summarize``'s.
@@ -98,7 +99,7 @@ def _helix(robot: Robot, tube_mm: float) -> dict[str, Any]:
     from scipy.optimize import brentq
 
     from ..design.helix import fit_helix
-    from ..design.routing import ENVELOPE_CLEARANCE, gait_displacements
+    from ..design.routing import ENVELOPE_CLEARANCE, gait_displacements, soft_max
     from ..model.solve import solve
 
     chain = robot.to_model()
@@ -107,9 +108,11 @@ def _helix(robot: Robot, tube_mm: float) -> dict[str, Any]:
     target = tube_mm - 2 * ENVELOPE_CLEARANCE
 
     def at(lead: float) -> tuple[float, Any]:
+        # routing's condition: the smooth upper bound of the outermost vertex 0.05 mm
+        # inside the bore (the true outermost vertex a little further in)
         eq = solve(chain, gait_displacements(lead, k))
         fit = fit_helix(eq.backbone)
-        return 2 * float(fit.radial_mm.max()) + width - target, fit
+        return 2 * soft_max(fit.radial_mm) + width - target, fit
 
     def missing(note: str) -> dict[str, Any]:
         return {"helix.fits": False, "helix.pitch_deg": math.nan, "helix.radius_mm": math.nan,
@@ -125,11 +128,12 @@ def _helix(robot: Robot, tube_mm: float) -> dict[str, Any]:
         if hi >= lead_max:
             return missing(f"no pull within {lead_max:g} mm bends the robot to the wall")
         lo, hi = hi, min(hi * 1.6, lead_max)
-    lead = float(brentq(lambda x: at(x)[0], lo, hi, xtol=1e-4))
-    gap, fit = at(lead)
+    lead = float(brentq(lambda x: at(x)[0], lo, hi, xtol=1e-6))
+    _, fit = at(lead)
     turns = abs(fit.turn_deg) * (len(fit.radial_mm) - 1) / 360.0
+    envelope = 2 * float(fit.radial_mm.max()) + width  # as design routing reports it
     return {"helix.fits": True, "helix.pitch_deg": float(fit.pitch_deg),
-            "helix.radius_mm": float(fit.radius_mm), "helix.envelope_mm": gap + target,
+            "helix.radius_mm": float(fit.radius_mm), "helix.envelope_mm": envelope,
             "helix.lead_mm": lead, "helix.turns": float(turns), "helix.note": None}
 
 

@@ -94,11 +94,13 @@ def run_batch(spec: SweepSpec, designs: list[Design]) -> list[dict[str, Any]]:
                     cache[key] = spec.robot(design.nominal, source=f"design {design.id} "
                                             "(nominal)")
                 nominal = cache[key]
+            measured: dict[str, Any] = {}
             for m in spec.measures:
                 began = time.perf_counter()
-                row.update(measure(m, robot, spec.settings[m], nominal=nominal, cache=cache,
-                                   key=design.point))
-                row[f"{m}.seconds"] = time.perf_counter() - began
+                measured.update(measure(m, robot, spec.settings[m], nominal=nominal,
+                                        cache=cache, key=design.point))
+                measured[f"{m}.seconds"] = time.perf_counter() - began
+            row.update(measured)  # all measures, or none: a failed design's are empty
             row["error"] = None
         except UjtoolError as exc:
             row["error"] = shorten(" ".join(str(exc).split()), 500)

@@ -318,9 +318,12 @@ class SweepSpec:
         return parse_description(data, source=source)
 
     def fingerprint(self) -> str:
-        """A hash of everything that decides the results: a results file written by another
-        sweep is not resumed."""
-        blob = json.dumps({"base": self._base_data, "axes": [vars(a) for a in self.axes],
+        """A hash of everything that decides the results (and ujtool's version): a results
+        file written by another sweep, or another version, is not resumed."""
+        from .. import __version__
+
+        blob = json.dumps({"version": __version__, "base": self._base_data,
+                           "axes": [vars(a) for a in self.axes],
                            "samples": self.samples, "seed": self.seed,
                            "measures": self.measures,
                            "settings": {m: self.settings[m] for m in self.measures}},
