@@ -15,9 +15,9 @@ Run: .venv/bin/python benchmarks/bench_sweep.py
   sweep's wall time includes scheduling, moving the rows back and writing the Parquet
   parts.
 - The estimate rate inside a worker: the same loop of warm estimates (the prototype along
-  the 40 commands, bench_estimate's way: the median of five passes) run in a worker of the
-  2-worker cluster while the other is idle, and in this process, alternately, the best of
-  three each. Target: within 20%. Also
+  the 40 commands, bench_estimate's way: the median of five passes) in this process before
+  any cluster starts (a local cluster's scheduler runs in this process), and in a worker
+  of the 2-worker cluster while the other is idle; the best of nine each. Target: within 20%. Also
   the `tip_spread` measure's own cost per estimate (its `tip_spread.seconds` column: the
   estimator's set-up, one cold estimate and 39 warm ones).
 """
@@ -91,7 +91,9 @@ def _in_process(commands: list[dict[str, float]]) -> float:
 def main() -> None:
     logging.getLogger("distributed").setLevel(logging.ERROR)
     commands = _commands()
-    reference = 0.0
+    # before any cluster runs: a LocalCluster's scheduler shares this process (its thread
+    # would take the interpreter from the loop); the best of nine
+    reference = min(_in_process(commands) for _ in range(9))
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         study = _study(folder, commands)
@@ -113,13 +115,9 @@ def main() -> None:
                 big = ujtool.sweep(heavy, client=client, out=folder / f"h{workers}.parquet")
                 heavy_rates[workers] = (len(big) / (time.perf_counter() - t0),
                                         float(big["seconds"].mean()))
-                if workers == 2:  # best of three, alternating with this process
-                    here, there = [], []
-                    for _ in range(3):
-                        here.append(_in_process(commands))
-                        there.append(client.submit(_in_process, commands,
-                                                   pure=False).result())
-                    reference, in_worker = min(here), min(there)
+                if workers == 2:  # the best of nine
+                    in_worker = min(client.submit(_in_process, commands, pure=False).result()
+                                    for _ in range(9))
             finally:
                 cluster = client.cluster
                 client.close()

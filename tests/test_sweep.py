@@ -377,3 +377,13 @@ def test_a_full_disk_stops_with_one_line_and_keeps_the_finished_designs(tmp_path
     again = run("sweep", path, "--out", out, "--workers", "0", "--json")
     report = json.loads(again.stdout)
     assert report["resumed"] == 2 and report["computed"] == 2 and report["designs"] == 4
+
+
+def test_the_command_starts_a_local_cluster(tmp_path):
+    path = write(tmp_path, {"vary": {"links.count": [8, 10, 12]}, "measure": "tip_spread",
+                            "tip_spread": {"commands": [{"p0": 2.0}]}})
+    result = run("sweep", path, "--out", tmp_path / "r.parquet", "--workers", "2", "--json")
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    assert report["ran_on"] == "local cluster, 2 workers" and report["computed"] == 3
+    _same(ujtool.sweep(path), pd.read_parquet(tmp_path / "r.parquet"))

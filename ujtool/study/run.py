@@ -307,8 +307,12 @@ def local_client(workers: int) -> Any:
     is numpy-bound: processes, not threads, scale it)."""
     import logging
 
+    import dask
     from dask.distributed import Client, LocalCluster
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    # the workers' statistical profiler samples every thread each 10 ms: for numpy-bound
+    # tasks that is time taken from the model, and nobody reads it without a dashboard
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
     return Client(cluster)
