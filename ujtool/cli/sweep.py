@@ -65,7 +65,7 @@ def sweep(
                                      "(PNG/SVG/PDF)."),
     pareto: str | None = typer.Option(None, "--pareto", metavar="X,Y",
                                       help="The plot's two measures, e.g. "
-                                           "workspace.reach_mm,-helix.envelope_mm (a "
+                                           "helix.turns,-helix.lead_mm (a "
                                            "leading - minimizes)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
 ) -> None:
