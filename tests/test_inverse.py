@@ -36,13 +36,6 @@ def run(*args):
     return runner.invoke(app, [str(a) for a in args])
 
 
-def reachable_displacements(robot: ujtool.Robot, count: int, seed: int) -> np.ndarray:
-    """Displacements (count, m) of random shapes the tendons hold within the servos' range:
-    random tensions, the equilibrium there, what each tendon takes up
-    (``ujtool.reach.reachable_displacements``)."""
-    return ujtool.reach.reachable_displacements(robot, count, seed=seed)
-
-
 def _limit(robot: ujtool.Robot, tendon: str) -> float:
     servos = {s.tendon: s.max_displacement for s in (robot.actuators.servos
                                                      if robot.actuators else [])}
@@ -85,7 +78,7 @@ def test_round_trip_through_the_estimator(name, friction):
     est = ujtool.Estimator(robot)
     solver = ujtool.InverseSolver(robot)
     met = 0
-    for d in reachable_displacements(robot, ROUND_TRIPS, seed=3):
+    for d in ujtool.reach.reachable_displacements(robot, ROUND_TRIPS, seed=3):
         sol, target, again = _round_trip(robot, est, solver, d)
         error = float(np.linalg.norm(again.tip_mm - target))
         assert min(again.equilibrium.tension_scale) >= 0
@@ -119,7 +112,7 @@ def test_multi_segment_round_trip_through_the_estimator(name):
     solver = ujtool.InverseSolver(robot)
     chain = robot.to_model()
     reached = met = tried = 0
-    for d in reachable_displacements(robot, 100, seed=4):
+    for d in ujtool.reach.reachable_displacements(robot, 100, seed=4):
         if not est.estimate(d, releasing=_moving_from_zero(robot, d), warm=False).feasible:
             continue
         tried += 1
@@ -162,9 +155,9 @@ def test_the_tip_jacobian_is_the_derivative_of_the_tip(n):
     differences."""
     rng = np.random.default_rng(n)
     q, lengths = rng.uniform(-0.4, 0.4, 2 * n), rng.uniform(5.0, 20.0, n)
-    tip, jac = kinematics.tip_jacobian(q, lengths)
+    vertices, jac = kinematics.backbone_and_tip_jacobian(q, lengths)
     frames, origins = kinematics.link_frames(q, lengths)
-    np.testing.assert_allclose(tip, origins[-1], atol=1e-12)
+    np.testing.assert_allclose(vertices, origins, atol=1e-12)
     np.testing.assert_allclose(jac, kinematics.vertex_jacobian(q, frames, origins)[-1],
                                atol=1e-10)
     fd = np.column_stack([(kinematics.tip_position(q + h, lengths)

@@ -265,27 +265,18 @@ def test_reachable_multi_segment_displacements_are_estimated_cold(name):
     segments' nine tendons) are estimated from a cold start as that, feasible and meeting
     every command: the fast solver's Newton iteration alone called about half of them
     infeasible; its second search, in tension space, finds them."""
-    from ujtool.model.inverse import equilibrium_at_tensions, tension_scale_for_stop
+    from ujtool.reach import reachable_displacements
 
     robot = ujtool.load(f"designs/{name}.yaml")
     chain = robot.to_model()
-    m, n2 = chain.n_tendons, 2 * chain.n_joints
-    rng = np.random.default_rng(3)
-    scale = tension_scale_for_stop(chain, np.ones(m))
     feasible = cases = 0
-    while cases < 40:
-        t = (rng.random(m) < 0.5) * rng.random(m) * scale
-        if not t.any():
-            continue
-        q, ok, _, st = equilibrium_at_tensions(chain, t, np.ones(m), np.zeros(n2))
-        if not ok:
-            continue
+    for d in reachable_displacements(robot, 40, seed=3):
         cases += 1
-        eq = solve(chain, st.displacement)
+        eq = solve(chain, d)
         if eq.feasible:
             feasible += 1
             taken = chain.displacement(eq.joint_angles) + chain.tendon_stretch * eq.tension_scale
             taut = eq.tension_scale > 0
-            assert np.abs(taken - st.displacement)[taut].max(initial=0.0) < 1e-6
-            assert np.all(taken[~taut] <= st.displacement[~taut] + 1e-6)
+            assert np.abs(taken - d)[taut].max(initial=0.0) < 1e-6
+            assert np.all(taken[~taut] <= d[~taut] + 1e-6)
     assert feasible >= 0.85 * cases  # measured 38 and 36 of 40

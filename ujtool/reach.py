@@ -199,8 +199,7 @@ class InverseSolver:
         target = _target(tip)
         chain = self.chain_
         gamma = self._gamma.copy()
-        state = None
-        last = getattr(self, "_last", None)
+        last = self._last
         tip_now = chain.tip(self._q) if last is None else last.tip
         here = float(np.linalg.norm(tip_now - target))
         starts = [(self._t, self._q, here)]
@@ -248,7 +247,7 @@ class InverseSolver:
         if consistent and state.converged and float(np.abs(
                 chain_d[taut] - state.displacement[taut]).max(initial=0.0)) <= 1e-7:
             eq = equilibrium_from(chain, state.q, state.t, chain_d, gamma, state.iterations,
-                                  state.tendons, state.last.backbone if state.last else None)
+                                  state.last.st, state.last.backbone)
         else:
             eq = solve(chain, chain_d, gamma, q0=state.q, t0=state.t)
             if not eq.converged:
@@ -271,7 +270,7 @@ class InverseSolver:
         tolerance: the tip first, free of the servos' range (a way to a target within the
         range may cross its edge), then, if the solution leaves the range, within it."""
         state = None
-        last = getattr(self, "_last", None)
+        last = self._last
         for t0, q0, _ in starts:
             warm = last if (last is not None and t0 is last.t
                             and np.array_equal(gamma, self._gamma)) else None
@@ -281,8 +280,8 @@ class InverseSolver:
             if state.error_mm < 0.1 * self.tolerance_mm:
                 return state
         # Still off: from the straight robot (a start no sampled shape biases), then walk
-        # to the target from the best start's tip in CONTINUATION steps,
-        # each from the last. Joints on their stops make the tip piecewise smooth in the
+        # to the target from the first (nearest) start's tip in CONTINUATION steps, each
+        # from the last. Joints on their stops make the tip piecewise smooth in the
         # tensions; a short step stays within reach of the next piece.
         assert state is not None
         m, n2 = len(self.names_), 2 * self.chain_.n_joints

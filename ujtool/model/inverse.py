@@ -73,8 +73,8 @@ class InverseState:
     clamped: Mask        # (m,) held at zero tension by the active set (would push)
     at_limit: Mask       # (m,) held at its displacement limit
     converged: bool      # the equilibrium at the final tensions solved
-    tendons: TendonState | None = None  # the tendon state at q, when the iteration has it
-    last: _Point | None = field(default=None, repr=False)  # its last iterate, to go on from
+    last: _Point | None = field(default=None, repr=False)  # its last iterate (tendon state,
+    # backbone), to go on from
 
 
 def equilibrium_at_tensions(chain: Chain, t: Array, gamma: Array, q0: Array
@@ -127,11 +127,6 @@ def _equilibrium(chain: Chain, t: Array, gamma: Array, q0: Array
     except np.linalg.LinAlgError:
         dq_dt = np.linalg.lstsq(J[:n2, :n2], -J[:n2, n2:], rcond=None)[0]
     return q, worst < 1e-9, dq_dt, st
-
-
-def tip_jacobian(chain: Chain, q: Array) -> tuple[Array, Array]:
-    """The tip (3,) and d(tip)/dq (3, 2n) at ``q``."""
-    return kinematics.tip_jacobian(q, chain.link_lengths)
 
 
 def least_tension_step(G: Array, r: Array, t: Array, allowed: Mask) -> tuple[Array, Mask]:
@@ -254,8 +249,6 @@ def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array
             else:
                 drifting = False  # no more to gain: the least tension near here
             continue
-        if done and not drifting:
-            break
         # toward the target: Levenberg-Marquardt in tensions scaled to their natural size,
         # projected on t >= 0 (a tension at zero that the step would lower stays there)
         if held.any():
@@ -304,7 +297,7 @@ def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array
     return InverseState(t=here.t, q=here.q, displacement=here.d, tip=here.tip,
                         error_mm=here.err, iterations=it, clamped=clamped,
                         at_limit=at_limit, converged=here.balance * length < tol_mm,
-                        tendons=here.st, last=here)
+                        last=here)
 
 
 @dataclass

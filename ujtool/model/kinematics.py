@@ -143,17 +143,10 @@ _EYE3 = np.eye(3)
 _EYE3.flags.writeable = False
 
 
-def tip_jacobian(q: ArrayLike, link_lengths: ArrayLike) -> tuple[Array, Array]:
-    """The tip (3,) and d(tip)/dq (3, 2n) of one state: the last row of
+def backbone_and_tip_jacobian(q: ArrayLike, link_lengths: ArrayLike) -> tuple[Array, Array]:
+    """The backbone vertices (n+1, 3) and d(tip)/dq (3, 2n) of one state: the last row of
     ``vertex_jacobian``, with the frames built in place (the inverse solver's inner loop
     calls it once per iterate)."""
-    vertices, jac = backbone_and_tip_jacobian(q, link_lengths)
-    return vertices[-1], jac
-
-
-def backbone_and_tip_jacobian(q: ArrayLike, link_lengths: ArrayLike) -> tuple[Array, Array]:
-    """The backbone vertices (n+1, 3) and d(tip)/dq (3, 2n) of one state (see
-    ``tip_jacobian``)."""
     lengths = np.asarray(link_lengths, dtype=float)
     q = np.asarray(q, dtype=float)
     rel = joint_rotations(q)

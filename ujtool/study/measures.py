@@ -139,16 +139,14 @@ def _helix(robot: Robot, tube_mm: float) -> dict[str, Any]:
 
 def _tip_spread(robot: Robot, settings: Mapping[str, Any], nominal: Robot | None,
                 cache: dict[Any, Any], key: Any) -> dict[str, Any]:
-    from ..api import Estimator
-
     commands = settings["commands"]
-    tips = _tips(robot, commands, Estimator)
+    tips = _tips(robot, commands)
     if nominal is None:
         reference = tips
     else:
         slot = ("tip_spread.nominal", key)
         if slot not in cache:
-            cache[slot] = _tips(nominal, commands, Estimator)
+            cache[slot] = _tips(nominal, commands)
         reference = cache[slot]
     out: dict[str, Any] = {}
     for k, (tip, ref) in enumerate(zip(tips, reference, strict=True)):
@@ -160,9 +158,11 @@ def _tip_spread(robot: Robot, settings: Mapping[str, Any], nominal: Robot | None
     return out
 
 
-def _tips(robot: Robot, commands: list[Mapping[str, float]], estimator: Any) -> list[Any]:
+def _tips(robot: Robot, commands: list[Mapping[str, float]]) -> list[Any]:
     """The tip for each command, estimated in order (each warm from the last)."""
-    est = estimator(robot)
+    from ..api import Estimator
+
+    est = Estimator(robot)
     tips = []
     for cmd in commands:
         shape = est.estimate({k: float(v) for k, v in cmd.items()})

@@ -128,7 +128,9 @@ class Store:
             raise InputError(f"{self.out}: written by another sweep (other designs, measures "
                              f"or settings: {path.name}); use another --out or remove it")
 
-    def tables(self) -> list[Any]:
+    def tables(self, columns: list[str] | None = None) -> list[Any]:
+        """The results file and every part, checked to be this sweep's (only ``columns``,
+        if given)."""
         import pyarrow.parquet as pq
 
         found = []
@@ -137,7 +139,7 @@ class Store:
             files += sorted(p for p in self.parts.glob("part-*.parquet"))
         for path in files:
             try:
-                table = pq.read_table(path)
+                table = pq.read_table(path, columns=columns)
             except (OSError, ValueError) as exc:
                 raise InputError(f"{path}: not a readable Parquet file ({exc}); remove it to "
                                  "compute its designs again") from None
@@ -146,7 +148,7 @@ class Store:
         return found
 
     def done(self) -> set[int]:
-        return {int(i) for t in self.tables() for i in t.column("design").to_pylist()}
+        return {int(i) for t in self.tables(["design"]) for i in t.column("design").to_pylist()}
 
     def add(self, rows: list[dict[str, Any]]) -> None:
         import pyarrow as pa
