@@ -15,9 +15,10 @@ from pathlib import Path
 import numpy as np
 
 import ujtool
-from ujtool.calibrate import Calibrator, block_split
-from ujtool.data import read_dataset
-from ujtool.simulate import Truth, simulate, trajectory_preset, write_dataset
+from ujtool.actuate.trajectories import trajectory_preset
+from ujtool.fit.calibrate import Calibrator, block_split
+from ujtool.io.dataset import read_dataset
+from ujtool.truth.simulator import Truth, simulate, write_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 

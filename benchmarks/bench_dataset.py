@@ -1,7 +1,7 @@
 """`ujtool dataset` on a 10-minute run: a 100 Hz FBGS log of 60,000 lines of ~2,400 fields.
 
 Run by hand: ``.venv/bin/python benchmarks/bench_dataset.py [--minutes 10]``. The bench
-simulator (``ujtool.simulate_run``) runs the prototype through the `mixed` preset with
+simulator (``ujtool.truth.bench``) runs the prototype through the `mixed` preset with
 2 s holds for about ten minutes; the FBGS log has 4 channels of 25 gratings and 700 shape
 points per sample (a 70 cm fibre: a straight lead of 53 cm ahead of the robot's base, as
 fibres are longer than the robots they are glued into), a cut last line and flagged
@@ -23,9 +23,10 @@ import numpy as np
 
 import ujtool
 from ujtool.actuate.plan import distinct_poses, hold_breakpoints
+from ujtool.actuate.trajectories import trajectory_preset
 from ujtool.instruments.fbgs import write_fbgs
-from ujtool.simulate import Truth, trajectory_preset
-from ujtool.simulate_run import RunSettings, simulate_run
+from ujtool.truth.bench import RunSettings, simulate_run
+from ujtool.truth.simulator import Truth
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = ROOT / "designs" / "ujtdcr-170.yaml"

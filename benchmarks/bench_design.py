@@ -13,7 +13,7 @@ from pathlib import Path
 
 import ujtool
 from ujtool.design.parts import build_design, pose_assembly
-from ujtool.design.report import write_parts
+from ujtool.design.parts_output import write_parts
 
 ROOT = Path(__file__).resolve().parents[1]
 

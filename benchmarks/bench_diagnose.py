@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 
 import ujtool
-from ujtool.data import read_dataset
-from ujtool.diagnose import diagnose
-from ujtool.simulate import Truth, simulate, trajectory_preset, truth_with, write_dataset
+from ujtool.actuate.trajectories import trajectory_preset
+from ujtool.fit.diagnose import diagnose
+from ujtool.io.dataset import read_dataset
+from ujtool.truth.simulator import Truth, simulate, truth_with, write_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 

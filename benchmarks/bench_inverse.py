@@ -29,7 +29,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 import ujtool
-from ujtool.reach import reachable_displacements
+from ujtool.shapes.workspace import reachable_displacements
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -17,9 +17,9 @@ from pathlib import Path
 import yaml
 
 import ujtool
-from ujtool.calibrate import calibrate
-from ujtool.data import read_dataset
-from ujtool.diagnose import diagnose
+from ujtool.fit.calibrate import calibrate
+from ujtool.fit.diagnose import diagnose
+from ujtool.io.dataset import read_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 

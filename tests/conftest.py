@@ -48,7 +48,7 @@ _WANTS_CONFUSION = pytest.StashKey[bool]()
 
 @pytest.fixture(scope="session", autouse=True)
 def confusion_runs(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
-    """The discrepancy confusion matrix (sixteen whole diagnoses, tests/diagnose_support.py),
+    """The discrepancy confusion matrix (sixteen whole diagnoses, tests/support/diagnose.py),
     started in two worker processes as the session begins, when a selected test needs
     it: they run at a lower priority while the other tests do, so the suite takes about
     the longer of the two instead of their sum, and timing-sensitive tests (the servo
@@ -56,7 +56,7 @@ def confusion_runs(request: pytest.FixtureRequest, tmp_path_factory: pytest.Temp
     if not request.config.stash.get(_WANTS_CONFUSION, False):
         yield {}
         return
-    from diagnose_support import case, jobs
+    from tests.support.diagnose import case, jobs
 
     root = tmp_path_factory.mktemp("confusion")
     pool = multiprocessing.get_context("fork").Pool(2, initializer=os.nice, initargs=(10,))

@@ -22,8 +22,9 @@ import pytest
 from typer.testing import CliRunner
 
 import ujtool
+from ujtool.actuate.trajectories import trajectory_preset
 from ujtool.cli import app
-from ujtool.simulate import Truth, simulate, trajectory_preset, write_dataset
+from ujtool.truth.simulator import Truth, simulate, write_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 PROTOTYPE = ROOT / "designs" / "ujtdcr-170.yaml"

@@ -1,4 +1,5 @@
-"""The Python API: load a description, estimate shapes. The CLI is a thin layer over this.
+"""The Python API: every public name of ujtool, re-exported from where it lives. The CLI
+is a thin layer over the same functions.
 
 >>> import ujtool
 >>> robot = ujtool.load("designs/ujtdcr-170.yaml")
@@ -8,202 +9,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
+from .errors import DescriptionError, InfeasibleError, InputError, UjtoolError
+from .io.description import Robot, load, load_description, parse_description
+from .io.description_text import dump_description
+from .model.commands import motion_direction
+from .shapes.forward import Estimator, Shape, estimate
+from .shapes.inverse import InverseSolver, TipSolution, inverse
+from .shapes.workspace import Workspace, workspace
+from .study import SweepSpec, sweep
 
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
-
-from .description import Robot, load_description
-from .errors import ArgumentError, InputError
-from .model import Chain, Equilibrium, solve
-from .model.effects import CommandEffects
-from .model.kinematics import arc_lengths
-from .model.solve import SOLVERS, Solver
-
-Array = NDArray[np.float64]
-FREE = -np.inf  # a tendon not commanded: loose, never taut
-# Largest displacement magnitude taken (mm): far beyond any tendon's length, so a larger
-# value is a unit or typing mistake, refused before it overflows the model.
-MAX_DISPLACEMENT_MM = 1e4
-
-
-def load(path: str | Path) -> Robot:
-    """Read and validate a robot description (YAML)."""
-    return load_description(path)
-
-
-@dataclass
-class Shape:
-    """One estimated shape, with tendon names attached.
-
-    ``joint_angles_deg`` [alpha_1, beta_1, ...]; ``tip_mm``; ``tensions`` relative to the
-    largest (0 = slack); ``tension_scale`` tension / joint stiffness (rad/mm);
-    ``feasible`` False when a commanded pull was beyond the joint limits (the shape is then
-    the closest reachable one).
-    """
-
-    equilibrium: Equilibrium
-    names: tuple[str, ...]
-    sample: int | None = None
-
-    @property
-    def joint_angles_deg(self) -> Array:
-        return self.equilibrium.joint_angles_deg
-
-    @property
-    def tip_mm(self) -> Array:
-        return self.equilibrium.tip
-
-    @property
-    def backbone_mm(self) -> Array:
-        """Backbone vertices (n+1, 3): base origin, joints 2..n, tip."""
-        return self.equilibrium.backbone
-
-    @property
-    def arc_lengths_mm(self) -> Array:
-        return arc_lengths(self.equilibrium.chain.link_lengths)
-
-    @property
-    def tensions(self) -> dict[str, float]:
-        return dict(zip(self.names, map(float, self.equilibrium.relative_tension), strict=True))
-
-    @property
-    def slack(self) -> list[str]:
-        return [n for n, s in zip(self.names, self.equilibrium.slack, strict=True) if s]
-
-    @property
-    def feasible(self) -> bool:
-        return self.equilibrium.feasible
-
-    @property
-    def reached_mm(self) -> dict[str, float]:
-        """Displacement each tendon's path takes up at this shape (mm)."""
-        return dict(zip(self.names, map(float, self.equilibrium.reached), strict=True))
-
-    def to_json(self) -> dict[str, Any]:
-        """The SPEC section 6 sample object, plus documented extras."""
-        eq = self.equilibrium
-        return {
-            "sample": self.sample,
-            "joint_angles_deg": [round(float(v), 9) for v in self.joint_angles_deg],
-            "tip_mm": [round(float(v), 9) for v in self.tip_mm],
-            "tensions": {k: round(v, 9) for k, v in self.tensions.items()},
-            "slack": self.slack,
-            "tension_scale": {n: float(v) for n, v in zip(self.names, eq.tension_scale,
-                                                           strict=True)},
-            "feasible": self.feasible,
-            "converged": eq.converged,
-            "solver": eq.solver,
-        }
-
-
-class Estimator:
-    """Estimates shapes for one robot, warm-starting from the previous estimate.
-
-    Parameters
-    ----------
-    robot : a validated description (``load``) or a ready ``Chain``.
-    solver : ``"fast"`` (Newton, default) or ``"paper"`` (SLSQP as published).
-    """
-
-    def __init__(self, robot: Robot | Chain, *, solver: Solver = "fast",
-                 names: Iterable[str] | None = None) -> None:
-        if solver not in SOLVERS:
-            raise ArgumentError("solver", f"expected 'fast' or 'paper', got {solver!r}")
-        if isinstance(robot, Robot):
-            self.chain, self.commands = robot.model_and_commands()
-        else:
-            self.chain = robot
-            self.commands = CommandEffects(np.zeros(robot.n_tendons), 0.0)
-        self.names = tuple(names) if names is not None else self.chain.tendon_names
-        self.solver: Solver = solver
-        self._last: Equilibrium | None = None
-        self._sequence = False
-
-    def displacement_vector(self, displacements: Mapping[str, float] | ArrayLike) -> Array:
-        """Commanded displacements (m,) from a name -> mm mapping; unnamed tendons are free."""
-        if isinstance(displacements, Mapping):
-            unknown = [k for k in displacements if k not in self.names]
-            if unknown:
-                raise ArgumentError("displacements", "unknown tendon; tendons: "
-                                    f"{', '.join(self.names)}", unknown[0])
-            vec = np.array([float(displacements.get(k, FREE)) for k in self.names])
-        else:
-            vec = np.asarray(displacements, dtype=float).reshape(-1)
-            if vec.shape != (len(self.names),):
-                raise InputError(f"expected {len(self.names)} displacements, got {vec.size}")
-        for name, value in zip(self.names, vec, strict=True):
-            if not (value == FREE or abs(value) <= MAX_DISPLACEMENT_MM):
-                raise InputError(f"tendon {name}: displacement {value:g} mm; expected a finite "
-                                 f"value within +-{MAX_DISPLACEMENT_MM:g} mm (or loose)")
-        return vec
-
-    def gamma_vector(self, releasing: Iterable[str] = ()) -> Array:
-        releasing = list(releasing)
-        unknown = [k for k in releasing if k not in self.names]
-        if unknown:
-            raise ArgumentError("releasing", "unknown tendon; tendons: "
-                                f"{', '.join(self.names)}", unknown[0])
-        return np.array([-1.0 if k in releasing else 1.0 for k in self.names])
-
-    def estimate(self, displacements: Mapping[str, float] | ArrayLike, *,
-                 releasing: Iterable[str] = (), gamma: ArrayLike | None = None,
-                 warm: bool = True, sample: int | None = None) -> Shape:
-        """Shape for commanded displacements (mm, >= 0 pulls)."""
-        d = self.displacement_vector(displacements)
-        g = self.gamma_vector(releasing) if gamma is None else np.asarray(gamma, dtype=float)
-        if not self._sequence:  # a sequence's commands are transformed as a whole
-            d = self.commands.single(d, g)
-        kwargs: dict[str, Any] = {}
-        if warm and self._last is not None and self.solver == "fast":
-            kwargs = {"previous": self._last}
-        elif warm and self._last is not None:
-            kwargs = {"q0": self._last.joint_angles}
-        eq = solve(self.chain, d, g, solver=self.solver, **kwargs)
-        if not eq.converged and kwargs:  # a poor warm start: retry cold
-            eq = solve(self.chain, d, g, solver=self.solver)
-        self._last = eq
-        return Shape(eq, self.names, sample)
-
-    def estimate_sequence(self, displacements: ArrayLike, samples: ArrayLike | None = None,
-                          progress: Any = None) -> Iterator[Shape]:
-        """Shapes along a sequence (N, m) of displacements: friction direction from the
-        sequence (see ``motion_direction``), each warm-started from the previous one."""
-        table = np.asarray(displacements, dtype=float)
-        gammas = motion_direction(table)
-        ids = np.arange(len(table)) if samples is None else np.asarray(samples)
-        through = self.commands.sequence(table)
-        self._last = None
-        self._sequence = True
-        try:
-            for k in range(len(table)):
-                shape = self.estimate(through[k], gamma=gammas[k], sample=int(ids[k]))
-                if progress is not None:
-                    progress()
-                yield shape
-        finally:
-            self._sequence = False
-
-
-def motion_direction(table: ArrayLike) -> Array:
-    """gamma (N, m) for a displacement sequence: +1 where a tendon's displacement rises,
-    -1 where it falls; a tendon that does not change keeps its last direction (+1 at start)."""
-    table = np.asarray(table, dtype=float)
-    out = np.ones_like(table)
-    if len(table) == 0:
-        return out
-    current = np.ones(table.shape[1])
-    for k in range(1, len(table)):
-        delta = table[k] - table[k - 1]
-        current = np.where(delta > 1e-12, 1.0, np.where(delta < -1e-12, -1.0, current))
-        out[k] = current
-    return out
-
-
-def estimate(robot: Robot, displacements: Mapping[str, float], *,
-             releasing: Iterable[str] = (), solver: Solver = "fast") -> Shape:
-    """One shape from tendon displacements (mm); see ``Estimator`` for sequences."""
-    return Estimator(robot, solver=solver).estimate(displacements, releasing=releasing)
+__all__ = [
+    "DescriptionError", "Estimator", "InfeasibleError", "InputError", "InverseSolver",
+    "Robot", "Shape", "SweepSpec", "TipSolution", "UjtoolError", "Workspace",
+    "dump_description", "estimate", "inverse", "load", "load_description",
+    "motion_direction", "parse_description", "sweep", "workspace",
+]

@@ -52,7 +52,7 @@ class DescriptionError(UjtoolError):
 
 class YamlError(DescriptionError):
     """A YAML file that cannot be read safely: too large, not UTF-8, not valid YAML,
-    duplicate keys, anchors or aliases, nested too deeply (``ujtool.yamlio``)."""
+    duplicate keys, anchors or aliases, nested too deeply (``ujtool.io.yamlio``)."""
 
 
 class InputError(UjtoolError):

@@ -19,11 +19,11 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 from mpl_toolkits.mplot3d.axes3d import Axes3D  # noqa: E402
 
-from .files import atomic_path  # noqa: E402
+from .io.files import atomic_path  # noqa: E402
 from .model.kinematics import link_frames, world_way_points  # noqa: E402
 
 if TYPE_CHECKING:
-    from .diagnose import Step
+    from .fit.diagnose import Step
 
 # tab10 is a ListedColormap whose colours are RGB tuples (the stubs type .colors loosely).
 TENDON_COLOURS = cast("Sequence[tuple[float, float, float]]",
@@ -32,7 +32,7 @@ TENDON_COLOURS = cast("Sequence[tuple[float, float, float]]",
 
 def save(fig: plt.Figure, path: str | Path) -> Path:
     """Write a figure (creating its folder), atomically, in the format its suffix names
-    (ujtool.files.PICTURE_SUFFIXES), and close it."""
+    (ujtool.io.files.PICTURE_SUFFIXES), and close it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
@@ -504,7 +504,7 @@ def plot_alignment(path: str | Path, built: object) -> Path:
     clock once aligned: every hold shaded, its settled part darker, dropped holds red and
     holds still moving orange; the motion is the distance of the point standing for the
     instrument from where it started (so any sensor frame reads the same)."""
-    from .instruments.dataset import BuiltDataset
+    from .instruments.build import BuiltDataset
 
     assert isinstance(built, BuiltDataset)
     rows = 1 + len(built.traces)

@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..description import BAUDRATES  # the rates an X-series servo can be set to
 from ..errors import HardwareError
+from ..io.description import BAUDRATES  # the rates an X-series servo can be set to
 from . import stopping
 from .units import signed, unsigned
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .trajectories import MAX_SAMPLES
+
 GAITS = ("helical-roll",)
 
 
@@ -37,8 +39,6 @@ def helical_roll(time_s: NDArray[np.float64] | None = None, *, frequency_hz: flo
     period = 1.0 / frequency_hz
     ramp, total = ramp_cycles * period, (cycles + 2 * ramp_cycles) * period
     if time_s is None:
-        from .plan import MAX_SAMPLES
-
         if not rate_hz > 0 or not total * rate_hz + 1 <= MAX_SAMPLES:
             raise ValueError(f"{total:g} s at {rate_hz:g} Hz is more than {MAX_SAMPLES:,} "
                              "samples; pass time_s, or fewer cycles or a lower rate")

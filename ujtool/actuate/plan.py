@@ -24,18 +24,19 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from ..api import FREE, Estimator, motion_direction
-from ..data import read_csv
-from ..description import Actuators, Robot, Servo
 from ..errors import ArgumentError, DescriptionError, InfeasibleError, InputError
+from ..io.dataset import read_csv
+from ..io.description import Actuators, Robot, Servo
+from ..model.commands import FREE, motion_direction
+from ..shapes.forward import Estimator
 from .bus import DEFAULT_VELOCITY_LIMIT, MAX_CURRENT_LIMIT_MA
+from .trajectories import MAX_SAMPLES
 from .units import POSITION_RANGE, VELOCITY_UNIT_RPM, mm_to_ticks, rpm_to_mm_s
 
 Array = NDArray[np.float64]
 MAX_RATE_HZ = 1000.0
 MAX_MODEL_CHECKS = 240
 MAX_DURATION_S = 24 * 3600.0
-MAX_SAMPLES = 5_000_000
 MAX_CYCLES = 10_000
 MIN_SAMPLES_PER_PERIOD = 10
 _LOGGED = re.compile(r"^(?P<tendon>[A-Za-z][A-Za-z0-9_]*)\.(current|position)$|^wallclock$")
@@ -210,7 +211,7 @@ def hold_plan(robot: Robot, preset: str, *, peak_mm: float, hold_s: float, rate_
     ``actuators.approach_speed``. Consecutive equal poses are one hold. ``ujtool dataset``
     finds the holds again in the log (the runs of cycles with one command) and makes one
     sample of each."""
-    from ..simulate import MAX_STEPS, trajectory_preset
+    from .trajectories import MAX_STEPS, trajectory_preset
 
     check_rate(rate_hz)
     act = actuators_of(robot)
@@ -241,8 +242,8 @@ def tip_path_plan(robot: Robot, path: str | Path, rate_hz: float) -> Plan:
     target (``ujtool.InverseSolver``, each from the previous solution, friction from the
     motion), interpolated at the control rate. A target out of reach refuses the plan,
     naming the rows: the robot cannot follow that path."""
-    from ..data import read_targets
-    from ..reach import InverseSolver
+    from ..io.dataset import read_targets
+    from ..shapes.inverse import InverseSolver
 
     names = [s.tendon for s in actuators_of(robot).servos]
     samples, time_s, targets = read_targets(path)

@@ -30,9 +30,9 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from ..description import Robot
 from ..errors import HardwareError, OutputError, UjtoolError
-from ..files import atomic_write_text, check_output_dir, describe_os_error, fsync_dir
+from ..io.description import Robot
+from ..io.files import atomic_write_text, check_output_dir, describe_os_error, fsync_dir
 from . import stopping
 from .bus import BusState, ServoBus, WrongModel, hardware_error_text
 from .plan import Plan, actuators_of, check_plan, with_approach

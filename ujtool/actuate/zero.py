@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..description import Robot, parse_description
-from ..description_text import update_description_text
 from ..errors import ArgumentError, DescriptionError, HardwareError
-from ..files import atomic_write_text
-from ..yamlio import load_yaml_text, read_text, read_yaml
+from ..io.description import Robot, parse_description
+from ..io.description_text import update_description_text
+from ..io.files import atomic_write_text
+from ..io.yamlio import load_yaml_text, read_text, read_yaml
 from .bus import MAX_CURRENT_LIMIT_MA, ServoBus
 from .plan import actuators_of
 from .run import check_state, safe_bus

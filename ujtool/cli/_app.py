@@ -17,7 +17,7 @@ from rich.console import Console
 from rich.text import Text
 
 from ..errors import ArgumentError, UjtoolError
-from ..files import (
+from ..io.files import (
     PICTURE_SUFFIXES,
     atomic_write_text,
     check_output_dir,
@@ -221,8 +221,8 @@ def write_outcome(robot: Path, updates: dict[str, Any], out_yaml: Path, split: s
     """The shared end of calibrate and diagnose: the updated description (values replaced
     in place, comments kept), the split, and the optional report folder. The report is
     written first into a temporary folder; if anything fails neither output appears."""
-    from ..description_text import update_description_text
-    from ..yamlio import read_text
+    from ..io.description_text import update_description_text
+    from ..io.yamlio import read_text
 
     text = update_description_text(read_text(robot), updates, source=str(out_yaml))
     err.print(f"split: {split}")

@@ -77,7 +77,7 @@ def actuate(
     from ..actuate import check_plan, execute, gait_plan, load_zeros, read_sequence
     from ..actuate.plan import actuators_of, hold_plan, tip_path_plan
     from ..actuate.run import check_log_folder
-    from ..api import load
+    from ..io.description import load
 
     if json_out and not dry_run:
         raise InputError("--json goes with --dry-run (a run prints its progress and summary)")

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import typer
 
-from ..api import load
-from ..calibrate import LOSSES, CalibrationReport, calibrate
+from ..fit.calibrate import LOSSES, CalibrationReport, calibrate
+from ..io.description import load
 from ._app import Status, check_outcome, command, out, print_json, write_outcome
 
 
@@ -27,7 +27,7 @@ def calibrate_cmd(
 ) -> None:
     """Calibrate model.friction, model.stretch and the sensor registration."""
     check_outcome(robot, dataset, out_yaml, report)
-    from ..data import read_dataset
+    from ..io.dataset import read_dataset
 
     desc = load(robot)
     data = read_dataset(dataset, desc.tendon_names)
@@ -47,15 +47,15 @@ def calibrate_cmd(
 
 
 def print_tables(result: CalibrationReport) -> None:
-    from ..report import calibration_tables
+    from ..fit.tables import calibration_tables
 
     for table in calibration_tables(result):
         out.print(table.rich())
 
 
 def write_report(folder: Path, result: CalibrationReport, robot: Path, dataset: Path) -> None:
+    from ..fit.tables import calibration_markdown
     from ..plots import plot_calibration
-    from ..report import calibration_markdown
 
     pictures = plot_calibration(folder, result)
     (folder / "report.md").write_text(calibration_markdown(result, robot, dataset, pictures))

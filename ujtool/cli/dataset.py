@@ -52,9 +52,9 @@ def dataset_cmd(
     and/or tip (motion capture) as the median over the hold's settled part."""
     import math
 
-    from ..api import load
-    from ..files import check_output_dir
-    from ..instruments.dataset import build_dataset, read_run, write_built
+    from ..instruments.build import build_dataset, read_run, write_built
+    from ..io.description import load
+    from ..io.files import check_output_dir
     from ._app import Status
 
     inputs = [p for p in (robot, run, fbgs, mocap) if p is not None]

@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from ..api import estimate, load
 from ..errors import InputError
-from ..files import check_output_dir
+from ..io.description import load
+from ..io.files import check_output_dir
+from ..shapes.forward import estimate
 from ._app import CONTEXT, app, err, handles_errors, out, print_json
 from .estimate import parse_displacements
 
@@ -34,7 +35,7 @@ def parts(
 ) -> None:
     """Write joint.stl/.3mf/.dxf/.svg/.png, link_NN.stl, base.stl, assembly.stl/.png and
     design.json."""
-    from ..design.report import write_parts
+    from ..design.parts_output import write_parts
 
     check_output_dir(out_dir, "--out", [p for p in (robot, pose_from) if p is not None],
                      force=True)

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import typer
 
-from ..api import load
-from ..files import check_output_dir, check_output_file, output_folder
+from ..io.description import load
+from ..io.files import check_output_dir, check_output_file, output_folder
 from ._app import err, handles_errors, out, print_json
 from .design import design_app
 
@@ -43,7 +43,7 @@ def routing(
     Pitch angle: between the helix tangent and the plane normal to the helix axis (0 deg a
     flat circle, 90 deg straight)."""
     from ..design.routing import Request, design_routing, friction_sensitivity, passage_summary
-    from ..design.routing_report import write_description, write_report
+    from ..design.routing_output import write_description, write_report
 
     check_output_file(out_yaml, "--out", [robot], suffixes=(".yaml", ".yml"))
     if report is not None:

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import typer
 
-from ..api import load
-from ..diagnose import LEFT_OUT, DiagnoseReport, diagnose
 from ..errors import InputError
+from ..fit.diagnose import LEFT_OUT, DiagnoseReport, diagnose
+from ..io.description import load
 from ._app import Status, check_outcome, command, out, print_json, write_outcome
 
 
@@ -33,7 +33,7 @@ def diagnose_cmd(
     for group in without:
         if group not in LEFT_OUT:
             raise InputError(f"--without {group}: expected one of {', '.join(LEFT_OUT)}")
-    from ..data import read_dataset
+    from ..io.dataset import read_dataset
 
     data = read_dataset(dataset, desc.tendon_names)
     with Status("diagnosing") as status:
@@ -49,7 +49,7 @@ def diagnose_cmd(
 
 
 def print_steps(result: DiagnoseReport) -> None:
-    from ..report import diagnose_summary, diagnose_tables, look_alike
+    from ..fit.tables import diagnose_summary, diagnose_tables, look_alike
 
     for step, table in zip(result.steps, diagnose_tables(result), strict=True):
         out.print(table.rich())
@@ -61,8 +61,8 @@ def print_steps(result: DiagnoseReport) -> None:
 
 
 def write_report(folder: Path, result: DiagnoseReport, robot: Path, dataset: Path) -> None:
+    from ..fit.tables import diagnose_markdown
     from ..plots import plot_diagnose
-    from ..report import diagnose_markdown
 
     pictures = plot_diagnose(folder, result)
     (folder / "report.md").write_text(diagnose_markdown(result, robot, dataset, pictures))

@@ -10,10 +10,12 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 from rich.table import Table
 
-from ..api import MAX_DISPLACEMENT_MM, Estimator, Shape, load
 from ..errors import ConvergenceError, InfeasibleError, InputError
-from ..files import check_output_file
+from ..io.description import load
+from ..io.files import check_output_file
+from ..model.commands import MAX_DISPLACEMENT_MM
 from ..model.solve import SOLVERS
+from ..shapes.forward import Estimator, Shape
 from ._app import check_picture, command, err, out, print_json, print_warning
 
 
@@ -135,7 +137,7 @@ def _print_shape(shape: Shape, length: float) -> None:
 
 def _estimate_file(est: Estimator, path: Path, out_csv: Path | None, json_out: bool,
                    plot: Path | None) -> None:
-    from ..data import read_actuation, write_backbones
+    from ..io.dataset import read_actuation, write_backbones
 
     table = read_actuation(path, est.names)
     shapes: list[Shape] = []

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from ..api import load
-from ..data import read_targets
 from ..errors import InfeasibleError, InputError
-from ..files import check_output_file
+from ..io.dataset import read_targets
+from ..io.description import load
+from ..io.files import check_output_file
 from ._app import Status, check_picture, command, err, out, print_json, print_warning
 from .estimate import parse_displacements
 
@@ -53,7 +53,7 @@ def inverse(
 ) -> None:
     """The tendon displacements that put the tip at a target (or along a path of them),
     with friction, slack tendons and the joint and servo limits."""
-    from ..reach import InverseSolver
+    from ..shapes.inverse import InverseSolver
 
     check_picture(plot, "--plot", [robot, input_csv])
     if (tip is None) == (input_csv is None):
@@ -120,7 +120,7 @@ def _path(solver, desc, path: Path, out_csv: Path | None, json_out: bool,  # noq
     import pandas as pd
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
-    from ..data import write_csv
+    from ..io.dataset import write_csv
 
     samples, time, targets = read_targets(path)
     with Progress("solving", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
@@ -170,7 +170,7 @@ def workspace(
 ) -> None:
     """Sample the shapes the tendons can hold within their and the joints' limits: reach,
     lateral reach, workspace volume and how often a joint is on its stop."""
-    from ..reach import workspace as sample_workspace
+    from ..shapes.workspace import workspace as sample_workspace
 
     check_picture(plot, "--plot", [robot])
     if out_csv is not None:
@@ -184,7 +184,7 @@ def workspace(
     if out_csv is not None:
         import pandas as pd
 
-        from ..data import write_csv
+        from ..io.dataset import write_csv
 
         frame = pd.DataFrame({"sample": np.arange(ws.samples), "x": ws.tips[:, 0],
                               "y": ws.tips[:, 1], "z": ws.tips[:, 2],

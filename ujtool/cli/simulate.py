@@ -9,18 +9,16 @@ import numpy as np
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
-from ..api import load
+from ..actuate.trajectories import MAX_STEPS, PRESETS, trajectory_preset
 from ..errors import InputError
-from ..files import check_output_dir
-from ..simulate import (
+from ..io.description import load
+from ..io.files import check_output_dir
+from ..truth.simulator import (
     EFFECTS,
-    MAX_STEPS,
-    PRESETS,
     Truth,
     segment_bends,
     segment_values,
     simulate,
-    trajectory_preset,
     truth_with,
     write_dataset,
 )
@@ -95,7 +93,7 @@ def simulate_cmd(
                                                     tip_only=tip_only))
     segment_values(truth, desc)  # a per-segment effect's count, before any work
     if Path(trajectory).suffix == ".csv" or Path(trajectory).is_file():
-        from ..data import read_actuation
+        from ..io.dataset import read_actuation
 
         table = read_actuation(Path(trajectory), desc.tendon_names).displacement
     else:
@@ -138,7 +136,7 @@ def _instruments(desc, robot: Path, table: np.ndarray, truth: Truth, out_dir: Pa
                  fbgs_rate: float, mocap_rate: float) -> None:
     """``--instruments``: the run as actuate, the FBGS software and Motive record it (or,
     with ``log``, what they recorded during a run actuate logged)."""
-    from ..simulate_run import RunSettings, instruments_for_log, simulate_run, write_run
+    from ..truth.bench import RunSettings, instruments_for_log, simulate_run, write_run
 
     if not (math.isfinite(hold) and 0 < hold <= 600):
         raise InputError(f"--hold: expected seconds, 0 < hold <= 600, got {hold:g}")

@@ -14,7 +14,7 @@ import numpy as np
 import typer
 
 from ..errors import InputError
-from ..files import check_output_file
+from ..io.files import check_output_file
 from ._app import check_picture, command, err, out, print_json, print_warning
 
 #: The Pareto plot's default measures, the first pair present.

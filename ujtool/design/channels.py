@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..description import Robot
+from ..io.description import Robot
 from .crossings import crossing_segments, outside_clear_radius
 from .joint import JointGeometry
 

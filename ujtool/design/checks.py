@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..description import Robot
 from ..errors import DescriptionError
+from ..io.description import Robot
 from .channels import ChannelLimits, channel_limits, crossing_radii
 from .crossings import crossing_segments, crossing_spare, outside_clear_radius, passage_clear_bend
 from .joint import JointGeometry

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from ..description import Robot, tendon_way_points
+from ..io.description import Robot, tendon_way_points
 from ..model.kinematics import rot_x, rot_y
 from .joint import JointGeometry
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import manifold3d as mf
 import numpy as np
 
-from ..description import Robot
+from ..io.description import Robot
 
 Array = np.ndarray
 TUBE_SEGMENTS = 144        # facets of a tube cylinder (chord sag < 0.002 mm at 15 mm)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import manifold3d as mf
 import numpy as np
 
-from ..description import Robot, tendon_way_points
+from ..io.description import Robot, tendon_way_points
 from .channels import OVERRUN
 from .joint import JointGeometry, tube
 

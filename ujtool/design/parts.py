@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import manifold3d as mf
 import numpy as np
 
-from ..description import Robot
+from ..io.description import Robot
 from ..model.kinematics import link_frames, rot_x
 from .checks import Findings, check_design
 from .joint import JointGeometry, module_solid

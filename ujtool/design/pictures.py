@@ -38,7 +38,7 @@ from mpl_toolkits.mplot3d import proj3d
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from mpl_toolkits.mplot3d.axes3d import Axes3D
 
-from ..description import tendon_way_points
+from ..io.description import tendon_way_points
 from ..model.kinematics import link_frames, world_way_points
 from ..plots import save
 from .joint import SEAM, TUBE_SEGMENTS, JointGeometry

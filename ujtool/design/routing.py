@@ -28,10 +28,12 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from ..api import FREE, Shape
-from ..description import Robot
 from ..errors import ArgumentError, InfeasibleArgumentError
-from ..model.solve import Chain, Equilibrium, solve
+from ..io.description import Robot
+from ..model.chain import Chain, Equilibrium
+from ..model.commands import FREE
+from ..model.estimate import solve
+from ..shapes.forward import Shape
 from .channels import helical_radius_range, passage_of
 from .helix import HelixFit, fit_helix, uniform_chain_for
 

@@ -5,7 +5,7 @@ every sample's points along the fibre, in the sensor's frame) or ``TipLog`` (a t
 point: motion capture or anything that writes ``time,x,y,z``). Lengths are mm whatever the
 file used; times are seconds, either since the Unix epoch in UTC (``absolute``: the file
 says when it was recorded) or from the recording's first sample (the file does not).
-Putting them on the run's clock is ``ujtool.instruments.dataset``'s job, not the
+Putting them on the run's clock is ``ujtool.instruments.build``'s job, not the
 readers'.
 
 Defects real files have (a last line cut short, samples flagged bad by the instrument,
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..data import DataWarning
+from ..io.dataset import DataWarning
 
 Array = NDArray[np.float64]
 

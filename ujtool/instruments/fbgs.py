@@ -71,7 +71,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ArgumentError, InputError, shorten, show
-from ..files import atomic_path, describe_os_error
+from ..io.files import atomic_path, describe_os_error
 from . import InstrumentWarning, ShapeLog
 
 Array = NDArray[np.float64]

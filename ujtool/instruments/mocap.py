@@ -71,9 +71,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..data import MAX_ABS_MM
 from ..errors import ArgumentError, InputError, shorten, show
-from ..files import atomic_write_text, describe_os_error
+from ..io.dataset import MAX_ABS_MM
+from ..io.files import atomic_write_text, describe_os_error
 from . import Array, InstrumentWarning, TipLog
 
 __all__ = ["BODY_FLAG", "EPOCH_AFTER_S", "UTC_OFFSET_FLAG", "read_mocap", "write_motive",

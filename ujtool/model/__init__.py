@@ -1,7 +1,9 @@
 """The shape model core: pure numpy/scipy, no files, no CLI, no plotting."""
 
+from .chain import Chain, Equilibrium
+from .estimate import solve
 from .kinematics import backbone, link_frames, tip_position, world_way_points
-from .solve import Chain, Equilibrium, solve, solve_fast, solve_paper
+from .solve import solve_fast, solve_paper
 from .tendons import TendonSet, TendonState, tendon_state
 
 __all__ = [

@@ -1,29 +1,20 @@
-"""The discrepancy library's terms in the estimation model (SPEC section 5 names).
+"""The effect registry: one record per physical effect the model can hold (SPEC section 5
+names, and more), and the one place effects enter the model (``apply``).
 
-Each effect is a small, named term with its parameters, bounds and the model change it
-makes. Units are the model's: lengths in mm, loads divided by the joint stiffness (so a
-weight W in N over a stiffness k in N mm/rad is ``W / k`` in rad/mm: the joint angle per
-mm of lever arm it causes).
+A record (``Effect``) holds everything about one effect: what it means on a real robot,
+its parameters as a description stores them under ``model.effects.<name>``, the range a
+description may give them (``valid``), the range a fit searches and a typical size
+(``lower``, ``upper``, ``typical``), how it changes the model (``applies``), how each
+parameter enters the equilibrium for calibration's analytic Jacobian (``enters``), when a
+fitted value is that effect rather than something it was borrowed for (``plausible``),
+what separates it from the parameters it trades off against (``separate_by``) and which
+effects it would only repeat (``excludes``). The description's checks, calibration's
+bounds and analytic columns, diagnose's candidates and its advice are all read from here:
+a new effect is one record plus its physics.
 
-- ``gravity``: every link's weight at its centre, ``w * g_hat`` (w in rad/mm);
-  the direction from meta.yaml, or fitted as a vector when unknown.
-- ``payload``: a force at the tip, ``p * g_hat`` (or a fitted vector), rad/mm.
-- ``dead_band``: slack each tendon takes up before it engages, mm per tendon.
-- ``backlash``: actuator play on reversal, mm (a play operator of that width).
-- ``stiffness_gradient``: joint stiffness ``1 + g x`` along the chain (x = 0 base, 1 tip).
-- ``link_length``: every link ``(1 + e)`` times its nominal length.
-- ``pretension``: per segment, the length (mm) each of its tendons is pulled past its free
-  length at zero displacement, i.e. preload force x tendon compliance. It is the negative
-  side of ``dead_band``: a paid-out tendon stays taut until the offset is used up. It acts
-  only through ``model.stretch`` (an inextensible pretensioned tendon would lock the robot).
-- ``segment_stiffness``: joint stiffness of segment s (2..S) ``(1 + e_s)`` times segment
-  1's (segment 1 is the reference: a common scale of all joints only rescales tensions).
-- ``segment_stretch``: compliance (mm^2) added to the tendons of segment s (2..S), beyond
-  ``model.stretch`` (longer, distal tendons stretch more).
-- ``tip_marker``: a tracked marker on a stalk, offset (mm) in the last link's frame from the
-  tip; only tip-only data see it (tip-only calibration fits it with the registration).
-- ``friction``, ``stretch``, ``sensor_pose``: the base parameters, candidates only when the
-  base calibration left them out.
+Units are the model's: lengths in mm, loads divided by the joint stiffness (so a weight W
+in N over a stiffness k in N mm/rad is ``W / k`` in rad/mm: the joint angle per mm of lever
+arm it causes).
 
 Segments are the groups of tendons that end at the same link (``end_link``), base to tip;
 segment s holds the links up to its end link. Per-segment parameters are named ``seg1``,
@@ -33,104 +24,360 @@ segment s holds the links up to its end link. Per-segment parameters are named `
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
-from functools import lru_cache
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .kinematics import cross, joint_axes, joint_torques, link_frames
+from .chain import Chain
+from .commands import CommandEffects
 
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 
+#: How an effect's parameters are laid out: fixed names, one per tendon (named by the
+#: tendon), one per segment (seg1..), or one per segment after the first (seg2..: segment
+#: 1 is the reference of the others).
+Layout = Literal["fixed", "per_tendon", "per_segment", "per_later_segment"]
+#: How one parameter enters the equilibrium (``ujtool.model.solve.sensitivities``): a
+#: command offset (m,), a tendon compliance (m,), a joint stiffness (n,), a unit external
+#: load (the chain key and its base-frame vector) or the tracked marker's axis.
+Entry = tuple[Literal["offsets", "extra_stretch", "stiffness", "loads", "marker"], Any]
 
-def load_torques(chain: object, qs: Array) -> Array:
-    """Generalized torques of the external loads for a batch of states (B, 2n) -> (B, 2n)."""
-    lengths: Array = np.asarray(chain.link_lengths, dtype=np.float64)  # type: ignore[attr-defined]
-    B, n = qs.shape[0], len(lengths)
-    if B == 1:  # one state (every Newton step): the lean single-state kinematics
-        frames, origins = (a[None] for a in link_frames(qs[0], lengths))
-    else:
-        frames, origins = link_frames(qs, lengths)
-    per_link = np.zeros((B, n, 3))
-    per_force = np.zeros((B, n, 3))
-    weight = chain.link_weight  # type: ignore[attr-defined]
-    if weight is not None:
-        centres = origins[:, :-1] + 0.5 * frames[:, :, :, 2] * lengths[None, :, None]
-        per_link += cross(centres, weight)
-        per_force += weight
-    tip = chain.tip_force  # type: ignore[attr-defined]
-    if tip is not None:
-        per_link[:, -1] += cross(origins[:, -1], tip)
-        per_force[:, -1] += tip
-    moment = (np.cumsum(per_link[:, ::-1], axis=1)[:, ::-1]
-              - cross(origins[:, :-1], np.cumsum(per_force[:, ::-1], axis=1)[:, ::-1]))
-    return joint_torques(moment, qs, frames)
+# Softest a joint may become under a stiffness gradient (relative to the uniform 1).
+MIN_RELATIVE_STIFFNESS = 0.05
+# Plausibility (docs/diagnose.md): a fitted value smaller than these is scatter the fit
+# borrowed the effect for, not the effect.
+MIN_GRADIENT = 0.25           # stiffness gradient base to tip
+MIN_LATERAL = 0.3             # a fitted load vector must bend the robot: lateral share
+MIN_SEGMENT_STIFFNESS = 0.15  # a segment softer or stiffer than segment 1
+MIN_MARKER_MM = 0.5           # a marker offset (mm)
 
 
-def external_torque(chain: object, q: Array) -> tuple[Array, Callable[[], Array]]:
-    """Generalized torques (2n,) of the link weights and tip force (rad, per stiffness), and
-    a deferred analytic Jacobian d/dq (see ``load_jacobian``)."""
-    q = np.asarray(q, dtype=float)
-    return load_torques(chain, q[None, :])[0], lambda: load_jacobian(chain, q)
+@dataclass(frozen=True)
+class Context:
+    """What an effect's parameters depend on: the robot's tendons and segments (segment of
+    every tendon (m,) and link (n,), 0-based), and the data (a known gravity direction in
+    the base frame, a tracked tip instead of a fibre)."""
+
+    tendons: tuple[str, ...]
+    tendon_segment: Array
+    link_segment: Array
+    gravity: Array | None = None
+    tip_only: bool = False
+
+    @property
+    def segments(self) -> int:
+        return int(self.tendon_segment.max(initial=0)) + 1 if len(self.tendon_segment) else 1
+
+    @classmethod
+    def of(cls, chain: Chain, gravity: Array | None = None, tip_only: bool = False) -> Context:
+        tendon, link = segment_index(chain.end_links, chain.n_joints)
+        g = None if gravity is None else np.asarray(gravity, float) / np.linalg.norm(gravity)
+        return cls(tuple(chain.tendon_names), tendon, link, g, tip_only)
 
 
-@lru_cache(maxsize=8)
-def _upper(size: int) -> Array:
-    """Mask of the upper triangle with its diagonal (u <= v), (size, size)."""
-    return np.triu(np.ones((size, size), dtype=bool))
+@dataclass
+class Build:
+    """A model being built by ``apply``: the chain and the changes the effects make."""
+
+    chain: Chain
+    context: Context
+    rescale: Callable[[float], Chain] | None
+    stiffness: Array | None = None
+    changes: dict[str, object] = field(default_factory=dict)
+    dead_band: Array | None = None
+    backlash: float = 0.0
+    pretension: Array | None = None
 
 
-def load_jacobian(chain: object, q: Array) -> Array:
-    """d(generalized load torques)/dq (2n, 2n), in closed form.
+@dataclass(frozen=True)
+class EffectSpec:
+    """One effect as a fit sees it: its parameters (names, bounds, typical size) and
+    meaning (a view of its ``Effect`` record for one robot and dataset)."""
 
-    The loads are constant world-frame forces f_i at points c_i (link centres, the tip), so
-    ``tau_j = sum_i f_i . dc_i/dq_j`` (the Jacobian transpose) and its derivative is
-    ``sum_i f_i . d2c_i/dq_l dq_j``. For a serial chain with axis a_j through p_j,
-    ``d2c/dq_l dq_j = a_u x (a_v x (c - p_v))`` with u the proximal and v the distal axis of
-    the two (the distal axis turns with the proximal one; both of a joint's axes pass
-    through its centre, the second turning with the first), which makes the matrix
-    symmetric. Expanding the double cross product, the sum over the points distal to v
-    needs only suffix sums of f, f c' and f . c: three (2n x 3)(3 x 2n) products instead of
-    4n more kinematic passes.
+    name: str
+    params: tuple[str, ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    typical: tuple[float, ...]
+    unit: str
+    meaning: str
+
+    @property
+    def size(self) -> int:
+        return len(self.params)
+
+
+def _inside(vals: Array, lo: Array, hi: Array) -> bool:
+    """Inside the fit bounds, not pinned on one (a bound at 0 of a one-sided parameter may
+    be touched)."""
+    span = hi - lo
+    return bool(np.all(vals < hi - 0.01 * span) and np.all(vals > lo + 0.01 * span * (lo < 0)))
+
+
+def _some_positive(vals: Array, lo: Array, hi: Array) -> bool:
+    return _inside(vals, lo, hi) and bool(np.any(vals > 0))
+
+
+@dataclass(frozen=True)
+class Effect:
+    """One physical effect (see the module docstring for the fields' roles).
+
+    ``keys``: for a base parameter, the description keys of its parameters (it lives in
+    ``model``/``sensor``, not under ``model.effects``). ``along_gravity``: fitted as one
+    number along a known gravity direction, else as a vector (stored as the vector).
+    ``applies(build, values)`` changes the model; ``enters(context, values)`` lists how
+    each fitted parameter enters the equilibrium (None: the fit takes finite differences).
     """
-    lengths: Array = np.asarray(chain.link_lengths, dtype=float)  # type: ignore[attr-defined]
-    n = len(lengths)
-    frames, origins = link_frames(q, lengths)
-    forces = np.zeros((n, 3))         # per link (the tip force rides on link n)
-    points_f = np.zeros((n, 3, 3))    # sum f c' per link
-    f_dot_c = np.zeros(n)
-    weight = chain.link_weight  # type: ignore[attr-defined]
-    if weight is not None:
-        w = np.asarray(weight, dtype=float)
-        centres = origins[:-1] + 0.5 * frames[:, :, 2] * lengths[:, None]
-        forces += w
-        points_f += w[None, :, None] * centres[:, None, :]
-        f_dot_c += centres @ w
-    tip = chain.tip_force  # type: ignore[attr-defined]
-    if tip is not None:
-        f = np.asarray(tip, dtype=float)
-        forces[-1] += f
-        points_f[-1] += np.outer(f, origins[-1])
-        f_dot_c[-1] += f @ origins[-1]
-    # suffix sums: everything on links k..n (distal to joint k, 0-based)
-    S_f = np.cumsum(forces[::-1], axis=0)[::-1]
-    S_fc = np.cumsum(points_f[::-1], axis=0)[::-1]
-    S_fdc = np.cumsum(f_dot_c[::-1])[::-1]
-    axis_a, axis_b = joint_axes(q, frames)
-    axes = np.empty((2 * n, 3))
-    axes[0::2], axes[1::2] = axis_a, axis_b
-    k = np.repeat(np.arange(n), 2)   # axis v belongs to joint k[v]: links k..n are distal
-    p = origins[:-1][k]              # (2n, 3) the centre each axis passes through
-    # For the pair (u proximal, v distal), with the suffix sums taken from v's joint:
-    # sum_i f_i . (a_u x (a_v x (c_i - p_v)))
-    #   = a_u . (S_fc' a_v) - (S_f . a_v)(a_u . p_v) - (a_u . a_v)(S_fdc - S_f . p_v)
-    X = np.einsum("vji,vj->vi", S_fc[k], axes)           # S_fc' a_v: (2n, 3)
-    along = np.einsum("vi,vi->v", S_f[k], axes)           # S_f . a_v
-    rest = S_fdc[k] - np.einsum("vi,vi->v", S_f[k], p)    # S_fdc - S_f . p_v
-    upper = axes @ X.T - (axes @ p.T) * along - (axes @ axes.T) * rest  # valid for u <= v
-    return np.where(_upper(2 * n), upper, upper.T)
+
+    name: str
+    meaning: str
+    unit: str = ""
+    spec: bool = False
+    layout: Layout = "fixed"
+    params: tuple[str, ...] = ()
+    keys: tuple[str, ...] = ()
+    valid: tuple[float, float] = (-1e6, 1e6)
+    lower: tuple[float, ...] | float = -np.inf
+    upper: tuple[float, ...] | float = np.inf
+    typical: tuple[float, ...] | float = 1.0
+    along_gravity: bool = False
+    applies: Callable[[Build, Array], None] | None = None
+    enters: Callable[[Context, Array], list[Entry]] | None = None
+    plausible: Callable[[Array, Array, Array], bool] = _inside
+    separate_by: tuple[tuple[str, str], ...] = ()
+    excludes: tuple[str, ...] = ()
+    min_segments: int = 1
+    tip_only: bool = False
+
+    @property
+    def base(self) -> bool:
+        """A base parameter of the model (``model.friction``, ``model.stretch``, the sensor
+        registration): fitted by every calibration unless left out."""
+        return bool(self.keys)
+
+    def stored_keys(self, tendons: tuple[str, ...] | list[str], segments: int
+                    ) -> tuple[str, ...]:
+        """The parameter keys under ``model.effects.<name>`` for this robot."""
+        if self.layout == "per_tendon":
+            return tuple(tendons)
+        if self.layout == "per_segment":
+            return segment_names(segments, 1)
+        if self.layout == "per_later_segment":
+            return segment_names(segments, 2)
+        return self.params
+
+    def fit_params(self, context: Context) -> tuple[str, ...]:
+        """The parameters a fit gives this effect (a load along a known gravity: one)."""
+        if self.along_gravity and context.gravity is not None:
+            return (self.params[0][0],)
+        if self.base:
+            return self.params
+        return self.stored_keys(context.tendons, context.segments)
+
+    def fit_spec(self, context: Context) -> EffectSpec:
+        params = self.fit_params(context)
+        k = len(params)
+
+        def per(v: tuple[float, ...] | float) -> tuple[float, ...]:
+            values = tuple(v) if isinstance(v, tuple) else (float(v),) * k
+            return values[:k] if len(values) >= k else values * k
+
+        lower = per(self.lower)
+        if self.along_gravity and context.gravity is not None:
+            lower = (0.0,) * k  # along the known direction: the load can only pull that way
+        meaning = self.meaning + (" along the known gravity direction"
+                                  if self.along_gravity and context.gravity is not None
+                                  else ", a vector" if self.along_gravity else "")
+        return EffectSpec(self.name, params, lower, per(self.upper), per(self.typical),
+                          self.unit, meaning)
+
+    def candidate(self, context: Context) -> bool:
+        """Whether diagnose may try this effect on this robot and data."""
+        return (not self.base and context.segments >= self.min_segments
+                and (context.tip_only or not self.tip_only))
+
+
+# -- the physics of each effect ----------------------------------------------------------------
+
+def stiffness_profile(gradient: float, n: int) -> Array:
+    """Relative joint stiffness ``1 + g x`` (x = 0 at joint 1, 1 at joint n), kept above
+    MIN_RELATIVE_STIFFNESS; shape (n,)."""
+    x = np.linspace(0.0, 1.0, n) if n > 1 else np.zeros(1)
+    return np.maximum(1.0 + gradient * x, MIN_RELATIVE_STIFFNESS)
+
+
+def _load_vector(build: Build, values: Array) -> Array:
+    v = np.asarray(values, dtype=float)
+    if v.size == 1:
+        if build.context.gravity is None:
+            raise ValueError("a load as one number needs the gravity direction")
+        v = float(v[0]) * build.context.gravity
+    return v
+
+
+def _gravity(build: Build, values: Array) -> None:
+    build.changes["link_weight"] = _load_vector(build, values)
+
+
+def _payload(build: Build, values: Array) -> None:
+    build.changes["tip_force"] = _load_vector(build, values)
+
+
+def _dead_band(build: Build, values: Array) -> None:
+    build.dead_band = np.asarray(values, dtype=float)
+
+
+def _backlash(build: Build, values: Array) -> None:
+    build.backlash = float(values[0])
+
+
+def _stiffness_gradient(build: Build, values: Array) -> None:
+    profile = stiffness_profile(float(values[0]), build.chain.n_joints)
+    build.stiffness = profile if build.stiffness is None else profile * build.stiffness
+
+
+def _link_length(build: Build, values: Array) -> None:
+    if build.rescale is None:
+        raise ValueError("link_length needs rescale")
+    build.chain = build.rescale(1.0 + float(values[0]))
+
+
+def _pretension(build: Build, values: Array) -> None:
+    build.pretension = np.asarray(values, dtype=float)[build.context.tendon_segment]
+
+
+def _segment_stiffness(build: Build, values: Array) -> None:
+    scale = np.concatenate([[0.0], np.asarray(values, float)])[build.context.link_segment]
+    k = np.ones(build.chain.n_joints) if build.stiffness is None else build.stiffness
+    build.stiffness = np.maximum(k * (1.0 + scale), MIN_RELATIVE_STIFFNESS)
+
+
+def _segment_stretch(build: Build, values: Array) -> None:
+    extra = np.concatenate([[0.0], np.asarray(values, float)])
+    build.changes["extra_stretch"] = extra[build.context.tendon_segment]
+
+
+def _tip_marker(build: Build, values: Array) -> None:
+    build.changes["marker"] = np.asarray(values, dtype=float)
+
+
+def _units(context: Context, values: Array) -> list[Array]:
+    """Unit loads of a load effect's parameters: along gravity, or the three axes."""
+    return [context.gravity] if len(values) == 1 and context.gravity is not None else list(
+        np.eye(3))
+
+
+def _load_entries(key: str) -> Callable[[Context, Array], list[Entry]]:
+    return lambda c, v: [("loads", (key, u)) for u in _units(c, v)]
+
+
+def _vector_plausible(vals: Array, lo: Array, hi: Array) -> bool:
+    """A load along gravity must pull; a fitted vector must bend the robot (lateral)."""
+    if len(vals) != 3:
+        return _some_positive(vals, lo, hi)
+    norm = float(np.linalg.norm(vals))
+    return _inside(vals, lo, hi) and norm > 0 and float(np.hypot(vals[0], vals[1])) >= (
+        MIN_LATERAL * norm)
+
+
+# -- the records ----------------------------------------------------------------------------------
+
+REGISTRY: dict[str, Effect] = {e.name: e for e in (
+    Effect("friction", "Capstan coefficient mu of the tendons on their guides", spec=True,
+           params=("mu",), keys=("model.friction",), valid=(0.0, 10.0), lower=0.0,
+           upper=2.0, typical=0.05),
+    Effect("stretch", "tendon compliance: elongation per tension scale", "mm^2", spec=True,
+           params=("c",), keys=("model.stretch",), valid=(0.0, 1e6), lower=0.0, upper=1e5,
+           typical=1.0),
+    Effect("sensor_pose", "registration of the sensor frame to the base frame", "mm, deg",
+           spec=True, params=("x", "y", "z", "rx", "ry", "rz", "arc_offset"),
+           keys=("sensor.position.x", "sensor.position.y", "sensor.position.z",
+                 "sensor.rotation.x", "sensor.rotation.y", "sensor.rotation.z",
+                 "sensor.arc_offset"),
+           lower=(-100.0, -100.0, -100.0, -180.0, -180.0, -180.0, -50.0),
+           upper=(100.0, 100.0, 100.0, 180.0, 180.0, 180.0, 50.0), typical=1.0),
+    Effect("gravity", "link weight / joint stiffness", "rad/mm", spec=True,
+           params=("wx", "wy", "wz"), valid=(-1.0, 1.0), lower=-5e-3, upper=5e-3,
+           typical=1e-4, along_gravity=True, applies=_gravity,
+           enters=_load_entries("link_weight"), plausible=_vector_plausible,
+           separate_by=(("sensor.rotation", "a second recording with the base turned "
+                         "(another mounting orientation)"),
+                        ("effects.payload", "a second base orientation or a known payload"))),
+    Effect("payload", "tip force / joint stiffness", "rad/mm", spec=True,
+           params=("px", "py", "pz"), valid=(-1.0, 1.0), lower=-5e-3, upper=5e-3,
+           typical=1e-4, along_gravity=True, applies=_payload,
+           enters=_load_entries("tip_force"), plausible=_vector_plausible,
+           separate_by=(("sensor.rotation", "a second recording with the base turned"),)),
+    Effect("dead_band", "slack each tendon takes up before it engages", "mm", spec=True,
+           layout="per_tendon", valid=(0.0, 100.0), lower=0.0, upper=5.0, typical=0.2,
+           applies=_dead_band,
+           enters=lambda c, v: [("offsets", -np.eye(len(c.tendons))[p]) for p in range(len(v))],
+           plausible=_some_positive, excludes=("pretension",),
+           separate_by=(("sensor.rotation", "pulls of every tendon from zero"),)),
+    Effect("backlash", "actuator play on reversal", "mm", spec=True, params=("width",),
+           valid=(0.0, 100.0), lower=0.0, upper=5.0, typical=0.2, applies=_backlash,
+           plausible=_some_positive),
+    Effect("stiffness_gradient", "joint stiffness 1 + g x, base to tip", spec=True,
+           params=("g",), valid=(-0.95, 100.0), lower=-0.9, upper=4.0, typical=0.1,
+           applies=_stiffness_gradient,
+           plausible=lambda v, lo, hi: _inside(v, lo, hi) and abs(float(v[0])) >= MIN_GRADIENT,
+           separate_by=(("effects.segment_stiffness", "a segment's shape along the fibre "
+                         "(FBG), not only the tip"),)),
+    Effect("link_length", "links (1 + e) times their nominal length", spec=True,
+           params=("e",), valid=(-0.5, 0.5), lower=-0.3, upper=0.3, typical=0.01,
+           applies=_link_length,
+           separate_by=(("sensor.position", "a tip at a known arc length (meta.yaml "
+                         "fibre_ends_at_tip) or a measured marker stalk"),
+                        ("sensor.arc_offset", "a fibre whose end is at the tip (meta.yaml "
+                         "fibre_ends_at_tip)"),
+                        ("effects.tip_marker", "an FBG along the robot, or a measured "
+                         "stalk"))),
+    Effect("pretension", "preload x compliance of each segment's tendons at zero "
+           "displacement: the length each is pulled past its free length; it acts only "
+           "through model.stretch (an inextensible pretensioned tendon would lock the "
+           "robot)", "mm", layout="per_segment", valid=(0.0, 100.0), lower=0.0, upper=20.0,
+           typical=0.2, applies=_pretension,
+           enters=lambda c, v: [("offsets", (c.tendon_segment == p).astype(float))
+                                for p in range(len(v))],
+           plausible=_some_positive, excludes=("dead_band",),
+           separate_by=(("model.stretch", "pay-outs beyond the preload (negative "
+                         "displacements that slacken a tendon)"),
+                        ("effects.dead_band", "pay-outs and pulls of the same tendon"))),
+    Effect("segment_stiffness", "joint stiffness of segment s, (1 + e) times segment 1's",
+           layout="per_later_segment", valid=(-0.95, 100.0), lower=-0.9, upper=9.0,
+           typical=0.1, applies=_segment_stiffness, min_segments=2,
+           enters=lambda c, v: [("stiffness", (c.link_segment == p + 1) / (1.0 + v[p]))
+                                for p in range(len(v))],
+           plausible=lambda v, lo, hi: _inside(v, lo, hi) and float(np.abs(v).max()) >= (
+               MIN_SEGMENT_STIFFNESS),
+           separate_by=(("model.stretch", "pulls of one segment with the others held"),)),
+    Effect("segment_stretch", "tendon compliance of segment s beyond model.stretch "
+           "(longer, distal tendons stretch more)", "mm^2", layout="per_later_segment",
+           valid=(-1e6, 1e6), lower=-1e4, upper=1e4, typical=1.0, applies=_segment_stretch,
+           min_segments=2,
+           enters=lambda c, v: [("extra_stretch", (c.tendon_segment == p + 1).astype(float))
+                                for p in range(len(v))],
+           separate_by=(("effects.segment_stiffness", "shapes at the same bend under "
+                         "different loads (antagonists pulled together)"),)),
+    Effect("tip_marker", "tracked marker offset from the tip, last link's frame (only "
+           "tip-only data see it; their calibration fits it with the registration)", "mm",
+           params=("x", "y", "z"), valid=(-1000.0, 1000.0), lower=-50.0, upper=50.0,
+           typical=0.5, applies=_tip_marker, tip_only=True,
+           enters=lambda c, v: [("marker", a) for a in range(3)],
+           plausible=lambda v, lo, hi: _inside(v, lo, hi) and float(np.linalg.norm(v)) >= (
+               MIN_MARKER_MM),
+           separate_by=(("sensor.position", "shapes bent in several directions (the stalk "
+                         "turns with the last link)"),)),
+)}
+
+#: Effect names of SPEC section 5 (the registry knows more).
+SPEC_EFFECTS = tuple(name for name, e in REGISTRY.items() if e.spec)
+#: Base parameters (``model.friction``, ``model.stretch``, the sensor registration).
+BASE_EFFECTS = tuple(name for name, e in REGISTRY.items() if e.base)
+#: Effects whose fitted parameters enter the equilibrium in closed form.
+ANALYTIC = tuple(name for name, e in REGISTRY.items() if e.enters is not None)
 
 
 def segment_index(end_links: Array, n: int) -> tuple[Array, Array]:
@@ -146,195 +393,65 @@ def segment_names(count: int, first: int = 1) -> tuple[str, ...]:
     return tuple(f"seg{s}" for s in range(first, count + 1))
 
 
-# Softest a joint may become under a stiffness gradient (relative to the uniform 1).
-MIN_RELATIVE_STIFFNESS = 0.05
-
-
-def stiffness_profile(gradient: float, n: int) -> Array:
-    """Relative joint stiffness ``1 + g x`` (x = 0 at joint 1, 1 at joint n), kept above
-    MIN_RELATIVE_STIFFNESS; shape (n,)."""
-    x = np.linspace(0.0, 1.0, n) if n > 1 else np.zeros(1)
-    return np.maximum(1.0 + gradient * x, MIN_RELATIVE_STIFFNESS)
-
-
-@dataclass(frozen=True)
-class CommandEffects:
-    """The actuator-side effects: what of a commanded displacement reaches the tendons."""
-
-    dead_band: Array  # (m,) mm taken up before each tendon engages
-    backlash: float   # mm of play, taken up on every reversal
-    pretension: Array | None = None  # (m,) mm each tendon is pulled past its free length
-
-    @property
-    def offset(self) -> Array:
-        """What every command is shifted by (m,), mm: pretension minus dead band."""
-        return (0.0 if self.pretension is None else self.pretension) - self.dead_band
-
-    def sequence(self, commanded: Array) -> Array:
-        """Commands (N, m) in time order -> what reaches the robot (the play in memory)."""
-        return play_operator(commanded, self.backlash) + self.offset
-
-    def single(self, commanded: Array, gamma: Array) -> Array:
-        """One command (m,) reached in the direction ``gamma`` (+1 pulling, -1 releasing):
-        the play is taken up in that direction."""
-        return commanded - 0.5 * self.backlash * gamma + self.offset
-
-
-def apply(chain: Any, values: dict[str, Array], *, gravity: Array | None = None,
-          rescale: Callable[[float], Any] | None = None) -> tuple[Any, CommandEffects]:
+def apply(chain: Chain, values: dict[str, Array], *, gravity: Array | None = None,
+          rescale: Callable[[float], Chain] | None = None) -> tuple[Chain, CommandEffects]:
     """The one place effects enter the model: ``chain`` (a ``Chain`` without effects) with
     the effects ``values`` applied, and the command-side effects.
 
-    ``values[name]`` holds the effect's parameters in the order of ``EFFECT_PARAMS`` (per
-    tendon for ``dead_band``); ``gravity`` and ``payload`` take a base-frame vector (3,) or
-    one number along the unit ``gravity`` direction. ``rescale(factor)`` returns the chain
-    with every link ``factor`` times as long (the way points follow the links, which only
-    the description knows), for ``link_length``.
+    ``values[name]`` holds the effect's parameters in the order of its record's stored keys
+    (per tendon for ``dead_band``); ``gravity`` and ``payload`` take a base-frame vector (3,)
+    or one number along the unit ``gravity`` direction. ``rescale(factor)`` returns the
+    chain with every link ``factor`` times as long (the way points follow the links, which
+    only the description knows), for ``link_length``, which is applied first.
     """
-    changes: dict[str, object] = {}
-    if "link_length" in values:
-        if rescale is None:
-            raise ValueError("link_length needs rescale")
-        chain = rescale(1.0 + float(values["link_length"][0]))
-    tendon_seg, link_seg = segment_index(chain.end_links, chain.n_joints)
-    if "stiffness_gradient" in values or "segment_stiffness" in values:
-        k = stiffness_profile(float(values.get("stiffness_gradient", [0.0])[0]), chain.n_joints)
-        if "segment_stiffness" in values:
-            scale = np.concatenate([[0.0], np.asarray(values["segment_stiffness"], float)])
-            k = np.maximum(k * (1.0 + scale[link_seg]), MIN_RELATIVE_STIFFNESS)
-        changes["joint_stiffness"] = k
-    if "segment_stretch" in values:
-        extra = np.concatenate([[0.0], np.asarray(values["segment_stretch"], float)])
-        changes["extra_stretch"] = extra[tendon_seg]
-    if "tip_marker" in values:
-        changes["marker"] = np.asarray(values["tip_marker"], dtype=float)
-    for name, key in (("gravity", "link_weight"), ("payload", "tip_force")):
-        if name in values:
-            v = np.asarray(values[name], dtype=float)
-            if v.size == 1:
-                if gravity is None:
-                    raise ValueError(f"{name} as one number needs the gravity direction")
-                v = float(v[0]) * np.asarray(gravity, dtype=float)
-            changes[key] = v
-    m = len(chain.tendon_names)
-    dead = np.asarray(values.get("dead_band", np.zeros(m)), dtype=float)
-    backlash = float(values["backlash"][0]) if "backlash" in values else 0.0
-    pre = (np.asarray(values["pretension"], dtype=float)[tendon_seg] if "pretension" in values
-           else None)
-    return ((chain.replace(**changes) if changes else chain),
-            CommandEffects(dead, backlash, pre))
-
-
-#: Parameters of each effect as a description stores them under ``model.effects``
-#: (dead_band: one per tendon, named by the tendon; the per-segment ones: see PER_SEGMENT).
-EFFECT_PARAMS: dict[str, tuple[str, ...]] = {
-    "gravity": ("wx", "wy", "wz"), "payload": ("px", "py", "pz"), "dead_band": (),
-    "backlash": ("width",), "stiffness_gradient": ("g",), "link_length": ("e",),
-    "pretension": (), "segment_stiffness": (), "segment_stretch": (),
-    "tip_marker": ("x", "y", "z"),
-}
-#: Per-segment effects and their first segment (segment 1 is the reference of the others).
-PER_SEGMENT = {"pretension": 1, "segment_stiffness": 2, "segment_stretch": 2}
-
-
-def param_names(name: str, tendons: tuple[str, ...] | list[str], segments: int
-                ) -> tuple[str, ...]:
-    """The parameter keys of effect ``name`` for a robot with these tendons and segments."""
-    if name in PER_SEGMENT:
-        return segment_names(segments, PER_SEGMENT[name])
-    return EFFECT_PARAMS[name] or tuple(tendons)
+    unknown = [name for name in values if name not in REGISTRY]
+    if unknown:
+        raise ValueError(f"unknown effect {unknown[0]!r}")
+    build = Build(chain, Context.of(chain, gravity), rescale)
+    order = sorted((name for name in values if REGISTRY[name].applies is not None),
+                   key=lambda name: name != "link_length")  # geometry first: the rest is on it
+    for name in order:
+        applies = REGISTRY[name].applies
+        assert applies is not None
+        applies(build, np.asarray(values[name], dtype=float))
+    if build.stiffness is not None:
+        build.changes["joint_stiffness"] = build.stiffness
+    m = len(build.chain.tendon_names) or build.chain.n_tendons
+    commands = CommandEffects(np.zeros(m) if build.dead_band is None else build.dead_band,
+                              build.backlash, build.pretension)
+    out = build.chain.replace(**build.changes) if build.changes else build.chain
+    return out, commands
 
 
 def from_description(effects: dict[str, dict[str, float]], tendons: tuple[str, ...] | list[str],
                      segments: int = 1) -> dict[str, Array]:
-    """``model.effects`` of a description -> parameter vectors for ``apply``."""
+    """``model.effects`` of a description -> parameter vectors for ``apply`` (a stored
+    parameter left out is 0)."""
     out: dict[str, Array] = {}
     for name, params in effects.items():
-        if name not in EFFECT_PARAMS:
-            continue  # base parameters (friction, stretch, sensor_pose) live elsewhere
-        keys = param_names(name, tendons, segments)
+        record = REGISTRY[name]
+        keys = record.stored_keys(tendons, segments)
         out[name] = np.array([float(params.get(k, 0.0)) for k in keys])
     return out
 
 
-def play_operator(commanded: Array, width: float) -> Array:
-    """Actuator output through play of ``width`` (mm): lags width/2 behind while moving,
-    holds on reversal until the play is taken up. (N, m) -> (N, m)."""
-    table = np.asarray(commanded, dtype=float)
-    if width <= 0 or len(table) == 0:
-        return table.copy()
-    out = np.empty_like(table)
-    half = width / 2.0
-    state = np.where(np.isfinite(table[0]), table[0] - half, 0.0)
-    for k, row in enumerate(table):
-        finite = np.isfinite(row)
-        state = np.where(finite, np.clip(state, row - half, row + half), state)
-        out[k] = np.where(finite, state, row)
-    return out
-
-
-@dataclass(frozen=True)
-class EffectSpec:
-    """One candidate effect: its parameters (names, bounds, typical size) and meaning."""
-
-    name: str
-    params: tuple[str, ...]
-    lower: tuple[float, ...]
-    upper: tuple[float, ...]
-    typical: tuple[float, ...]
-    unit: str
-    meaning: str
-
-    @property
-    def size(self) -> int:
-        return len(self.params)
-
-
 def library(tendons: tuple[str, ...], gravity_known: bool, segments: int = 1,
             tip_only: bool = False) -> dict[str, EffectSpec]:
-    """The candidate effects for a robot with these tendons and segments; ``tip_marker``
-    only for tip-only data (an FBG has no marker)."""
-    m = len(tendons)
-    S = segments
-    vec = ("x", "y", "z")
-    grav = (EffectSpec("gravity", ("w",), (0.0,), (5e-3,), (1e-4,), "rad/mm",
-                       "link weight / joint stiffness along the known gravity direction")
-            if gravity_known else
-            EffectSpec("gravity", tuple(f"w{a}" for a in vec), (-5e-3,) * 3, (5e-3,) * 3,
-                       (1e-4,) * 3, "rad/mm", "link weight / joint stiffness, a vector"))
-    pay = (EffectSpec("payload", ("p",), (0.0,), (5e-3,), (1e-4,), "rad/mm",
-                      "tip force / joint stiffness along the gravity direction")
-           if gravity_known else
-           EffectSpec("payload", tuple(f"p{a}" for a in vec), (-5e-3,) * 3, (5e-3,) * 3,
-                      (1e-4,) * 3, "rad/mm", "tip force / joint stiffness, a vector"))
-    out = {
-        "gravity": grav,
-        "payload": pay,
-        "dead_band": EffectSpec("dead_band", tendons, (0.0,) * m, (5.0,) * m, (0.2,) * m,
-                                "mm", "slack each tendon takes up before it engages"),
-        "backlash": EffectSpec("backlash", ("width",), (0.0,), (5.0,), (0.2,), "mm",
-                               "actuator play on reversal"),
-        "stiffness_gradient": EffectSpec("stiffness_gradient", ("g",), (-0.9,), (4.0,),
-                                         (0.1,), "-", "joint stiffness 1 + g x, base to tip"),
-        "link_length": EffectSpec("link_length", ("e",), (-0.3,), (0.3,), (0.01,), "-",
-                                  "links (1 + e) times their nominal length"),
-        "pretension": EffectSpec("pretension", segment_names(S), (0.0,) * S, (20.0,) * S,
-                                 (0.2,) * S, "mm", "preload x compliance of each segment's "
-                                 "tendons at zero displacement"),
-    }
-    if S > 1:
-        k = S - 1
-        out["segment_stiffness"] = EffectSpec(
-            "segment_stiffness", segment_names(S, 2), (-0.9,) * k, (9.0,) * k, (0.1,) * k, "-",
-            "joint stiffness of segment s, (1 + e) times segment 1's")
-        out["segment_stretch"] = EffectSpec(
-            "segment_stretch", segment_names(S, 2), (-1e4,) * k, (1e4,) * k, (1.0,) * k,
-            "mm^2", "tendon compliance of segment s beyond model.stretch")
-    if tip_only:
-        out["tip_marker"] = TIP_MARKER
-    return out
+    """The candidate effects (fit views) for a robot with these tendons and segments;
+    ``tip_marker`` only for tip-only data (an FBG has no marker)."""
+    context = _context(tendons, gravity_known, segments, tip_only)
+    return {name: e.fit_spec(context) for name, e in REGISTRY.items() if e.candidate(context)}
 
 
-#: The marker offset (tip-only calibration fits it as part of the registration).
-TIP_MARKER = EffectSpec("tip_marker", ("x", "y", "z"), (-50.0,) * 3, (50.0,) * 3, (0.5,) * 3,
-                        "mm", "tracked marker offset from the tip, last link's frame")
+def fit_spec(name: str, tendons: tuple[str, ...], gravity_known: bool = False,
+             segments: int = 1, tip_only: bool = False) -> EffectSpec:
+    """One effect's fit view (``library``'s entry), whether or not it is a candidate."""
+    return REGISTRY[name].fit_spec(_context(tendons, gravity_known, segments, tip_only))
+
+
+def _context(tendons: tuple[str, ...], gravity_known: bool, segments: int, tip_only: bool
+             ) -> Context:
+    # Only the counts matter to the fit views: a segment per tendon group, gravity along z.
+    seg = np.minimum(np.arange(len(tendons)), segments - 1)
+    return Context(tuple(tendons), seg, np.arange(segments),
+                   np.array([0.0, 0.0, -1.0]) if gravity_known else None, tip_only)

@@ -32,6 +32,7 @@ the displacement equations with the equilibrium solved at every step
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -39,7 +40,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import kinematics
-from .solve import Chain, _gesv, newton_system
+from .chain import Chain, gesv
+from .solve import newton_system
 from .tendons import TendonState
 
 Array = NDArray[np.float64]
@@ -88,7 +90,7 @@ def equilibrium_at_tensions(chain: Chain, t: Array, gamma: Array, q0: Array
         return out
     n2 = 2 * chain.n_joints
     st = chain.state(np.zeros(n2), gamma, jacobian=False)
-    cold = np.clip(t @ (st.torque * chain._compliance), -chain.bend_limit, chain.bend_limit)
+    cold = np.clip(t @ (st.torque * chain.compliance), -chain.bend_limit, chain.bend_limit)
     again = _equilibrium(chain, t, gamma, cold)
     return again if again[1] else out
 
@@ -286,7 +288,7 @@ def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array
         if here.balance < POLISH_RAD:
             break
         J = here.jac()[:n2, :n2]
-        _, _, a, info = _gesv(J, -here.fq)
+        _, _, a, info = gesv(J, -here.fq)
         if info != 0 or not np.isfinite(a).all():
             break
         polished = point(here.t, _advance(here.q, a, np.zeros((n2, 0)), np.zeros(0), lim))
@@ -327,7 +329,7 @@ def _linearize(p: _Point, n2: int) -> tuple[Array, Array]:
     rhs = np.empty((n2, J.shape[1] - n2 + 1))
     rhs[:, 0] = -p.fq
     rhs[:, 1:] = -J[:n2, n2:]
-    _, _, sol, info = _gesv(J[:n2, :n2], rhs)
+    _, _, sol, info = gesv(J[:n2, :n2], rhs)
     if info != 0 or not np.isfinite(sol).all():
         sol = np.linalg.lstsq(J[:n2, :n2], rhs, rcond=None)[0]
     return sol[:, 0], sol[:, 1:]
@@ -384,7 +386,7 @@ def tension_scale_for_stop(chain: Chain, gamma: Array) -> Array:
     """Per tendon, the tension (scale) that alone would bend the most-loaded joint axis of
     the straight robot to its stop: the natural size of a tension sample (m,)."""
     st = chain.state(np.zeros(2 * chain.n_joints), gamma, jacobian=False)
-    lever = np.abs(st.torque * chain._compliance).max(axis=1)
+    lever = np.abs(st.torque * chain.compliance).max(axis=1)
     return chain.bend_limit / np.maximum(lever, 1e-12)
 
 
@@ -433,3 +435,33 @@ def solve_displacements(chain: Chain, commanded: Array, gamma: Array, t0: Array,
         t = tn
         q, ok, dq_dt, r, jac, merit = trial
     return t, q, float(np.abs(r).max(initial=0.0)), it, ok
+
+
+def random_shapes(chain: Chain, driven: Mask, count: int, rng: np.random.Generator
+            ) -> Iterator[tuple[Array, Array, Array, Array, bool]]:
+    """``count`` random shapes the driven tendons can hold (see ``ujtool.shapes.workspace``): yields
+    (tensions, joint angles, tip, displacement taken up, converged); the first is the
+    straight robot."""
+    m, n2 = chain.n_tendons, 2 * chain.n_joints
+    gamma = np.ones(m)
+    scale = 2.0 * tension_scale_for_stop(chain, gamma)
+    active = (rng.random((count, m)) < 0.5) & driven
+    idx = np.flatnonzero(driven)
+    none = ~active.any(axis=1)
+    active[none, idx[rng.integers(0, max(len(idx), 1), int(none.sum()))]] = True
+    tensions = active * rng.random((count, m)) * scale
+    tensions[0] = 0.0
+    torque0 = chain.state(np.zeros(n2), gamma, jacobian=False).torque * chain.compliance
+    for t in tensions:
+        q0 = np.clip(t @ torque0, -chain.bend_limit, chain.bend_limit)
+        q, ok, _, st = equilibrium_at_tensions(chain, t, gamma, q0)
+        yield t, q, chain.tip(q), st.displacement + chain.tendon_stretch * t, ok
+
+
+def sample_shapes(chain: Chain, driven: Mask, count: int, rng: np.random.Generator
+                  ) -> tuple[Array, Array, Array]:
+    """Tensions (k, m), joint angles (k, 2n) and tips (k, 3) of ``count`` random shapes
+    (the converged ones)."""
+    rows = [(t, q, tip) for t, q, tip, _, ok in random_shapes(chain, driven, count, rng) if ok]
+    t, q, tip = (np.array(col) for col in zip(*rows, strict=True))
+    return t, q, tip

@@ -2,194 +2,26 @@
 
 Both solve the same physics: joint angles proportional to the generalized torques of the
 tendons (uniform stiffness, tensions scaled per tendon), tendon displacements met by the
-taut tendons, slack tendons carrying no tension, joint limits as mechanical stops.
-
-Tension scale. ``tension_scale[i]`` is tendon i's tension at its base way point divided by
-the joint stiffness (N / (N mm / rad) = rad/mm): the joint angle it produces per mm of lever
-arm. ``model.stretch`` (mm^2) multiplies it to give the tendon's elongation in mm; a
-per-tendon addition (``Chain.extra_stretch``, the ``segment_stretch`` effect) lets distal
-tendons stretch more than proximal ones.
+taut tendons, slack tendons carrying no tension, joint limits as mechanical stops
+(tensions as tension scales: ``ujtool.model.chain``). ``ujtool.model.estimate.solve`` picks
+one and rescues the fast one where it fails.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from functools import cached_property
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import get_lapack_funcs
 
-from . import kinematics
-from .effects import external_torque
-from .tendons import TendonSet, TendonState, tendon_state
+from .chain import Chain, Equilibrium, Factors, as_vector, gesv, getrs
+from .loads import external_torque
+from .tendons import TendonState, tendon_state
 
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 Solver = Literal["fast", "paper"]
 SOLVERS: tuple[Solver, ...] = ("fast", "paper")
-Factors = tuple[Array, Array]  # LU factorization (lu, pivots) from LAPACK getrf/gesv
-
-# The fast solver's systems are small (2n + m unknowns): LAPACK directly, without
-# np.linalg.solve's per-call checks and error-state handling.
-_gesv, _getrs = get_lapack_funcs(("gesv", "getrs"), (np.zeros(1),))
-
-
-@dataclass(frozen=True, eq=False)
-class Chain:
-    """A universal-joint chain with its tendons, as plain arrays (radians, mm).
-
-    ``joint_stiffness`` (n,) is relative (1 = uniform, the paper's assumption);
-    ``link_weight`` and ``tip_force`` are external loads in the base frame divided by the
-    joint stiffness (the paper neglects them; the discrepancy library adds them).
-    """
-
-    link_lengths: Array
-    way_points: Array
-    end_links: Array
-    bend_limit: float
-    friction: float = 0.0
-    stretch: float = 0.0
-    tendon_names: tuple[str, ...] = ()
-    joint_stiffness: Array | None = None
-    link_weight: Array | None = None   # (3,) weight of each link / joint stiffness, rad/mm
-    tip_force: Array | None = None     # (3,) tip load / joint stiffness, rad/mm
-    extra_stretch: Array | None = None  # (m,) mm^2 added to ``stretch`` per tendon
-    marker: Array | None = None        # (3,) tracked marker, mm in the last link's frame
-
-    @cached_property
-    def tendon_stretch(self) -> Array:
-        """Each tendon's compliance (m,), mm^2: ``stretch`` plus its extra, never below 0."""
-        c = np.full(self.n_tendons, float(self.stretch))
-        if self.extra_stretch is not None:
-            c = np.maximum(c + np.asarray(self.extra_stretch, dtype=float), 0.0)
-        return c
-
-    @property
-    def loaded(self) -> bool:
-        return self.link_weight is not None or self.tip_force is not None
-
-    @cached_property
-    def tendons(self) -> TendonSet:
-        return TendonSet.from_way_points(self.way_points, self.link_lengths)
-
-    @property
-    def n_joints(self) -> int:
-        return len(self.link_lengths)
-
-    @property
-    def n_tendons(self) -> int:
-        return int(self.way_points.shape[0])
-
-    @cached_property
-    def _compliance(self) -> Array:
-        if self.joint_stiffness is None:
-            return np.ones(2 * self.n_joints)
-        return np.repeat(1.0 / np.asarray(self.joint_stiffness, dtype=float), 2)
-
-    @cached_property
-    def _scales(self) -> tuple[Array, Array, Array]:
-        """Per tendon: sigma (mm^2, displacement per unit tension scale at q = 0), lever
-        scale rho (mm) and the largest tension scale t_max considered before a pull is
-        declared unreachable."""
-        st = tendon_state(self.tendons, np.zeros(2 * self.n_joints), 0.0,
-                          np.ones(self.n_tendons), jacobian=False)
-        sigma = np.maximum((st.grad ** 2).sum(axis=1), 1e-9)
-        counts = np.maximum(self.tendons.cross.sum(axis=1), 1.0)
-        rho = np.sqrt(sigma / counts)
-        t_max = 1e3 * self.bend_limit / rho
-        return sigma, rho, t_max
-
-    @cached_property
-    def _weights(self) -> Array:
-        """Residual weights of the fast system: rad for joints, mm / lever scale for tendons."""
-        return np.concatenate([np.ones(2 * self.n_joints), 1.0 / self._scales[1]])
-
-    def state(self, q: ArrayLike, gamma: ArrayLike, jacobian: bool = True) -> TendonState:
-        return tendon_state(self.tendons, np.asarray(q, dtype=float), self.friction,
-                            np.asarray(gamma, dtype=float), jacobian)
-
-    def displacement(self, q: ArrayLike) -> Array:
-        """Tendon displacements (m,) mm at joint state q."""
-        return self.state(q, np.ones(self.n_tendons), jacobian=False).displacement
-
-    def backbone(self, q: ArrayLike) -> Array:
-        return kinematics.backbone(q, self.link_lengths)
-
-    def tip(self, q: ArrayLike) -> Array:
-        return kinematics.tip_position(q, self.link_lengths)
-
-    def replace(self, **changes: object) -> Chain:
-        from dataclasses import replace
-        return replace(self, **changes)  # type: ignore[arg-type]
-
-
-@dataclass
-class Equilibrium:
-    """A shape estimate.
-
-    joint_angles (2n,) rad; tension_scale (m,) rad/mm (see module doc); slack (m,) bool;
-    reached (m,) displacement that reaches the robot, mm; feasible is False when a commanded
-    displacement lies beyond the joint limits (the shape is then the closest feasible one).
-    """
-
-    joint_angles: Array
-    tension_scale: Array
-    slack: Array
-    reached: Array
-    commanded: Array
-    gamma: Array
-    converged: bool
-    feasible: bool
-    solver: str
-    iterations: int
-    chain: Chain = field(repr=False)
-    residual: float = 0.0
-    jacobian: Array | None = field(default=None, repr=False)  # last Newton matrix (fast)
-    lu: Factors | None = field(default=None, repr=False)  # its LU factors, when regular
-    # The displacements this shape solves when they differ from ``commanded`` (the closest
-    # feasible shape of an unreachable command); sensitivities are taken there.
-    solved_for: Array | None = field(default=None, repr=False)
-
-    @property
-    def joint_angles_deg(self) -> Array:
-        return np.degrees(self.joint_angles)
-
-    @property
-    def relative_tension(self) -> Array:
-        """Tensions normalised to the largest (0 for slack tendons)."""
-        top = self.tension_scale.max(initial=0.0)
-        return self.tension_scale / top if top > 0 else np.zeros_like(self.tension_scale)
-
-    @property
-    def tip(self) -> Array:
-        return self.backbone[-1]
-
-    @cached_property
-    def backbone(self) -> Array:
-        """Backbone vertices (n+1, 3), mm; computed once (joint_angles never change)."""
-        return self.chain.backbone(self.joint_angles)
-
-    @property
-    def total_bend_deg(self) -> float:
-        """How far the robot curls, deg: the sum over the joints of each joint's bend angle
-        hypot(alpha, beta), whatever the direction."""
-        return float(np.degrees(np.hypot(self.joint_angles[0::2], self.joint_angles[1::2]).sum()))
-
-    @property
-    def at_limit(self) -> Array:
-        """(2n,) bool: joint axes resting on their mechanical stop."""
-        return np.abs(self.joint_angles) >= self.chain.bend_limit - 1e-6
-
-
-def _as_vector(values: ArrayLike | None, m: int, default: float) -> Array:
-    if values is None:
-        return np.full(m, default)
-    out = np.asarray(values, dtype=float).reshape(-1)
-    if out.shape != (m,):
-        raise ValueError(f"expected {m} values, got {out.shape[0]}")
-    return out
 
 
 def nnls(a: Array, b: Array) -> Array:
@@ -228,7 +60,7 @@ def initial_guess(chain: Chain, commanded: Array, gamma: Array) -> tuple[Array, 
     """Linearized equilibrium at the straight robot: ``q = sum t_i tau_i(0)`` with
     ``t >= 0`` from non-negative least squares on ``d_j = grad d_j(0) . q``."""
     st = chain.state(np.zeros(2 * chain.n_joints), gamma, jacobian=False)
-    torque = st.torque * chain._compliance
+    torque = st.torque * chain.compliance
     # (m, m): d_j + stretch_j t_j per unit t_i (pretensioned antagonists are taut at q = 0
     # only through their stretch, which the diagonal holds)
     gram = st.grad @ torque.T + np.diag(chain.tendon_stretch)
@@ -257,17 +89,17 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
     suffices.
     """
     m, n2 = chain.n_tendons, 2 * chain.n_joints
-    commanded = _as_vector(commanded, m, 0.0)
-    gamma = _as_vector(gamma, m, 1.0)
+    commanded = as_vector(commanded, m, 0.0)
+    gamma = as_vector(gamma, m, 1.0)
     if previous is not None:
         q, t = _predict(previous, commanded, n2)
     elif q0 is None or t0 is None:
         q, t = initial_guess(chain, commanded, gamma)
     else:
         q, t = np.array(q0, dtype=float), np.maximum(np.array(t0, dtype=float), 0.0)
-    _, rho, _ = chain._scales
+    _, rho, _ = chain.scales
     lim = chain.bend_limit
-    weights = chain._weights
+    weights = chain.residual_weights
     jac: Array | None = None
     lu: Factors | None = None
 
@@ -308,7 +140,7 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
         stalls = stalls + 1 if stalled else 0
         if stalls >= 3:
             break
-    eq = _result(chain, q, t, st, commanded, gamma, worst < 1e3 * tol, "fast", it, worst)
+    eq = result(chain, q, t, st, commanded, gamma, worst < 1e3 * tol, "fast", it, worst)
     eq.jacobian, eq.lu = jac, lu
     return eq
 
@@ -316,7 +148,7 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
 def _newton_step(jac: Array, f: Array) -> tuple[Array, Factors | None]:
     """Solve ``jac step = -f``; with the LU factors, or None when jac is singular (then the
     least-squares step)."""
-    lu, piv, step, info = _gesv(jac, -f)
+    lu, piv, step, info = gesv(jac, -f)
     if info == 0 and np.isfinite(step).all():
         return step, (lu, piv)
     return np.linalg.lstsq(jac, -f, rcond=None)[0], None
@@ -326,8 +158,8 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
                   ) -> tuple[Array, Callable[[], Array], TendonState]:
     """Residual F(q, t) of the fast formulation and a deferred Jacobian dF/d(q, t)."""
     m, n2 = chain.n_tendons, 2 * chain.n_joints
-    sigma, _, t_max = chain._scales
-    comp, lim, c = chain._compliance, chain.bend_limit, chain.tendon_stretch
+    sigma, _, t_max = chain.scales
+    comp, lim, c = chain.compliance, chain.bend_limit, chain.tendon_stretch
     st = tendon_state(chain.tendons, q, chain.friction, gamma, jacobian=False)
     load = t @ st.torque
     if chain.loaded:
@@ -400,7 +232,7 @@ def _predict(previous: Equilibrium, commanded: Array, n2: int) -> tuple[Array, A
     if not delta.any():
         return q, t
     if previous.lu is not None:
-        dx, info = _getrs(*previous.lu, rhs)
+        dx, info = getrs(*previous.lu, rhs)
         if info != 0:
             return q, t
     else:
@@ -433,7 +265,7 @@ def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
     at = eq.commanded if eq.solved_for is None else eq.solved_for
     _, jacobian, st = newton_system(chain, q, t, at, eq.gamma)
     J = jacobian()
-    free, comp = jacobian.free, chain._compliance  # type: ignore[attr-defined]
+    free, comp = jacobian.free, chain.compliance  # type: ignore[attr-defined]
     taut = jacobian.taut & (t > 0)  # type: ignore[attr-defined]
     assert st.wrap is not None
     dtorque_dmu = (-eq.gamma[:, None] * st.wrap).repeat(2, axis=1) * st.torque  # (m, 2n)
@@ -458,7 +290,7 @@ def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
         col += stiffness.shape[1]
     if loads is not None:  # F_q = q - C (t tau + load)
         rhs[:n2, col:] = (free * comp)[:, None] * loads
-    _, _, dx, info = _gesv(J, rhs)
+    _, _, dx, info = gesv(J, rhs)
     if info != 0 or not np.isfinite(dx).all():  # singular (e.g. on a switch): least squares
         dx = np.linalg.lstsq(J, rhs, rcond=None)[0]
     return dx[:n2, 0], dx[:n2, 1], dx[:n2, 2:]
@@ -471,15 +303,15 @@ def equilibrium_from(chain: Chain, q: Array, t: Array, commanded: Array, gamma: 
     another iteration, e.g. the inverse's) for ``commanded`` displacements; ``state`` and
     ``backbone``: the tendon state and backbone at ``q`` if the caller has them."""
     st = chain.state(q, gamma, jacobian=False) if state is None else state
-    eq = _result(chain, q, t, st, commanded, gamma, True, "fast", iterations, 0.0)
+    eq = result(chain, q, t, st, commanded, gamma, True, "fast", iterations, 0.0)
     if backbone is not None and np.array_equal(eq.joint_angles, q):
         eq.__dict__["backbone"] = backbone  # the cached property, already known
     return eq
 
 
-def _result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
+def result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
             gamma: Array, converged: bool, solver: str, it: int, residual: float) -> Equilibrium:
-    _, _, t_max = chain._scales
+    _, _, t_max = chain.scales
     lim = chain.bend_limit
     q = np.minimum(np.maximum(q, -lim), lim)
     reached = commanded - chain.tendon_stretch * t
@@ -507,9 +339,9 @@ def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = No
     leaves.
     """
     m, n2 = chain.n_tendons, 2 * chain.n_joints
-    commanded = _as_vector(commanded, m, 0.0)
-    gamma = _as_vector(gamma, m, 1.0)
-    comp, c = chain._compliance, chain.tendon_stretch
+    commanded = as_vector(commanded, m, 0.0)
+    gamma = as_vector(gamma, m, 1.0)
+    comp, c = chain.compliance, chain.tendon_stretch
     guess_q, guess_t = initial_guess(chain, commanded, gamma)
     if q0 is not None:
         guess_q = np.asarray(q0, dtype=float)
@@ -517,7 +349,7 @@ def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = No
     if not active:
         q = np.zeros(n2)
         st = chain.state(q, gamma, jacobian=False)
-        return _result(chain, q, np.zeros(m), st, commanded, gamma, True, "paper", 0, 0.0)
+        return result(chain, q, np.zeros(m), st, commanded, gamma, True, "paper", 0, 0.0)
     tried: set[tuple[int, ...]] = set()
     total_iter = 0
     while True:
@@ -547,14 +379,14 @@ def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = No
             break
         active, guess_q = change, q
         guess_t = np.maximum(t, guess_t)
-    return _result(chain, q, t, st, commanded, gamma, cost < 1e-8, "paper", total_iter,
+    return result(chain, q, t, st, commanded, gamma, cost < 1e-8, "paper", total_iter,
                    float(np.sqrt(cost)))
 
 
 def _slsqp(chain: Chain, commanded: Array, gamma: Array, ref: int, others: list[int],
            q0: Array, t0: Array, max_iter: int) -> tuple[Array, Array, float, int]:
     n2 = 2 * chain.n_joints
-    lim, comp = chain.bend_limit, chain._compliance
+    lim, comp = chain.bend_limit, chain.compliance
     taut = [ref] + others
     c = chain.tendon_stretch[taut]
 
@@ -600,77 +432,3 @@ def _slsqp(chain: Chain, commanded: Array, gamma: Array, ref: int, others: list[
                    options={"maxiter": max_iter, "ftol": 1e-13})
     q, rel = split(unscale(res.x))
     return np.clip(q, -lim, lim), np.maximum(rel, 0.0), float(res.fun), int(res.nit)
-
-
-def solve(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
-          solver: Solver = "fast", precision: float = 1e-9, **kwargs: object) -> Equilibrium:
-    """Estimate the shape for commanded displacements (mm); see ``solve_fast``/``solve_paper``.
-
-    When the displacements cannot all be reached (joint limits, or tendons held against
-    the pull) the ``fast`` result is the closest feasible shape (every commanded pull scaled
-    back until it is reachable); ``paper`` returns SLSQP's closest point. ``feasible`` is
-    False in both cases. ``precision``: how closely (as a share of the pulls) the closest
-    feasible shape is searched.
-    """
-    if solver not in SOLVERS:
-        raise ValueError(f"solver must be 'fast' or 'paper', got {solver!r}")
-    if solver == "paper":
-        # SLSQP already returns the closest point it reaches within the bounds.
-        return solve_paper(chain, commanded, gamma, **kwargs)  # type: ignore[arg-type]
-    eq = solve_fast(chain, commanded, gamma, **kwargs)  # type: ignore[arg-type]
-    if eq.feasible and eq.converged:
-        return eq
-    rescued = _by_tensions(chain, np.asarray(commanded, dtype=float), gamma)
-    if rescued is not None:
-        return rescued
-    return _closest_feasible(chain, np.asarray(commanded, dtype=float), gamma, solve_fast, eq,
-                             precision)
-
-
-def _by_tensions(chain: Chain, commanded: Array, gamma: ArrayLike | None
-                 ) -> Equilibrium | None:
-    """The equilibrium searched in tension space (``inverse.solve_displacements``) when the
-    Newton iteration on (q, t) fails, from the straight robot; None unless it meets every
-    command to 1e-7 mm."""
-    from .inverse import solve_displacements  # the tension-space kernels build on this module
-
-    m, n2 = chain.n_tendons, 2 * chain.n_joints
-    cmd = _as_vector(commanded, m, 0.0)
-    g = _as_vector(gamma, m, 1.0)
-    t, q, residual, it, ok = solve_displacements(chain, cmd, g, np.zeros(m), np.zeros(n2))
-    if not ok or residual > 1e-7:
-        return None
-    st = chain.state(q, g, jacobian=False)
-    eq = _result(chain, q, t, st, cmd, g, True, "fast", it, residual)
-    return eq if eq.feasible else None
-
-
-def _closest_feasible(chain: Chain, commanded: Array, gamma: ArrayLike | None,
-                      fn: object, failed: Equilibrium, precision: float = 1e-9) -> Equilibrium:
-    lo, hi, best = 0.0, 1.0, None
-    pulls = np.maximum(commanded, 0.0)
-    base = np.minimum(commanded, 0.0)
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        eq = fn(chain, base + mid * pulls, gamma, max_iter=25, previous=best)  # type: ignore
-        if eq.feasible and eq.converged:
-            lo, best = mid, eq
-        else:
-            hi = mid
-        if hi - lo < precision:
-            break
-    if best is not None and lo > 1.0 - max(1e-6, 2 * precision):
-        # The whole command is reachable: only the cold start failed, which the
-        # continuation up to it has now warm-started.
-        full = fn(chain, commanded, gamma, previous=best)  # type: ignore[operator]
-        if full.feasible and full.converged:
-            return full
-    if best is None:  # nothing of the pull is reachable: the robot stays as without it
-        best = fn(chain, base, gamma)  # type: ignore[operator]
-        if not best.converged:
-            return failed
-    best.feasible = False
-    best.solved_for = best.commanded
-    best.commanded = commanded
-    return best
-

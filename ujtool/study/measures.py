@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..description import Robot
 from ..errors import UjtoolError
+from ..io.description import Robot
 
 #: Column -> type of every measure's columns (for the results' schema), in order.
 COLUMNS: dict[str, dict[str, str]] = {
@@ -65,7 +65,7 @@ def measure(name: str, robot: Robot, settings: Mapping[str, Any],
 
 
 def _workspace(robot: Robot, settings: Mapping[str, Any]) -> dict[str, Any]:
-    from ..reach import workspace
+    from ..shapes.workspace import workspace
 
     ws = workspace(robot, int(settings["samples"]), seed=int(settings["seed"]))
     if ws.samples == 0:
@@ -100,7 +100,7 @@ def _helix(robot: Robot, tube_mm: float) -> dict[str, Any]:
 
     from ..design.helix import fit_helix
     from ..design.routing import ENVELOPE_CLEARANCE, gait_displacements, soft_max
-    from ..model.solve import solve
+    from ..model.estimate import solve
 
     chain = robot.to_model()
     k = len(robot.tendons)
@@ -160,7 +160,7 @@ def _tip_spread(robot: Robot, settings: Mapping[str, Any], nominal: Robot | None
 
 def _tips(robot: Robot, commands: list[Mapping[str, float]]) -> list[Any]:
     """The tip for each command, estimated in order (each warm from the last)."""
-    from ..api import Estimator
+    from ..shapes.forward import Estimator
 
     est = Estimator(robot)
     tips = []

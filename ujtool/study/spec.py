@@ -30,9 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from ..description import Robot, load_description, parse_description
 from ..errors import DescriptionError, UjtoolError, show
-from ..yamlio import parse_yaml, read_text
+from ..io.description import Robot, load_description, parse_description
+from ..io.yamlio import parse_yaml, read_text
 
 #: What a sweep can measure, in the order of the result's columns.
 MEASURES = ("workspace", "buildable", "helix", "tip_spread")

@@ -1,0 +1,2 @@
+"""Shapes of a described robot: the forward estimate (tendon displacements -> shape),
+the inverse (tip -> displacements) and the workspace."""
