@@ -39,7 +39,7 @@ def run(joints: int, samples: int) -> tuple[float, int, float]:
         data = read_dataset(write_dataset(sim, tmp, None), robot.tendon_names)
         split = block_split(len(data.samples), 0.3)
         t0 = time.perf_counter()
-        cal = Calibrator(robot, data).fit(split.train)
+        cal = Calibrator().fit(robot, data, split.train)
         elapsed = time.perf_counter() - t0
         test = cal.score(cal.params_, split.test).tip_mm.mean()
     return elapsed, int(cal.result_.nfev), float(test)

@@ -45,7 +45,7 @@ def main() -> None:
           f"{report.noise_floor_mm:.2f} mm", flush=True)
     truth = yaml.safe_load((folder / "truth.yaml").read_text())["estimator_equivalent"]
     true_effects = truth["model.effects"]
-    fitted = report.model_effects()
+    fitted = report.model_effects
     print("fitted model.effects (the truth in the same keys):")
     for name, values in fitted.items():
         true = true_effects.get(name)

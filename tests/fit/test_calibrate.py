@@ -63,7 +63,7 @@ def test_friction_and_stretch_are_told_apart_with_reversals(fitted):
     equivalent = TRUTH.stretch_mm_per_n * TRUTH.joint_stiffness_nmm_per_rad  # mm^2
     assert abs(fitted.params[0] - TRUTH.friction) < 0.10 * TRUTH.friction
     assert abs(fitted.params[1] - equivalent) < 0.40 * equivalent
-    assert fitted.notes == []
+    assert fitted.notes == ()
     assert abs(fitted.corr[0, 1]) < 0.95
 
 

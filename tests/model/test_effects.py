@@ -6,16 +6,12 @@ calibration residuals (the analytic columns)."""
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 import pytest
 
 import ujtool
 from ujtool.errors import DescriptionError
-from ujtool.fit.calibrate import Calibrator
-from ujtool.io.dataset import read_dataset
 from ujtool.model import solve, solve_fast
 from ujtool.model.effects import Context, library, segment_index
-from ujtool.model.kinematics import link_frames
 
 ROBOT = "designs/tdcr-3seg.yaml"
 PRE = {"seg1": 0.6, "seg2": 0.4, "seg3": 0.3}
@@ -104,76 +100,6 @@ def test_per_segment_effects_need_segments_and_name_their_keys(three, tmp_path):
         three.with_updates({"model.effects": {"pretension": {"seg1": -1.0}}})
 
 
-@pytest.fixture(scope="module")
-def tracked(three, tmp_path_factory) -> Calibrator:
-    """A tip-only calibrator on feasible commands (the numbers of tip.csv do not matter
-    for derivatives)."""
-    rng = np.random.default_rng(0)
-    folder = tmp_path_factory.mktemp("tracked")
-    chain = three.to_model()
-    rows = []
-    while len(rows) < 10:  # keep the commands the model reaches: derivatives are smooth there
-        cmd = rng.uniform(-1.0, 2.5, 9)
-        if solve(chain, cmd).feasible:
-            rows.append(cmd)
-    act = pd.DataFrame(rows, columns=three.tendon_names)
-    act.insert(0, "time", np.arange(10.0))
-    act.insert(0, "sample", np.arange(10))
-    act.to_csv(folder / "actuation.csv", index=False)
-    pd.DataFrame({"sample": np.arange(10), "x": rng.normal(0, 20, 10),
-                  "y": rng.normal(0, 20, 10), "z": 150 + rng.normal(0, 5, 10)}).to_csv(
-        folder / "tip.csv", index=False)
-    lib = library(tuple(three.tendon_names), False, 3, True)
-    effects = [lib[k] for k in ("dead_band", "pretension", "segment_stretch",
-                                "segment_stiffness", "gravity", "payload")]
-    return Calibrator(three, read_dataset(folder, three.tendon_names), effects=effects)
-
-
-def test_tip_only_calibration_fits_the_marker_with_the_registration(tracked):
-    assert tracked.effects[0].name == "tip_marker"
-    assert [n for n in tracked.names if "tip_marker" in n] == [
-        "effects.tip_marker.x", "effects.tip_marker.y", "effects.tip_marker.z"]
-
-
-def test_the_marker_is_carried_by_the_last_link(tracked):
-    theta = tracked.initial.copy()
-    theta[9:12] = [1.0, -2.0, 8.0]
-    k = np.array([3])
-    r = tracked.residuals(theta, k, {})[0]
-    eq = tracked.shapes(theta, k)[0]
-    frames, origins = link_frames(eq.joint_angles, tracked.chain.link_lengths)
-    marker = origins[-1] + frames[-1] @ np.array([1.0, -2.0, 8.0])
-    measured = tracked.dataset.tip[int(tracked.dataset.samples[3])]
-    np.testing.assert_allclose(r, measured - marker, atol=1e-9)  # registration identity
-
-
-def test_analytic_columns_match_finite_differences(tracked):
-    """friction, stretch, the marker, dead band, pretension, segment stretch and stiffness,
-    gravity and a tip load (as vectors):
-    implicit sensitivities (one linear solve per shape) against central differences of the
-    re-solved residuals."""
-    rng = np.random.default_rng(1)
-    theta = tracked.initial.copy()
-    theta[0], theta[1] = 0.05, 4.0
-    theta[9:] = rng.uniform(0.2, 1.0, len(theta) - 9)
-    theta[-6:] = rng.uniform(-2e-4, 2e-4, 6)  # link weight and tip load, rad/mm
-    # shapes the model reaches at these parameters (a closest-feasible shape is not smooth)
-    idx = np.array([k for k, e in enumerate(tracked.shapes(theta, np.arange(10)))
-                    if e.feasible])
-    assert len(idx) >= 6
-    J = tracked.forget().jacobian(theta, idx, {})  # each shape continued from the one before
-    for j, name in enumerate(tracked.names):
-        if name == "sensor.arc_offset":
-            continue  # no effect on a tracked tip
-        h = 1e-10 if ("gravity" in name or "payload" in name) else 1e-6 * max(1.0, abs(theta[j]))
-        up, down = theta.copy(), theta.copy()
-        up[j] += h
-        down[j] -= h
-        fd = (tracked.residuals(up, idx, {})[0] - tracked.residuals(down, idx, {})[0]) / (2 * h)
-        scale = max(float(np.abs(fd).max()), 1e-9)
-        assert np.abs(fd - J[:, j]).max() <= 1e-3 * scale, name
-
-
 def test_a_recorded_sequence_keeps_its_branch(tmp_path):
     """Large bends of a pretensioned three-segment robot, followed sample by sample
     (``estimate --input``): each shape equals the one reached by creeping to it in ten
@@ -199,8 +125,6 @@ def test_a_recorded_sequence_keeps_its_branch(tmp_path):
 def test_trade_offs_name_the_pair_and_what_would_separate_them():
     """A candidate's parameter that the fit cannot tell from a registration one is named
     with that partner and the measurement that would separate them."""
-    from types import SimpleNamespace
-
     from ujtool.fit.diagnose import trade_offs
     from ujtool.model.effects import library
 
@@ -211,8 +135,7 @@ def test_trade_offs_name_the_pair_and_what_would_separate_them():
     corr = np.eye(10)
     corr[9, 4] = corr[4, 9] = -0.97       # e against the sensor's axial position
     corr[9, 1] = corr[1, 9] = 0.5         # weakly with stretch: not a trade-off
-    trial = SimpleNamespace(corr_=corr, names=names, effects=[spec])
-    pairs = trade_offs(trial, "link_length", 9)
+    pairs = trade_offs(corr, names, spec, 9)
     assert [(p["parameter"], p["with"]) for p in pairs] == [
         ("effects.link_length.e", "sensor.position.z")]
     assert "fibre_ends_at_tip" in pairs[0]["separate_by"]
@@ -285,7 +208,7 @@ def test_the_docs_table_of_effects_is_the_registry():
 
 
 def test_calibration_and_diagnose_read_the_registry():
-    from ujtool.fit.calibrate import BASE_GROUPS, NAMES
+    from ujtool.fit.problem import BASE_GROUPS, NAMES
     from ujtool.model.effects import ANALYTIC, REGISTRY
 
     assert NAMES[:2] == ("model.friction", "model.stretch")

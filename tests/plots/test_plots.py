@@ -13,18 +13,11 @@ from matplotlib.colors import to_rgba
 from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 import ujtool
-from ujtool.fit.calibrate import Scores
-from ujtool.plots import (
-    PLAN_TITLE,
-    break_at_gaps,
-    plan_figure,
-    plot_diagnose,
-    plot_plan,
-    plot_shape,
-    screening_figure,
-    shape_figure,
-    step_figure,
-)
+from ujtool.fit.problem import Scores
+from ujtool.plots import plot_diagnose, plot_plan, plot_shape
+from ujtool.plots.fit import break_at_gaps, screening_figure, step_figure
+from ujtool.plots.runs import PLAN_TITLE, plan_figure
+from ujtool.plots.shapes import shape_figure
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from ..fit.calibrate import LOSSES, CalibrationReport, calibrate
+from ..fit.calibrate import LOSSES, CalibrationResult, calibrate
 from ..io.description import load
 from ._app import Status, check_outcome, command, out, print_json, write_outcome
 
@@ -38,7 +38,7 @@ def calibrate_cmd(
 
         result = calibrate(desc, data, test_fraction=test_fraction, seed=seed, loss=loss,
                            baseline=baseline, progress=progress)
-    write_outcome(robot, result.updates(), out_yaml, result.split.describe(data.samples),
+    write_outcome(robot, result.updates, out_yaml, result.split.describe(data.samples),
                   report, lambda folder: write_report(folder, result, robot, dataset))
     if json_out:
         print_json(result.to_json())
@@ -46,14 +46,14 @@ def calibrate_cmd(
         print_tables(result)
 
 
-def print_tables(result: CalibrationReport) -> None:
+def print_tables(result: CalibrationResult) -> None:
     from ..fit.tables import calibration_tables
 
     for table in calibration_tables(result):
         out.print(table.rich())
 
 
-def write_report(folder: Path, result: CalibrationReport, robot: Path, dataset: Path) -> None:
+def write_report(folder: Path, result: CalibrationResult, robot: Path, dataset: Path) -> None:
     from ..fit.tables import calibration_markdown
     from ..plots import plot_calibration
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated
 
@@ -99,7 +100,7 @@ def dataset_cmd(
                               clock_offset=clock_offset, mocap_clock_offset=mocap_clock_offset,
                               robot_path=robot)
         if fibre_ends_at_tip:
-            built.meta = {"fibre_ends_at_tip": True, **built.meta}
+            built = replace(built, meta={"fibre_ends_at_tip": True, **built.meta})
     write_built(built, out_dir)
     if plot is not None:
         from ..plots import plot_alignment

@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from ..errors import InputError
-from ..fit.diagnose import LEFT_OUT, DiagnoseReport, diagnose
+from ..fit.diagnose import LEFT_OUT, DiagnoseResult, diagnose
 from ..io.description import load
 from ._app import Status, check_outcome, command, out, print_json, write_outcome
 
@@ -40,7 +40,7 @@ def diagnose_cmd(
         result = diagnose(desc, data, test_fraction=test_fraction, seed=seed,
                           without=tuple(without),
                           progress=lambda msg: status.update(f"diagnosing: {msg}"))
-    write_outcome(robot, result.updates(), out_yaml, result.split.describe(data.samples),
+    write_outcome(robot, result.updates, out_yaml, result.split.describe(data.samples),
                   report, lambda folder: write_report(folder, result, robot, dataset))
     if json_out:
         print_json(result.to_json())
@@ -48,7 +48,7 @@ def diagnose_cmd(
         print_steps(result)
 
 
-def print_steps(result: DiagnoseReport) -> None:
+def print_steps(result: DiagnoseResult) -> None:
     from ..fit.tables import diagnose_summary, diagnose_tables, look_alike
 
     for step, table in zip(result.steps, diagnose_tables(result), strict=True):
@@ -60,7 +60,7 @@ def print_steps(result: DiagnoseReport) -> None:
         out.print(line)
 
 
-def write_report(folder: Path, result: DiagnoseReport, robot: Path, dataset: Path) -> None:
+def write_report(folder: Path, result: DiagnoseResult, robot: Path, dataset: Path) -> None:
     from ..fit.tables import diagnose_markdown
     from ..plots import plot_diagnose
 

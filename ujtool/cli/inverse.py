@@ -204,5 +204,5 @@ def workspace(
     if plot is not None:
         from ..plots import plot_workspace
 
-        plot_workspace(plot, ws, desc, title=f"{desc.name}: {ws.samples} reachable tips")
+        plot_workspace(plot, ws, title=f"{desc.name}: {ws.samples} reachable tips")
         err.print(f"wrote {plot}")

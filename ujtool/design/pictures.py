@@ -15,7 +15,6 @@ drawing:
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -33,14 +32,12 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, PathPatch, Rectangle
 from matplotlib.path import Path as MplPath
-from matplotlib.ticker import MaxNLocator
-from mpl_toolkits.mplot3d import proj3d
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 from ..io.description import tendon_way_points
 from ..model.kinematics import link_frames, world_way_points
-from ..plots import save
+from ..plots.base import equal_box_3d, save
 from .joint import SEAM, TUBE_SEGMENTS, JointGeometry
 from .parts import Design, Part, Placement, placements
 
@@ -262,26 +259,6 @@ def _layout(size_3d: Array, ortho: dict[str, Array]) -> tuple[Figure, dict[str, 
     return fig, boxes
 
 
-def _set_equal_box(ax: Axes3D, lo: Array, hi: Array, fill: float) -> None:
-    """Limits lo..hi on the three axes and a box of the same proportions (equal scale),
-    zoomed so that the box's picture fills ``fill`` of the axes' width or height (mplot3d
-    would fit the box's diagonal, which leaves a long robot small)."""
-    ax.set_xlim(float(lo[0]), float(hi[0]))
-    ax.set_ylim(float(lo[1]), float(hi[1]))
-    ax.set_zlim(float(lo[2]), float(hi[2]))
-    size = tuple(float(v) for v in hi - lo)
-    ax.set_box_aspect(size, zoom=1.0)
-    ax.apply_aspect()
-    corners = np.array(list(itertools.product(*zip(lo, hi, strict=True))), dtype=float)
-    x, y, _ = proj3d.proj_transform(*corners.T, ax.get_proj())
-    shown = np.ptp(ax.transData.transform(np.column_stack([x, y])), axis=0)
-    zoom = fill * min(ax.bbox.width / shown[0], ax.bbox.height / shown[1])
-    ax.set_box_aspect(size, zoom=float(zoom))
-    for axis, extent in zip((ax.xaxis, ax.yaxis, ax.zaxis), size, strict=True):
-        axis.set_major_locator(MaxNLocator(nbins=int(np.clip(extent // 25, 2, 4)),
-                                           steps=[1, 2, 5, 10]))
-
-
 def _style_3d(ax: Axes3D) -> None:
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.set_pane_color((0.97, 0.97, 0.97, 1.0))
@@ -303,7 +280,7 @@ def _view_3d(ax: Axes3D, scene: _Scene, tendons: dict[str, Array], lo: Array,
     for i, (name, pts) in enumerate(tendons.items()):
         ax.plot(*pts.T, color=TENDON_COLOURS[i % len(TENDON_COLOURS)], lw=1.4, zorder=3,
                 gid=f"tendon:{name}")
-    _set_equal_box(ax, lo, hi, fill=0.9)
+    equal_box_3d(ax, lo, hi, fill=0.9)
     _style_3d(ax)
     ax.set_xlabel("x (mm)", fontsize=8, labelpad=-4)
     ax.set_ylabel("y (mm)", fontsize=8, labelpad=-4)
@@ -397,7 +374,7 @@ def _close_up(ax: Axes3D, design: Design, placed: list[Placement], joint: int,
         ax.plot(*pts[2 * k: 2 * k + 2].T, "o", color=colour, ms=4, zorder=4)
         shown.append(segment)
     every = np.vstack(shown)
-    _set_equal_box(ax, every.min(axis=0) - 1.0, every.max(axis=0) + 1.0, fill=0.8)
+    equal_box_3d(ax, every.min(axis=0) - 1.0, every.max(axis=0) + 1.0, fill=0.8)
     _style_3d(ax)
     ax.set_title(f"close-up: joint {joint}, a quarter cut away", fontsize=10)
     ax.text2D(0.5, -0.02, f"sections through the {90 * quarter}\N{DEGREE SIGN} and "

@@ -11,8 +11,8 @@ from typing import TYPE_CHECKING, Any, cast
 if TYPE_CHECKING:
     from rich.table import Table as RichTable
 
-    from .calibrate import CalibrationReport
-    from .diagnose import DiagnoseReport
+    from .calibrate import CalibrationResult
+    from .diagnose import DiagnoseResult
 
 
 @dataclass
@@ -43,20 +43,19 @@ class Table:
 
 # -- calibrate ----------------------------------------------------------------------------
 
-def _why_fixed(result: CalibrationReport, name: str) -> str:
+def _why_fixed(result: CalibrationResult, name: str) -> str:
     """Why a parameter was not fitted."""
-    tied = result.calibrator.fibre_end is not None and name == "sensor.arc_offset"
-    return "fibre end" if tied else "fixed"
+    return "fibre end" if result.arc_offset_tied and name == "sensor.arc_offset" else "fixed"
 
 
-def calibration_tables(result: CalibrationReport) -> list[Table]:
+def calibration_tables(result: CalibrationResult) -> list[Table]:
     """The parameters (before, after, 1 sigma) and the errors on the same samples."""
     params = Table("parameters", ["parameter", "before", "after", "± 1 sigma"])
-    for name, a, b, s, free in zip(result.calibrator.names, result.calibrator.initial,
-                                   result.params, result.std, result.free, strict=True):
+    for name, a, b, s, free in zip(result.names, result.initial, result.params, result.std,
+                                   result.free, strict=True):
         params.rows.append([name, f"{a:.4g}", f"{b:.4g}",
                             f"{s:.2g}" if free else _why_fixed(result, name)])
-    length = result.calibrator.length
+    length = result.length_mm
     errors = Table("tip error (mm, % of length) and RMS shape error along the fibre (mm), on "
                    "the same held-out samples",
                    ["model", "train tip", "test tip", "test tip %", "test RMS shape"])
@@ -75,17 +74,16 @@ def calibration_tables(result: CalibrationReport) -> list[Table]:
     return [params, errors]
 
 
-def calibration_markdown(result: CalibrationReport, robot: Path | str, dataset: Path | str,
+def calibration_markdown(result: CalibrationResult, robot: Path | str, dataset: Path | str,
                          pictures: list[Path]) -> str:
     """report.md of `calibrate`."""
-    split = result.split.describe(result.calibrator.dataset.samples)
-    lines = [f"# Calibration of {result.robot.name}", "",
+    split = result.split.describe(result.samples)
+    lines = [f"# Calibration of {result.robot_name}", "",
              f"Robot `{robot}`, dataset `{dataset}`; {split}.", ""]
     for table in calibration_tables(result):
         lines += [f"## {table.title[0].upper()}{table.title[1:]}", "", *table.markdown(), ""]
-    warnings = cast("list[str]", result.to_json()["warnings"])  # CalibrationReport.notes
-    if warnings:
-        lines += ["## Warnings", "", *[f"- {w}" for w in warnings], ""]
+    if result.notes:
+        lines += ["## Warnings", "", *[f"- {w}" for w in result.notes], ""]
     lines += ["## Pictures", "", *[f"![{p.stem}]({p.name})" for p in pictures]]
     return "\n".join(lines) + "\n"
 
@@ -103,7 +101,7 @@ def _fmt(value: object) -> str:
     return "-" if value is None else str(value)
 
 
-def diagnose_tables(result: DiagnoseReport, *, reasons: bool = False) -> list[Table]:
+def diagnose_tables(result: DiagnoseResult, *, reasons: bool = False) -> list[Table]:
     """One table per round: every candidate's screening score, held-out tip error, tests and
     verdict (with ``reasons``, the verdict's full reason)."""
     tables = []
@@ -133,7 +131,7 @@ def look_alike(step: Any) -> str | None:
             "full-fibre data) would separate them")
 
 
-def unexplained_lines(result: DiagnoseReport) -> list[str]:
+def unexplained_lines(result: DiagnoseResult) -> list[str]:
     """The verdict when the error stays well above the noise and no candidate explains it."""
     u = result.unexplained
     if u is None:
@@ -154,7 +152,7 @@ def trade_off_lines(candidate: Any) -> list[str]:
             for p in candidate.trades_off]
 
 
-def diagnose_summary(result: DiagnoseReport) -> list[str]:
+def diagnose_summary(result: DiagnoseResult) -> list[str]:
     named = ", ".join(result.named) or ("nothing" if result.unexplained else
                                         "nothing missing")
     lines = [f"named: {named}; held-out tip error {result.test_before:.2f} -> "
@@ -168,16 +166,16 @@ def diagnose_summary(result: DiagnoseReport) -> list[str]:
         lines.append(f"  {s['unsettled']} samples were not settled (servo lag up to "
                      f"{s['max_lag_mm']:.2f} mm)")
     lines += [f"  model.effects.{name}: {params}"
-              for name, params in result.model_effects().items()]
+              for name, params in result.model_effects.items()]
     return lines
 
 
-def diagnose_markdown(result: DiagnoseReport, robot: Path | str, dataset: Path | str,
+def diagnose_markdown(result: DiagnoseResult, robot: Path | str, dataset: Path | str,
                       pictures: list[Path]) -> str:
     """report.md of `diagnose`."""
-    lines = [f"# Diagnosis of {result.robot.name}", "",
+    lines = [f"# Diagnosis of {result.robot_name}", "",
              f"Robot `{robot}`, dataset `{dataset}`; "
-             f"{result.split.describe(result.final.dataset.samples)}.", "",
+             f"{result.split.describe(result.samples)}.", "",
              f"**Named:** {', '.join(result.named) or 'nothing'}. Held-out tip error "
              f"{result.test_before:.2f} mm -> {result.test_after:.2f} mm (noise floor about "
              f"{result.noise_floor_mm:.2f} mm).", "",

@@ -88,7 +88,7 @@ class Hold:
     command: Array
 
 
-@dataclass
+@dataclass(frozen=True)
 class Alignment:
     """How an instrument's clock was put on the run's: ``offset_s`` (instrument minus run,
     see the module docstring), ``sharpness_s`` (how far it may move before the unexplained
@@ -137,7 +137,7 @@ class Alignment:
                 "ambiguous": self.ambiguous}
 
 
-@dataclass
+@dataclass(frozen=True)
 class BuiltDataset:
     """A dataset in memory, as ``write_built`` puts it on disk, and how it was made."""
 
@@ -415,8 +415,8 @@ def align(name: str, path: Path, times: Array, absolute: bool, y: Array, act: Ac
         if not math.isfinite(offset):
             raise InputError(_no_overlap(path, name, u, act, abs_clock))
         alignment = Alignment(name, path, offset, False, abs_clock, sharp, score, runner,
-                              runner_score)
-        alignment.ambiguous = runner_score is not None and runner_score < AMBIGUOUS * score
+                              runner_score,
+                              runner_score is not None and runner_score < AMBIGUOUS * score)
         if alignment.ambiguous:
             warnings.warn(f"{path}: the clock offset is ambiguous: {offset:+.3f} s leaves "
                           f"{100 * score:.1f}% of the motion unexplained, {runner:+.3f} s "

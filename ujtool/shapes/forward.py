@@ -21,13 +21,13 @@ from ..errors import ArgumentError, InputError
 from ..io.description import Robot
 from ..model import Chain, Equilibrium, solve
 from ..model.commands import FREE, MAX_DISPLACEMENT_MM, CommandEffects, motion_direction
-from ..model.kinematics import arc_lengths
+from ..model.kinematics import arc_lengths, link_frames, world_way_points
 from ..model.solve import SOLVERS, Solver
 
 Array = NDArray[np.float64]
 
 
-@dataclass
+@dataclass(frozen=True)
 class Shape:
     """One estimated shape, with tendon names attached.
 
@@ -53,6 +53,22 @@ class Shape:
     def backbone_mm(self) -> Array:
         """Backbone vertices (n+1, 3): base origin, joints 2..n, tip."""
         return self.equilibrium.backbone
+
+    @property
+    def tendon_paths_mm(self) -> Array:
+        """Every tendon's path through its way points at this shape (m, 2n+1, 3), base
+        frame; NaN past the link it ends at."""
+        eq = self.equilibrium
+        return world_way_points(eq.joint_angles, eq.chain.link_lengths, eq.chain.way_points)
+
+    @property
+    def link_poses(self) -> tuple[Array, Array]:
+        """Each link's frame (n, 3, 3) and the joint origins (n+1, 3) at this shape."""
+        return link_frames(self.equilibrium.joint_angles, self.equilibrium.chain.link_lengths)
+
+    @property
+    def link_lengths_mm(self) -> Array:
+        return self.equilibrium.chain.link_lengths
 
     @property
     def arc_lengths_mm(self) -> Array:

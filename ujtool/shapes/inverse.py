@@ -46,7 +46,7 @@ KERNEL_SHARE = 1e-2  # the iteration stops at this share of the tolerance
 BINDINGS = ("max_displacement", "joint_stop", "tension", "workspace")
 
 
-@dataclass
+@dataclass(frozen=True)
 class TipSolution:
     """The displacements found for one target, and the model's shape at them.
 

@@ -19,7 +19,7 @@ Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
 
 
-@dataclass
+@dataclass(frozen=True)
 class Workspace:
     """Tips the tendons reach (``ujtool workspace``).
 
@@ -30,7 +30,7 @@ class Workspace:
 
     tips: Array
     displacements: Array
-    on_stop: Array
+    on_stop: Mask
     tendons: tuple[str, ...]
     rejected: int
     length_mm: float
