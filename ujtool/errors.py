@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import reprlib
+from collections.abc import Callable
 
 #: At most this many characters of a user's value appear in any error message.
 MAX_SHOWN = 200
@@ -33,10 +34,49 @@ _REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = MAX_SHOWN // 2
 _REPR.maxlevel = 4
 
 
+#: Marks a library argument named inside a message (``argument``); user text never holds
+#: it (``shorten`` escapes control characters).
+_ARGUMENT = "\x1f"
+
+
+def argument(name: str, of: str | None = None) -> str:
+    """A library argument (``rate_hz``, of the function ``of``: ``read_fbgs``) named inside
+    an error or warning message: the library shows it as its name, the CLI as the option
+    that sets it (``--fbgs-rate``), so the core speaks its own language and each audience
+    reads its own name. ``of`` tells apart arguments of one name in different functions."""
+    return f"{_ARGUMENT}{name if of is None else of + '.' + name}{_ARGUMENT}"
+
+
+def render_arguments(text: str, flag: Callable[[str], str] | None = None) -> str:
+    """``text`` with every ``argument`` reference shown as ``flag(reference)`` (default:
+    the argument's own name); a reference is ``name`` or ``function.name``."""
+    parts = text.split(_ARGUMENT)
+    return "".join(((flag(p) if flag is not None else p.rsplit(".", 1)[-1]) if i % 2 else p)
+                   for i, p in enumerate(parts))
+
+
 class UjtoolError(Exception):
     """Base of every error a user can cause; the CLI prints it on one line and exits 2."""
 
     exit_code = 2
+
+    def __str__(self) -> str:
+        return render_arguments(super().__str__())
+
+    def render(self, flag: Callable[[str], str]) -> str:
+        """The message with every library argument named as ``flag(name)``."""
+        return render_arguments(super().__str__(), flag)
+
+
+class UjtoolWarning(UserWarning):
+    """Base of ujtool's warnings: what the data cannot support, shown on one line; library
+    arguments in them are rendered like errors' (``argument``)."""
+
+    def __str__(self) -> str:
+        return render_arguments(super().__str__())
+
+    def render(self, flag: Callable[[str], str]) -> str:
+        return render_arguments(super().__str__(), flag)
 
 
 class DescriptionError(UjtoolError):
@@ -66,11 +106,15 @@ class ArgumentError(InputError):
 
     def __init__(self, argument: str, message: str, item: str | None = None) -> None:
         self.argument, self.message, self.item = argument, message, item
-        super().__init__(self.render(argument))
+        super().__init__(self._text(lambda name: name))
 
-    def render(self, name: str) -> str:
-        """The message with the argument called ``name``."""
-        return f"{name}{'' if self.item is None else ' ' + self.item}: {self.message}"
+    def _text(self, flag: Callable[[str], str]) -> str:
+        return (f"{flag(self.argument)}{'' if self.item is None else ' ' + self.item}: "
+                f"{render_arguments(self.message, flag)}")
+
+    def render(self, flag: Callable[[str], str]) -> str:
+        """The message with the argument (and any other named in it) called ``flag(name)``."""
+        return self._text(flag)
 
 
 class InfeasibleError(UjtoolError):

@@ -20,6 +20,7 @@ import yaml
 
 import ujtool
 from ujtool.actuate.trajectories import trajectory_preset
+from ujtool.cli._app import user_message
 from ujtool.errors import InputError
 from ujtool.instruments import ShapeLog, TipLog
 from ujtool.instruments.build import (
@@ -146,7 +147,7 @@ def test_settling_holds_are_reported_and_short_ones_dropped(robot, bench) -> Non
     """--settle 0 takes in the ring-down after each move: those holds moved; a settle
     longer than the holds leaves no measurement: every hold dropped, one line."""
     run, folder = bench
-    with pytest.warns(AlignmentWarning, match=r"holds still moved after --settle 0 s"):
+    with pytest.warns(AlignmentWarning, match=r"holds still moved after settle 0 s"):
         built = build_dataset(robot, folder, fbgs=shape_log(run), settle=0.0)
     assert len(built.unsettled) > len(built.holds) // 2
     with warnings.catch_warnings():
@@ -163,7 +164,9 @@ def test_files_that_do_not_overlap_in_time_are_one_line(robot, bench) -> None:
         build_dataset(robot, folder, fbgs=hour_off)
     message = str(exc.value)
     assert "does not overlap the run in time" in message and "\n" not in message
-    assert "--fbgs-utc-offset" in message and "--clock-offset" in message
+    assert "utc_offset_h" in message and "clock_offset" in message  # the library's names
+    shown = user_message(exc.value)                                   # the CLI's flags
+    assert "--fbgs-utc-offset" in shown and "--clock-offset" in shown
 
 
 def test_the_log_needs_its_tendons(robot, bench, tmp_path) -> None:

@@ -165,7 +165,7 @@ def test_rate_given_or_estimated(tmp_path: Path) -> None:
 def test_wrong_rate_is_caught(tmp_path: Path) -> None:
     path = write(tmp_path / "shapes.txt", hand_lines(45))
     message = refused(path, rate_hz=5)
-    assert "--fbgs-rate 5" in message and "about 10 Hz" in message and "shapes.txt" in message
+    assert "rate_hz 5" in message and "about 10 Hz" in message and "shapes.txt" in message
     # a rate off by 1% drifts 0.045 s over 4.5 s: within the stamps' second, no warning
     read_quietly(path, rate_hz=10.1)
 
@@ -176,14 +176,14 @@ def test_wrong_rate_on_a_long_log(tmp_path: Path) -> None:
     path = tmp_path / "shapes.txt"
     write_fbgs(path, t, np.zeros((count, 4, 3)))
     message = refused(path, rate_hz=50)
-    assert "--fbgs-rate 50" in message and "about 100 Hz" in message
-    assert "pass --fbgs-rate 100" in message
+    assert "rate_hz 50" in message and "about 100 Hz" in message
+    assert "pass rate_hz 100" in message
 
 
 def test_too_short_to_estimate_the_rate(tmp_path: Path) -> None:
     path = write(tmp_path / "shapes.txt", hand_lines(15))  # 14:07:00.05 to 14:07:01.45
     message = refused(path)
-    assert "--fbgs-rate HZ" in message and "shapes.txt" in message
+    assert "rate_hz HZ" in message and "shapes.txt" in message
     log = read_quietly(path, rate_hz=10)
     assert len(log.time) == 15 and np.all(np.diff(log.time) > 0)
 
@@ -201,12 +201,12 @@ def test_two_sensors(tmp_path: Path) -> None:
     np.testing.assert_allclose(second.points[:, :, 1], 10.0, atol=1e-6)
     np.testing.assert_allclose(second.time, first.time[second.sample - 1001], atol=1e-9)
     message = refused(path, sensor=3)
-    assert message.startswith("--sensor 3: ") and "shapes.txt holds 2 sensors" in message
+    assert message.startswith("sensor 3: ") and "shapes.txt holds 2 sensors" in message
 
 
 def test_a_sensor_the_log_does_not_have(tmp_path: Path) -> None:
     message = refused(write(tmp_path / "shapes.txt", hand_lines(45)), sensor=2)
-    assert message == f"--sensor 2: {tmp_path / 'shapes.txt'} holds 1 sensor"
+    assert message == f"sensor 2: {tmp_path / 'shapes.txt'} holds 1 sensor"
 
 
 def test_error_status_samples_are_skipped(tmp_path: Path) -> None:
@@ -373,13 +373,22 @@ def test_user_data_in_messages_is_cut(tmp_path: Path) -> None:
     assert len(message) < 500 and "\u2026" in message
 
 
-@pytest.mark.parametrize(("kwargs", "flag"), [
-    ({"sensor": 0}, "--sensor 0: "), ({"sensor": True}, "--sensor True: "),
-    ({"rate_hz": -1.0}, "--fbgs-rate -1.0: "), ({"rate_hz": float("nan")}, "--fbgs-rate nan"),
-    ({"utc_offset_h": 30}, "--fbgs-utc-offset 30: ")])
-def test_arguments_are_named_by_their_flags(tmp_path: Path, kwargs: dict, flag: str) -> None:
+@pytest.mark.parametrize(("kwargs", "name", "flag"), [
+    ({"sensor": 0}, "sensor 0: ", "--sensor 0: "),
+    ({"sensor": True}, "sensor True: ", "--sensor True: "),
+    ({"rate_hz": -1.0}, "rate_hz -1.0: ", "--fbgs-rate -1.0: "),
+    ({"rate_hz": float("nan")}, "rate_hz nan", "--fbgs-rate nan"),
+    ({"utc_offset_h": 30}, "utc_offset_h 30: ", "--fbgs-utc-offset 30: ")])
+def test_arguments_are_named_by_their_names_and_on_the_cli_by_their_flags(
+        tmp_path: Path, kwargs: dict, name: str, flag: str) -> None:
+    """The library names its own arguments; the CLI shows the options that set them."""
+    from ujtool.cli._app import user_message
+
     path = write(tmp_path / "shapes.txt", hand_lines(45))
-    assert refused(path, **kwargs).startswith(flag)
+    with pytest.raises(InputError) as info:
+        read_fbgs(path, **kwargs)
+    assert str(info.value).startswith(name)
+    assert user_message(info.value).startswith(flag)
 
 
 # -- the clock

@@ -175,14 +175,14 @@ SEVERAL = (
 
 def test_motive_several_bodies_need_a_name(tmp_path: Path) -> None:
     path = put(tmp_path, SEVERAL)
-    message = refused(path, r"2 rigid bodies or markers; choose one with --mocap-body NAME: "
+    message = refused(path, r"2 rigid bodies or markers; choose one with body NAME: "
                             r"tip, base$")
     assert "Unlabeled" not in message and "Marker1" not in message
     base = clean(path, body="base")
     np.testing.assert_allclose(base.points, [[40, 50, 60]] * 2)  # centimetres
     assert clean(path, body="Unlabeled 1001").points[0] == pytest.approx([70, 80, 90])
     assert clean(path, body=" tip ").body == "tip"
-    refused(path, r"--mocap-body 'knee': no rigid body or marker of that name; valid: tip, "
+    refused(path, r"body 'knee': no rigid body or marker of that name; valid: tip, "
                   r"base, tip:Marker1, Unlabeled 1001$", body="knee")
 
 
@@ -195,7 +195,7 @@ def test_motive_name_without_x_y_z_is_not_a_point(tmp_path: Path) -> None:
             "0,0.0,1,2,0.001,0.002,0.003\n")
     path = put(tmp_path, text)
     assert clean(path).body == "Tip2"
-    refused(path, r"--mocap-body 'tip': no rigid body or marker of that name; valid: Tip2$",
+    refused(path, r"body 'tip': no rigid body or marker of that name; valid: Tip2$",
             body="tip")
 
 
@@ -328,8 +328,8 @@ def test_vicon_after_devices_by_full_or_marker_name(tmp_path: Path) -> None:
         np.testing.assert_allclose(log.points, [[10.5, 20.25, 30.125], [11.5, 20.25, 30.125],
                                                 [np.nan] * 3, [13.5, 20.25, 30.125]])
     assert clean(path, body="Base").points[0] == pytest.approx([1.0, 2.0, 3.0])
-    refused(path, r"2 markers; choose one with --mocap-body NAME: Robot:Tip, Robot:Base$")
-    refused(path, r"--mocap-body 'Knee': no marker of that name; valid: Robot:Tip, "
+    refused(path, r"2 markers; choose one with body NAME: Robot:Tip, Robot:Base$")
+    refused(path, r"body 'Knee': no marker of that name; valid: Robot:Tip, "
                   r"Robot:Base$", body="Knee")
 
 
@@ -349,7 +349,7 @@ def test_vicon_refusals(tmp_path: Path) -> None:
     refused(put(tmp_path, inches, "a.csv"), r"line 13: unit 'in' of 'Robot:Tip' X; expected "
                                             r"mm \(or cm, m\)$", body="Tip")
     two = VICON.replace("Robot:Base", "Other:Tip")
-    refused(put(tmp_path, two, "b.csv"), r"--mocap-body 'Tip': 2 markers end in it "
+    refused(put(tmp_path, two, "b.csv"), r"body 'Tip': 2 markers end in it "
                                          r"\(Robot:Tip, Other:Tip\); give the full", body="Tip")
     devices = VICON.split("\nTrajectories")[0]
     refused(put(tmp_path, devices, "c.csv"), r"a Vicon Nexus CSV without a Trajectories "
@@ -394,8 +394,8 @@ def test_plain_refusals(tmp_path: Path) -> None:
     refused(put(tmp_path, "t,x,y,z\n0,1,2,3\n", "c.csv"), r"missing column 'time'")
     refused(put(tmp_path, "time,x,X,y,z\n0,1,1,2,3\n", "d.csv"), r"column 'x' appears twice")
     refused(put(tmp_path, "time,x,y,z\n0,1,2,3\n", "e.csv"),
-            r"--mocap-body 'tip': a plain time,x,y,z CSV holds one unnamed point; leave "
-            r"--mocap-body out$", body="tip")
+            r"body 'tip': a plain time,x,y,z CSV holds one unnamed point; leave "
+            r"body out$", body="tip")
     refused(put(tmp_path, "time,x,y,z\n999999999,1,2,3\n1000000001,1,2,3\n", "f.csv"),
             r"column 'time' mixes epoch seconds")
     refused(put(tmp_path, "time,x,y,z\n", "g.csv"), r"no data rows after the header "
@@ -444,7 +444,7 @@ def test_file_errors(tmp_path: Path) -> None:
     with pytest.warns(InstrumentWarning):
         assert read_mocap(put(tmp_path, bom, "bom.csv")).body == "tip"
     path = put(tmp_path, "time,x,y,z\n0,1,2,3\n", "ok.csv")
-    with pytest.raises(InputError, match=r"^--mocap-utc-offset 20: expected hours from -14 "
+    with pytest.raises(InputError, match=r"^utc_offset_h 20: expected hours from -14 "
                                          r"to \+14 \(the capture PC's zone"):
         read_mocap(path, utc_offset_h=20)  # the argument's fault, checked before reading
 
@@ -478,7 +478,7 @@ def test_motive_round_trip(tmp_path: Path, units: str, rigid_body: bool) -> None
         assert round((log.time[0] - time[0]) * 1000) == round(start * 1000)
         np.testing.assert_allclose(log.points, expected, rtol=0, atol=1e-6)
     if rigid_body:  # its markers are there too, and do not make the choice ambiguous
-        refused(path, r"2 rigid bodies or markers; choose one with --mocap-body NAME: tip, "
+        refused(path, r"2 rigid bodies or markers; choose one with body NAME: tip, "
                       r"base$")
         with pytest.warns(InstrumentWarning):
             marker = read_mocap(path, body="tip:Marker1", utc_offset_h=-5.0)

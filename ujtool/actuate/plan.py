@@ -257,8 +257,8 @@ def tip_path_plan(robot: Robot, path: str | Path, rate_hz: float) -> Plan:
         rows = ", ".join(f"{s.sample} ({s.tip_error_mm:.2f} mm, {s.binding})" for s in out[:8])
         raise InfeasibleError(f"{path}: {len(out)} of {len(sols)} targets are out of reach "
                               f"(tip error, what binds): samples {rows}"
-                              f"{' ...' if len(out) > 8 else ''}; see `ujtool inverse "
-                              f"--input {path}`")
+                              f"{' ...' if len(out) > 8 else ''}; the inverse of each "
+                              "target (ujtool.inverse) says why")
     table = np.array([[s.displacements[k] for k in names] for s in sols])
     plan = interpolate(time_s - time_s[0], table, tuple(names), rate_hz,
                        source=f"tip path {path} ({len(sols)} targets)")

@@ -27,12 +27,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from ..errors import HardwareError, OutputError, UjtoolError
 from ..io.description import Robot
 from ..io.files import atomic_write_text, check_output_dir, describe_os_error, fsync_dir
+from ..io.yamlio import dump_yaml
 from . import stopping
 from .bus import BusState, ServoBus, WrongModel, hardware_error_text
 from .plan import Plan, actuators_of, check_plan, with_approach
@@ -165,7 +165,7 @@ class RunLog:
             meta["start_utc"] = self.start_utc
         meta["notes"] = f"{self.notes}\noutcome: {outcome}"
         try:
-            atomic_write_text(self.meta_path, yaml.safe_dump(meta, sort_keys=False))
+            atomic_write_text(self.meta_path, dump_yaml(meta))
         except OutputError as exc:
             cause = exc.__cause__
             reason = describe_os_error(cause) if isinstance(cause, OSError) else str(exc)

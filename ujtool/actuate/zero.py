@@ -13,13 +13,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from ..errors import ArgumentError, DescriptionError, HardwareError
 from ..io.description import Robot, parse_description
 from ..io.description_text import update_description_text
 from ..io.files import atomic_write_text
-from ..io.yamlio import load_yaml_text, read_text, read_yaml
+from ..io.yamlio import dump_yaml, load_yaml_text, read_text, read_yaml
 from .bus import MAX_CURRENT_LIMIT_MA, ServoBus
 from .plan import actuators_of
 from .run import check_state, safe_bus
@@ -65,7 +64,7 @@ def store_zeros(robot: Robot, description_path: str | Path, zeros: dict[str, int
     """Write zeros where the description says (atomically); returns the file written."""
     path = zero_file(robot, description_path)
     if path is not None:
-        body = yaml.safe_dump({n: int(v) for n, v in zeros.items()}, sort_keys=False)
+        body = dump_yaml({n: int(v) for n, v in zeros.items()})
         atomic_write_text(path, "# tendon zeros (servo ticks) recorded by `ujtool actuate "
                           f"--zero`\n{body}")
         return path

@@ -16,7 +16,7 @@ import typer
 from rich.console import Console
 from rich.text import Text
 
-from ..errors import ArgumentError, UjtoolError
+from ..errors import UjtoolError, UjtoolWarning
 from ..io.files import (
     PICTURE_SUFFIXES,
     atomic_write_text,
@@ -84,7 +84,9 @@ app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_
 F = TypeVar("F", bound=Callable[..., Any])
 
 # Library arguments whose option is not simply --<argument with dashes>.
-FLAGS = {"effects": "--effect", "pitch_deg": "--helix-pitch", "rate_hz": "--rate",
+FLAGS = {"read_fbgs.rate_hz": "--fbgs-rate", "read_fbgs.utc_offset_h": "--fbgs-utc-offset",
+         "read_mocap.body": "--mocap-body", "read_mocap.utc_offset_h": "--mocap-utc-offset",
+         "effects": "--effect", "pitch_deg": "--helix-pitch", "rate_hz": "--rate",
          "frequency_hz": "--frequency", "amplitude_mm": "--amplitude", "offset_mm": "--offset",
          "take_up_ma": "--take-up-slack", "tendons": "--tendon-count",
          "displacements": "--tendon", "releasing": "--release", "hold_s": "--hold",
@@ -134,12 +136,17 @@ def install_signal_handlers() -> None:
         signal.signal(sig, _raise_interrupted)
 
 
+def flag_of(argument: str) -> str:
+    """The option that sets a library argument (``rate_hz`` -> ``--rate``;
+    ``read_fbgs.rate_hz`` -> ``--fbgs-rate``)."""
+    name = argument.rsplit(".", 1)[-1]
+    return FLAGS.get(argument) or FLAGS.get(name) or "--" + name.replace("_", "-")
+
+
 def user_message(exc: UjtoolError) -> str:
-    """The message of a package error as the CLI shows it: a library argument is named by
-    its option's flag."""
-    if isinstance(exc, ArgumentError):
-        return exc.render(FLAGS.get(exc.argument, "--" + exc.argument.replace("_", "-")))
-    return str(exc)
+    """The message of a package error as the CLI shows it: library arguments are named by
+    their options' flags."""
+    return exc.render(flag_of)
 
 
 def print_error(message: str) -> None:
@@ -163,7 +170,8 @@ def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
 
 
 def _show_warning(message: Warning | str, category: type[Warning], *args: Any, **kw: Any) -> None:
-    print_warning(str(message))
+    print_warning(message.render(flag_of) if isinstance(message, UjtoolWarning)
+                  else str(message))
 
 
 def strict_json(obj: Any) -> Any:

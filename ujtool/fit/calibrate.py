@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ArgumentError, InputError
+from ..errors import ArgumentError, InputError, UjtoolWarning
 from ..io.description import Robot
 from ..model.effects import EffectSpec
 from ..model.kinematics import euler_xyz
@@ -50,7 +50,7 @@ LARGE_BEND_DEG = 90.0  # a fit on shapes bent further starts from the gentler on
 SHAPES_SHOWN = 4
 
 
-class CalibrationWarning(UserWarning):
+class CalibrationWarning(UjtoolWarning):
     """The data cannot support part of the fit (for example friction vs stretch)."""
 
 

@@ -49,9 +49,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InputError
+from ..errors import ArgumentError, InputError, argument
 from ..io.dataset import Actuation, DataWarning, parse_utc, read_actuation
 from . import ShapeLog, TipLog
+from .fbgs import UTC_OFFSET as FBGS_UTC_OFFSET
+from .mocap import UTC_OFFSET as MOCAP_UTC_OFFSET
 
 Array = NDArray[np.float64]
 
@@ -185,8 +187,8 @@ def find_holds(act: Actuation, path: Path | str = "actuation.csv") -> list[Hold]
                               float(act.time[last]), act.displacement[first].copy()))
     if not holds:
         raise InputError(f"{path}: no held pose (no command repeated for {MIN_HOLD_CYCLES} "
-                         "cycles); record the run with `ujtool actuate --trajectory PRESET "
-                         "--hold S`, or a sequence that holds every pose")
+                         "cycles); record a run that holds every pose (a trajectory preset "
+                         "with a hold time, or a sequence with repeated rows)")
     return holds
 
 
@@ -421,7 +423,8 @@ def align(name: str, path: Path, times: Array, absolute: bool, y: Array, act: Ac
             warnings.warn(f"{path}: the clock offset is ambiguous: {offset:+.3f} s leaves "
                           f"{100 * score:.1f}% of the motion unexplained, {runner:+.3f} s "
                           f"{100 * (runner_score or 0):.1f}%; check the result or give "
-                          f"{'--clock-offset' if name == 'fbgs' else '--mocap-clock-offset'} S",
+                          f"{argument('clock_offset' if name == 'fbgs' else 'mocap_clock_offset')}"
+                          " S",
                           AlignmentWarning, stacklevel=3)
     tau = u - alignment.offset_s
     inside = (tau >= run0) & (tau <= run1)
@@ -432,8 +435,8 @@ def align(name: str, path: Path, times: Array, absolute: bool, y: Array, act: Ac
 
 def _no_overlap(path: Path, name: str, u: Array, act: Actuation, absolute: bool,
                 offset: float | None = None) -> str:
-    flag = "--clock-offset" if name == "fbgs" else "--mocap-clock-offset"
-    zone = " --fbgs-utc-offset HOURS" if name == "fbgs" else " --mocap-utc-offset HOURS"
+    flag = argument("clock_offset" if name == "fbgs" else "mocap_clock_offset")
+    zone = " " + (FBGS_UTC_OFFSET if name == "fbgs" else MOCAP_UTC_OFFSET) + " HOURS"
     at = f" at the offset {offset:+.3f} s" if offset is not None else ""
     span = (f"it covers run time {u[0]:.1f}..{u[-1]:.1f} s{at}, the run 0..{act.time[-1]:.1f} s"
             if absolute else f"it records {u[-1] - u[0]:.1f} s, the run lasts "
@@ -513,10 +516,11 @@ def build_dataset(robot: Any, run: str | Path | Run, *, fbgs: ShapeLog | None = 
     import pandas as pd
 
     if fbgs is None and mocap is None:
-        raise InputError("give --fbgs SHAPES.txt and/or --mocap TAKE.csv: the measurements "
+        raise InputError(f"give {argument('fbgs')} SHAPES.txt and/or {argument('mocap')} "
+                         "TAKE.csv: the measurements "
                          "to make the dataset of")
     if not (math.isfinite(settle) and settle >= 0):
-        raise InputError(f"--settle: expected seconds >= 0, got {settle:g}")
+        raise ArgumentError("settle", f"expected seconds >= 0, got {settle:g}")
     tendons = tuple(robot.tendon_names)
     log = run if isinstance(run, Run) else read_run(run, tendons)
     act, meta, csv, holds, clock = log.actuation, log.meta, log.csv, log.holds, log.clock
@@ -587,9 +591,10 @@ def build_dataset(robot: Any, run: str | Path | Run, *, fbgs: ShapeLog | None = 
                          "another run?")
     if unsettled:
         names = ", ".join(f"{k} ({v:.2f} mm)" for k, v in sorted(unsettled.items())[:10])
-        warnings.warn(f"{len(unsettled)} holds still moved after --settle {settle:g} s "
-                      f"(drift between the halves of the settled part): {names}; a longer "
-                      "--settle or --hold", AlignmentWarning, stacklevel=2)
+        warnings.warn(f"{len(unsettled)} holds still moved after {argument('settle')} "
+                      f"{settle:g} s (drift between the halves of the settled part): {names}; "
+                      f"a longer {argument('settle')} or a longer hold", AlignmentWarning,
+                      stacklevel=2)
 
     rows = {"sample": [h.index for h in keep], "time": [h.start_s for h in keep]}
     table = pd.DataFrame(rows)

@@ -19,7 +19,7 @@ returns them in mm (float32). The TCP stream of the software carries the same li
 **Times.** The clock stamps only whole seconds; the time within a second comes from the
 sample numbers at the sampling rate ``R``: ``t = t0 + (sample - first sample) / R``, so
 the times are strictly increasing. Each stamp says ``second <= t < second + 1``; what
-matters are each second's first and last samples. ``R`` given (``--fbgs-rate``): ``t0``
+matters are each second's first and last samples. ``R`` given (``rate_hz``): ``t0``
 is the middle of the interval those bounds allow. ``R`` not given: the median count of
 samples per whole second over the seconds fully inside the log (crossings of a second
 between two samples are taken at their middle), at least 2 of them; when that rate meets
@@ -31,7 +31,7 @@ meets them (jittery or stepped stamps), a least-squares line through the crossin
 beyond 0.5 s left out). For an interrogator locked to a whole rate the phase is known to
 half a sample period, the most whole-second stamps tell. Every sample's time is then
 checked against its own stamp: more than 1 s outside its second (a wrong
-``--fbgs-rate``, a clock that stepped) is an ``InputError`` naming the rate the log shows,
+``rate_hz``, a clock that stepped) is an ``InputError`` naming the rate the log shows,
 more than 0.1 s a warning. The stamps are read as UTC minus ``utc_offset_h`` hours (the
 zone of the FBGS computer's clock).
 
@@ -70,9 +70,14 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ArgumentError, InputError, shorten, show
+from ..errors import ArgumentError, InputError, argument, shorten, show
 from ..io.files import atomic_path, describe_os_error
 from . import InstrumentWarning, ShapeLog
+
+#: The arguments of ``read_fbgs`` its messages name (the CLI shows its options instead).
+RATE = argument("rate_hz", "read_fbgs")
+SENSOR = argument("sensor", "read_fbgs")
+UTC_OFFSET = argument("utc_offset_h", "read_fbgs")
 
 Array = NDArray[np.float64]
 
@@ -294,15 +299,15 @@ def _finite(text: str) -> bool:
 
 def _check_args(sensor: object, utc_offset_h: object, rate_hz: object) -> None:
     if isinstance(sensor, bool) or not isinstance(sensor, int | np.integer) or sensor < 1:
-        raise InputError(f"--sensor {show(sensor)}: expected a sensor number 1, 2, ...")
+        raise InputError(f"{SENSOR} {show(sensor)}: expected a sensor number 1, 2, ...")
     if (isinstance(utc_offset_h, bool) or not isinstance(utc_offset_h, int | float)
             or not abs(utc_offset_h) <= 24):
-        raise InputError(f"--fbgs-utc-offset {show(utc_offset_h)}: expected the hours "
+        raise InputError(f"{UTC_OFFSET} {show(utc_offset_h)}: expected the hours "
                          "between -24 and 24 that the FBGS computer's clock is ahead of "
                          "UTC (2 for UTC+2)")
     if rate_hz is not None and (isinstance(rate_hz, bool) or not isinstance(
             rate_hz, int | float) or not 0 < rate_hz <= 1e6):
-        raise InputError(f"--fbgs-rate {show(rate_hz)}: expected the sampling rate in Hz, "
+        raise InputError(f"{RATE} {show(rate_hz)}: expected the sampling rate in Hz, "
                          "a positive number")
 
 
@@ -436,7 +441,7 @@ class _Reader:
         layout = Counter(lay for _, lay, _ in found).most_common(1)[0][0]
         if self.k >= len(layout.sensors):
             many = len(layout.sensors)
-            raise InputError(f"--sensor {self.k + 1}: {self.path} holds {many} sensor"
+            raise InputError(f"{SENSOR} {self.k + 1}: {self.path} holds {many} sensor"
                              f"{_s(many)}")
         example = next(fields for _, lay, fields in found if lay == layout)
         self.bulk = _Bulk(layout, self.k, example)
@@ -734,7 +739,7 @@ def _clock(path: Path, seconds: Array, samples: NDArray[np.int64], lines: NDArra
         if estimate is None or fitted is None:
             raise InputError(f"{path}: {len(samples)} sample{_s(len(samples))} over less than "
                              "2 whole seconds of the clock, too few to estimate the sampling "
-                             "rate: pass --fbgs-rate HZ")
+                             f"rate: pass {RATE} HZ")
         low, high = _allowed(u, w, estimate)
         ends = None if low < high else _centre(u, w, rise)
         if low < high:  # the median count fits every stamp: the middle of what they allow
@@ -760,11 +765,11 @@ def _clock(path: Path, seconds: Array, samples: NDArray[np.int64], lines: NDArra
     where = (f"line {lines[worst]}'s time is {off[worst]:.2g} s outside the second of its "
              f"stamp {_clock_text(seconds[worst] + offset_h * 3600.0)}")
     if rate_hz is not None and fitted is not None and abs(fitted / rate - 1) > 1e-4:
-        message = (f"at --fbgs-rate {rate:g} {where}; the log's own rate is about "
-                   f"{fitted:.6g} Hz: pass --fbgs-rate {fitted:.6g}, or leave it out to "
+        message = (f"at {RATE} {rate:g} {where}; the log's own rate is about "
+                   f"{fitted:.6g} Hz: pass {RATE} {fitted:.6g}, or leave it out to "
                    "estimate it")
     elif rate_hz is not None and fitted is None:
-        message = (f"at --fbgs-rate {rate:g} {where}; is the rate right? (the log is too "
+        message = (f"at {RATE} {rate:g} {where}; is the rate right? (the log is too "
                    "short to estimate it)")
     else:
         message = (f"at {rate:.6g} Hz {where}: the FBGS computer's clock stepped, or "

@@ -3,7 +3,7 @@ simulator and the tests).
 
 ``read_mocap`` tells the format from the content, never from the file's suffix, and reads
 one tracked point: positions in mm in the tracker's frame, a NaN row wherever the point was
-not tracked (a gap: empty cells). ``body`` (the CLI's ``--mocap-body NAME``) picks the rigid
+not tracked (a gap: empty cells). ``body`` picks the rigid
 body or marker by name; without it a file must hold exactly one candidate. Files may start
 with a UTF-8 byte-order mark (Windows tools write one) and use either line ending.
 
@@ -24,7 +24,7 @@ OptiTrack Motive CSV export, format version 1.2x (1.2, 1.21 ... 1.24)
     Times are ``Time (Seconds)`` from the take's start. ``Capture Start Time``
     (``2026-12-16 01.23.45.678 PM``: a 12-hour clock with AM/PM, or a 24-hour one without)
     is the capture PC's local clock: UTC = local - ``utc_offset_h`` hours (the CLI's
-    ``--mocap-utc-offset HOURS``), and the times become UTC seconds since the epoch (start +
+    ``utc_offset_h``), and the times become UTC seconds since the epoch (start +
     Time (Seconds), ``absolute``). Without a Capture Start Time they stay from the take's
     start. The rate is ``Export Frame Rate``, else ``Capture Frame Rate``, else the median
     step of the times.
@@ -71,17 +71,18 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import ArgumentError, InputError, shorten, show
+from ..errors import ArgumentError, InputError, argument, shorten, show
 from ..io.dataset import MAX_ABS_MM
 from ..io.files import atomic_write_text, describe_os_error
 from . import Array, InstrumentWarning, TipLog
 
-__all__ = ["BODY_FLAG", "EPOCH_AFTER_S", "UTC_OFFSET_FLAG", "read_mocap", "write_motive",
+__all__ = ["BODY", "EPOCH_AFTER_S", "UTC_OFFSET", "read_mocap", "write_motive",
            "write_vicon"]
 
 #: The CLI's names of ``body`` and ``utc_offset_h``, which messages use.
-BODY_FLAG = "--mocap-body"
-UTC_OFFSET_FLAG = "--mocap-utc-offset"
+#: The arguments of ``read_mocap`` its messages name (the CLI shows its options instead).
+BODY = argument("body", "read_mocap")
+UTC_OFFSET = argument("utc_offset_h", "read_mocap")
 #: Plain CSV times all above this are UTC seconds since the epoch (September 2001).
 EPOCH_AFTER_S = 1e9
 
@@ -144,7 +145,7 @@ def read_mocap(path: str | Path, *, body: str | None = None,
     path = Path(path)
     if (isinstance(utc_offset_h, bool) or not isinstance(utc_offset_h, int | float)
             or not _UTC_RANGE[0] <= utc_offset_h <= _UTC_RANGE[1]):
-        raise InputError(f"{UTC_OFFSET_FLAG} {show(utc_offset_h)}: expected hours from "
+        raise InputError(f"{UTC_OFFSET} {show(utc_offset_h)}: expected hours from "
                          f"{_UTC_RANGE[0]:+g} to {_UTC_RANGE[1]:+g} (the capture PC's zone: "
                          "local time = UTC + offset)")
     chosen = body.strip() if body is not None and body.strip() else None
@@ -423,16 +424,16 @@ def _motive(path: Path, rows: list[_Row], body: str | None, utc_offset_h: float,
         candidates = rigid + loose or list(by_name)
         if len(candidates) > 1:
             raise InputError(f"{path}: {len(candidates)} rigid bodies or markers; choose one "
-                             f"with {BODY_FLAG} NAME: {shorten(', '.join(candidates))}")
+                             f"with {BODY} NAME: {shorten(', '.join(candidates))}")
         body = candidates[0]
     elif body not in by_name:
-        raise InputError(f"{path}: {BODY_FLAG} {show(body, 60)}: no rigid body or marker of "
+        raise InputError(f"{path}: {BODY} {show(body, 60)}: no rigid body or marker of "
                          f"that name; valid: {shorten(', '.join(by_name))}")
     keys = by_name[body]
     rank = min(_RANK.get(k[0], 3) for k in keys)
     best = [k for k in keys if _RANK.get(k[0], 3) == rank]
     if len(best) > 1:
-        raise InputError(f"{path}: {BODY_FLAG} {show(body, 60)}: {len(best)} "
+        raise InputError(f"{path}: {BODY} {show(body, 60)}: {len(best)} "
                          f"{best[0][0] or 'entries'} of that name (IDs "
                          f"{shorten(', '.join(k[2] for k in best), 60)}); rename one in Motive")
     xyz = [axes[best[0]][a] for a in ("X", "Y", "Z")]
@@ -493,7 +494,7 @@ def _vicon(path: Path, rows: list[_Row], body: str | None, notes: list[str]) -> 
                          "Trajectories section")
     if body is None:
         if len(markers) > 1:
-            raise InputError(f"{path}: {len(markers)} markers; choose one with {BODY_FLAG} "
+            raise InputError(f"{path}: {len(markers)} markers; choose one with {BODY} "
                              f"NAME: {shorten(', '.join(markers))}")
         name = next(iter(markers))
     elif body in markers:
@@ -504,7 +505,7 @@ def _vicon(path: Path, rows: list[_Row], body: str | None, notes: list[str]) -> 
             problem = (f"{len(matches)} markers end in it ({shorten(', '.join(matches))}); "
                        "give the full Subject:Marker" if matches else
                        f"no marker of that name; valid: {shorten(', '.join(markers))}")
-            raise InputError(f"{path}: {BODY_FLAG} {show(body, 60)}: {problem}")
+            raise InputError(f"{path}: {BODY} {show(body, 60)}: {problem}")
         name = matches[0]
     xyz = markers[name]
     factors = []
@@ -545,8 +546,8 @@ def _vicon(path: Path, rows: list[_Row], body: str | None, notes: list[str]) -> 
 
 def _plain(path: Path, rows: list[_Row], body: str | None, notes: list[str]) -> _Parsed:
     if body is not None:
-        raise InputError(f"{path}: {BODY_FLAG} {show(body, 60)}: a plain time,x,y,z CSV holds "
-                         f"one unnamed point; leave {BODY_FLAG} out")
+        raise InputError(f"{path}: {BODY} {show(body, 60)}: a plain time,x,y,z CSV holds "
+                         f"one unnamed point; leave {BODY} out")
     header_i = next(i for i, r in enumerate(rows) if not r.blank)
     header = rows[header_i]
     names = [c.strip().lower() for c in header.cells]

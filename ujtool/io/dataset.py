@@ -12,14 +12,15 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from ..errors import InputError, shorten, show
+from ..errors import InputError, UjtoolWarning, shorten, show
 from .files import atomic_path
+from .yamlio import dump_yaml
 
 Array = NDArray[np.float64]
 _EXTRA = re.compile(r"^(?P<tendon>[A-Za-z][A-Za-z0-9_]*)\.(?P<kind>current|position)$")
 
 
-class DataWarning(UserWarning):
+class DataWarning(UjtoolWarning):
     """Isolated bad rows were excluded; the message names them."""
 
 
@@ -331,7 +332,6 @@ def write_dataset_folder(out: str | Path, actuation: pd.DataFrame, fbg: pd.DataF
     not at all. Written over an earlier dataset (``--force``), a fbg.csv or tip.csv this one
     does not have would be read with the new samples: it is removed once the new set is in
     place."""
-    import yaml
 
     from ..errors import OutputError
     from .files import describe_os_error, output_folder
@@ -342,7 +342,7 @@ def write_dataset_folder(out: str | Path, actuation: pd.DataFrame, fbg: pd.DataF
         for name, table in (("fbg.csv", fbg), ("tip.csv", tip)):
             if table is not None:
                 table.to_csv(tmp / name, index=False, float_format="%.5f")
-        (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+        (tmp / "meta.yaml").write_text(dump_yaml(meta))
         for name, text in (extra or {}).items():
             (tmp / name).write_text(text)
     for name, table in (("fbg.csv", fbg), ("tip.csv", tip)):

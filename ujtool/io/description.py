@@ -31,6 +31,7 @@ from pydantic import (
 
 from ..errors import DescriptionError, show
 from ..model.effects import REGISTRY, apply, from_description, segment_index
+from .keys import assign
 from .yamlio import YamlDocument, format_key_path, parse_yaml, read_text
 
 if TYPE_CHECKING:
@@ -363,14 +364,11 @@ class Robot(_Strict):
         )
 
     def with_updates(self, updates: dict[str, Any]) -> Robot:
-        """A copy with dotted-key updates applied, e.g. ``{"model.friction": 0.1}``."""
+        """A copy with dotted-key updates applied (``ujtool.io.keys``), e.g.
+        ``{"model.friction": 0.1}`` or ``{"tendons.h1.radius": 5.0}``."""
         data = self.model_dump(mode="python", exclude_none=True)
         for key, value in updates.items():
-            node = data
-            *parents, last = key.split(".")
-            for part in parents:
-                node = node.setdefault(part, {})
-            node[last] = value
+            assign(data, key, value)
         return parse_description(data, source="<updated>")
 
 
@@ -419,7 +417,7 @@ def load_description(path: str | Path) -> Robot:
     """
     path = Path(path)
     doc = parse_yaml(read_text(path), str(path))
-    return _validate(doc, str(path), path)
+    return validate_document(doc, str(path), path)
 
 
 def load(path: str | Path) -> Robot:
@@ -429,10 +427,12 @@ def load(path: str | Path) -> Robot:
 
 def parse_description(data: Any, source: str = "<description>") -> Robot:
     """Validate a mapping (as read from YAML) into a ``Robot``."""
-    return _validate(YamlDocument(data), source, None)
+    return validate_document(YamlDocument(data), source, None)
 
 
-def _validate(doc: YamlDocument, source: str, path: Path | None) -> Robot:
+def validate_document(doc: YamlDocument, source: str, path: Path | None = None) -> Robot:
+    """Validate a read YAML document (``ujtool.io.yamlio``) into a ``Robot``; errors name
+    ``source`` and the line of the key."""
     data = doc.data
     try:
         if not isinstance(data, dict):

@@ -10,27 +10,16 @@ import re
 from typing import Any
 
 import yaml
-from ruamel.yaml.resolver import implicit_resolvers as _YAML12_RESOLVERS
 
 from ..errors import DescriptionError
-from .description import Robot, _validate
-from .yamlio import load_yaml_text, parse_yaml
-
-
-class _Dumper(yaml.SafeDumper):
-    """PyYAML's safe dumper, quoting text that YAML 1.2 would read as something else
-    (``1e5``, ``0o17``: plain in YAML 1.1, numbers in 1.2)."""
-
-
-for _versions, _tag, _regexp, _first in _YAML12_RESOLVERS:
-    if (1, 2) in _versions and _tag.rsplit(":", 1)[-1] in ("int", "float", "bool", "null"):
-        _Dumper.add_implicit_resolver(_tag, _regexp, _first)
+from .description import Robot, validate_document
+from .yamlio import dump_yaml, load_yaml_text, parse_yaml
 
 
 def dump_description(robot: Robot) -> str:
     """YAML text of a description (keys in SPEC order, defaults kept explicit)."""
     data = robot.model_dump(mode="python", exclude_none=True)
-    return yaml.dump(_plain(data), Dumper=_Dumper, sort_keys=False, default_flow_style=None)
+    return dump_yaml(_plain(data))
 
 
 def _plain(obj: Any) -> Any:
@@ -84,7 +73,7 @@ def update_description_text(text: str, updates: dict[str, Any], source: str = "<
     newline = "\r\n" if "\r\n" in text else "\n"
     for key, value in updates.items():
         text = _set_key(text, key.split("."), value, newline, source)
-    _validate(parse_yaml(text, source), source, None)
+    validate_document(parse_yaml(text, source), source)
     return text
 
 
@@ -143,8 +132,7 @@ def _set_key(text: str, path: list[str], value: Any, newline: str = "\n",
         if depth != 0:
             raise DescriptionError(source, ".".join(path[:depth]),
                                    "cannot add a key to an empty or non-mapping value")
-        block = yaml.dump({rest[0]: nested}, Dumper=_Dumper, sort_keys=False,
-                          default_flow_style=None)
+        block = dump_yaml({rest[0]: nested})
         return text.rstrip("\r\n") + newline + block.replace("\n", newline)
     if parent.flow_style:
         end = parent.end_mark.index - 1

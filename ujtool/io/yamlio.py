@@ -1,6 +1,8 @@
-"""Strict, safe reading of the YAML files ujtool is given (robot descriptions, meta.yaml).
+"""YAML in and out: the one strict reader of the YAML files ujtool is given (robot
+descriptions, meta.yaml) and the one writer of the YAML files it writes (``dump_yaml``:
+text that this reader, and any YAML 1.2 reader, reads back as the same values).
 
-One reader for every YAML input, stricter than a plain ``yaml.safe_load``:
+The reader is stricter than a plain ``yaml.safe_load``:
 
 * **YAML 1.2** (core schema, read with ruamel.yaml's parser and resolver): ``1e12`` and
   ``1e-9`` are numbers, ``yes``/``no``/``on``/``off`` are text, ``010`` is ten, dates are
@@ -30,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import yaml
 from ruamel.yaml import YAML
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
 from ruamel.yaml.events import (
@@ -43,6 +46,7 @@ from ruamel.yaml.events import (
 )
 from ruamel.yaml.nodes import ScalarNode
 from ruamel.yaml.resolver import Resolver
+from ruamel.yaml.resolver import implicit_resolvers as _YAML12_RESOLVERS
 
 from ..errors import MAX_SHOWN, YamlError, shorten, show
 
@@ -344,3 +348,24 @@ def _float(text: str) -> float:
     if s == ".nan":
         return float("nan")
     return sign * float(s)
+
+
+# -- writing ---------------------------------------------------------------------------------
+
+class _Dumper(yaml.SafeDumper):
+    """PyYAML's safe dumper, quoting text that YAML 1.2 would read as something else
+    (``1e5``, ``0o17``: plain in YAML 1.1, numbers in 1.2)."""
+
+
+for _versions, _tag, _regexp, _first in _YAML12_RESOLVERS:
+    if (1, 2) in _versions and _tag.rsplit(":", 1)[-1] in ("int", "float", "bool", "null"):
+        _Dumper.add_implicit_resolver(_tag, _regexp, _first)
+
+
+def dump_yaml(data: Any, *, flow: bool | None = None) -> str:
+    """YAML text of plain data (dicts in their order, lists, text, numbers, booleans,
+    None) that reads back, by ``load_yaml_text`` or any YAML 1.2 reader, as the same
+    values: text that would read as a number, boolean or null in YAML 1.1 or 1.2 is quoted.
+    ``flow``: PyYAML's ``default_flow_style`` (None: lists of scalars inline)."""
+    return yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=flow,
+                     allow_unicode=True)

@@ -30,8 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import DescriptionError, UjtoolError, show
+from ..errors import DescriptionError, show
 from ..io.description import Robot, load_description, parse_description
+from ..io.keys import assign, item_name, select
 from ..io.yamlio import parse_yaml, read_text
 
 #: What a sweep can measure, in the order of the result's columns.
@@ -245,9 +246,9 @@ class SweepSpec:
         for depth, part in enumerate(parts):
             where = ".".join(parts[: depth + 1])
             if isinstance(node, list):
-                items = _select(node, part)
+                items = select(node, part)
                 if items is None:
-                    names = [_item_name(x) for x in node]
+                    names = [item_name(x) for x in node]
                     raise SweepError(source, f"vary.{key}", f"{where}: no such item; use a "
                                      f"name ({', '.join(n for n in names if n)}), an index "
                                      f"(0..{len(node) - 1}) or *")
@@ -314,7 +315,7 @@ class SweepSpec:
         """The base description with ``updates`` (dotted keys as in ``vary``) applied."""
         data = copy.deepcopy(self._base_data)
         for key, value in updates.items():
-            _assign(data, key.split("."), _plain(value))
+            assign(data, key, _plain(value))
         return parse_description(data, source=source)
 
     def fingerprint(self) -> str:
@@ -444,10 +445,10 @@ def _expand(axis: Axis, data: Any) -> Axis:
         for prefix, node in zip(keys, nodes, strict=True):
             if isinstance(node, list) and part == "*":
                 for k, item in enumerate(node):
-                    nxt_keys.append(f"{prefix}.{_item_name(item) or k}")
+                    nxt_keys.append(f"{prefix}.{item_name(item) or k}")
                     nxt_nodes.append(item)
             elif isinstance(node, list):
-                picked = _select(node, part) or []
+                picked = select(node, part) or []
                 nxt_keys += [f"{prefix}.{part}"] * len(picked)
                 nxt_nodes += [node[k] for k in picked]
             else:
@@ -469,43 +470,6 @@ def _same_key(error_key: str, key: str) -> bool:
 def _number(value: Any) -> bool:
     return (not isinstance(value, bool) and isinstance(value, (int, float))
             and math.isfinite(value))
-
-
-def _item_name(item: Any) -> str | None:
-    if isinstance(item, Mapping):
-        for k in ("name", "tendon"):
-            if isinstance(item.get(k), str):
-                return str(item[k])
-    return None
-
-
-def _select(items: list[Any], part: str) -> list[int] | None:
-    """The indices a key part picks from a list: ``*``, an index, or an item's name."""
-    if part == "*":
-        return list(range(len(items))) or None
-    if part.isdigit():
-        k = int(part)
-        return [k] if k < len(items) else None
-    picked = [k for k, x in enumerate(items) if _item_name(x) == part]
-    return picked or None
-
-
-def _assign(node: Any, parts: list[str], value: Any) -> None:
-    head, rest = parts[0], parts[1:]
-    if isinstance(node, list):
-        picked = _select(node, head)
-        if picked is None:
-            raise UjtoolError(f"no item {head!r}")
-        for k in picked:
-            if rest:
-                _assign(node[k], rest, value)
-            else:
-                node[k] = value
-        return
-    if not rest:
-        node[head] = value
-        return
-    _assign(node.setdefault(head, {}), rest, value)
 
 
 def _plain(value: Any) -> Any:

@@ -30,11 +30,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from ..actuate.plan import distinct_poses, hold_breakpoints, interpolate
 from ..io.description import Robot
+from ..io.yamlio import dump_yaml
 from ..model.kinematics import euler_xyz, link_frames
 from .simulator import (
     Truth,
@@ -322,7 +322,7 @@ def write_run(run: SimulatedRun, out: str | Path, robot_path: str | Path) -> Pat
             meta = {"robot": str(robot_path), "start_utc": start,
                     "notes": "simulated by ujtool simulate --instruments (an actuate log "
                              "with holds)\noutcome: completed"}
-            (tmp / "run" / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+            (tmp / "run" / "meta.yaml").write_text(dump_yaml(meta))
         write_fbgs(tmp / "shapes.txt", run.fbgs_time_utc, run.fbgs_points_mm,
                    utc_offset_h=cfg.fbgs_utc_offset_h, errors=run.fbgs_errors,
                    cut_last=cfg.cut_last)
@@ -337,5 +337,5 @@ def write_run(run: SimulatedRun, out: str | Path, robot_path: str | Path) -> Pat
                            "mocap_utc_offset_h": cfg.mocap_utc_offset_h,
                            "mocap_rate_hz": cfg.mocap_rate_hz,
                            "hold_s": cfg.hold_s, "start_utc": start}
-        (tmp / "truth.yaml").write_text(yaml.safe_dump(truth, sort_keys=False))
+        (tmp / "truth.yaml").write_text(dump_yaml(truth))
     return out

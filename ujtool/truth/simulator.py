@@ -25,11 +25,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from ..errors import ArgumentError, ConvergenceError, show
 from ..io.description import Robot, tendon_way_points
+from ..io.yamlio import dump_yaml
 from ..model.commands import motion_direction
 from ..model.kinematics import cross, euler_xyz, joint_torques, link_frames, world_way_points
 
@@ -557,4 +557,4 @@ def write_dataset(sim: Simulation, out: str | Path, robot_path: str | Path | Non
                      "in truth.yaml")
     truth = truth_record(t, sim.equivalent or estimator_equivalent(t))
     return write_dataset_folder(out, sim.actuation, sim.fbg, sim.tip, meta,
-                                {"truth.yaml": yaml.safe_dump(truth, sort_keys=False)})
+                                {"truth.yaml": dump_yaml(truth)})
