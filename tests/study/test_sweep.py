@@ -241,8 +241,13 @@ def test_an_interrupted_sweep_resumes_without_computing_a_design_twice(tmp_path)
 
 def test_ctrl_c_on_the_command_keeps_the_finished_designs(tmp_path):
     """A real SIGINT to `ujtool sweep`: exit 130, the finished designs in --out; the rerun
-    computes only the others."""
-    path = write(tmp_path, {**SMALL, "workspace": {"samples": 400}})
+    computes only the others. Forty quick designs: the signal, sent once two are finished,
+    lands long before the last could be, however busy the machine."""
+    count = 40
+    path = write(tmp_path, {"vary": {"links.count": list(range(6, 16)),
+                                     "model.friction": [0.0, 0.1],
+                                     "joint.bend_limit": [25.0, 40.0]},
+                            "measure": "workspace", "workspace": {"samples": 60}})
     out = tmp_path / "r.parquet"
     proc = subprocess.Popen([sys.executable, "-c", "from ujtool.cli import main; main()",
                              "sweep", str(path), "--out",
@@ -250,21 +255,22 @@ def test_ctrl_c_on_the_command_keeps_the_finished_designs(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "CI": "1"})
     parts = out.with_name(out.name + ".parts")
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and len(list(parts.glob("part-*.parquet"))) < 2:
+    deadline = time.monotonic() + 300
+    while len(list(parts.glob("part-*.parquet"))) < 2:
         assert proc.poll() is None, proc.communicate()
-        time.sleep(0.05)
+        assert time.monotonic() < deadline, "no design finished in 300 s"
+        time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     done = len(pd.read_parquet(out))
-    assert 2 <= done < 8
+    assert 2 <= done < count
     again = run("sweep", path, "--out", out, "--workers", "0", "--json")
     assert again.exit_code == 0, again.output
     report = json.loads(again.stdout)
-    assert report["resumed"] == done and report["computed"] == 8 - done
-    assert report["designs"] == 8 and report["failed"] == 0
+    assert report["resumed"] == done and report["computed"] == count - done
+    assert report["designs"] == count and report["failed"] == 0
 
 
 def test_another_sweeps_results_are_not_resumed(tmp_path):

@@ -513,91 +513,125 @@ def build_dataset(robot: Any, run: str | Path | Run, *, fbgs: ShapeLog | None = 
     """One sample per hold of the run at ``run`` (an actuate log folder, or its
     ``read_run``), the shape and/or tip the instruments measured over its settled part
     (module docstring)."""
-    import pandas as pd
-
     if fbgs is None and mocap is None:
         raise InputError(f"give {argument('fbgs')} SHAPES.txt and/or {argument('mocap')} "
-                         "TAKE.csv: the measurements "
-                         "to make the dataset of")
+                         "TAKE.csv: the measurements to make the dataset of")
     if not (math.isfinite(settle) and settle >= 0):
         raise ArgumentError("settle", f"expected seconds >= 0, got {settle:g}")
     tendons = tuple(robot.tendon_names)
     log = run if isinstance(run, Run) else read_run(run, tendons)
-    act, meta, csv, holds, clock = log.actuation, log.meta, log.csv, log.holds, log.clock
-    positions = [f"{t}.position" for t in tendons]
-    drive = act.displacement.copy()
-    for j, col in enumerate(positions):
-        if col in act.extras.columns:
-            measured = act.extras[col].to_numpy(float)
-            drive[:, j] = np.where(np.isfinite(measured), measured, drive[:, j])
-    drive = np.nan_to_num(drive)
-    dropped: dict[int, str] = {}
-    unsettled: dict[int, float] = {}
-    noise: dict[str, float] = {}
+    act, holds = log.actuation, log.holds
+    drive = _drive(act, tendons)
+    period = float(np.median(np.diff(act.time))) if len(act.time) > 1 else 0.02
+    found = _Medians(holds, settle)
     alignments: list[Alignment] = []
-    per_hold: dict[str, dict[int, Any]] = {}
-    traces: dict[str, tuple[Array, Array]] = {}
-
-    def collect(name: str, tau: Array, values: NDArray[Any], motion: Array,
-                label: str) -> None:
-        sigma = _noise(motion)
-        noise[name] = sigma
-        got: dict[int, Any] = {}
-        for hold in holds:
-            window = _settled(tau, hold, settle)
-            window &= np.all(np.isfinite(motion), axis=1)
-            n = int(window.sum())
-            if n < MIN_SETTLED:
-                dropped.setdefault(hold.index, f"{n} settled {label} measurements (fewer than "
-                                   f"{MIN_SETTLED}) after --settle {settle:g} s")
-                continue
-            got[hold.index] = np.median(values[window], axis=0)
-            drift = _drift(motion[window])
-            limit = 5 * 1.25 * sigma * math.sqrt(2.0 / max(n // 2, 1)) + 1e-3
-            if drift > limit:
-                unsettled[hold.index] = max(unsettled.get(hold.index, 0.0), drift)
-        per_hold[name] = got
-        traces[name] = (tau, np.asarray(motion, dtype=float))
-
-    period_act = float(np.median(np.diff(act.time))) if len(act.time) > 1 else 0.02
     if fbgs is not None:
         pick = np.unique(np.linspace(0, fbgs.points.shape[1] - 1, 8).round().astype(int))
         y = fbgs.points[:, pick, :].reshape(len(fbgs.time), -1).astype(float)
-        alignment, tau = align("fbgs", fbgs.path, fbgs.time, fbgs.absolute, y, act, clock,
-                               drive, clock_offset, max(1.0 / fbgs.rate_hz, period_act), holds,
+        alignment, tau = align("fbgs", fbgs.path, fbgs.time, fbgs.absolute, y, act, log.clock,
+                               drive, clock_offset, max(1.0 / fbgs.rate_hz, period), holds,
                                settle)
         alignments.append(alignment)
         # the picked point that moves most stands for the shape's motion (a fibre may run
         # on past the robot's tip, where nothing moves)
         spread = y.reshape(len(y), len(pick), 3)
         most = int(np.argmax(np.nanvar(spread, axis=0).sum(axis=1)))
-        collect("fbgs", tau, fbgs.points, spread[:, most, :], "FBGS")
+        found.collect("fbgs", tau, fbgs.points, spread[:, most, :], "FBGS")
     if mocap is not None:
         alignment, tau = align("mocap", mocap.path, mocap.time, mocap.absolute, mocap.points,
-                               act, clock, drive, mocap_clock_offset,
-                               max(1.0 / mocap.rate_hz, period_act), holds, settle)
+                               act, log.clock, drive, mocap_clock_offset,
+                               max(1.0 / mocap.rate_hz, period), holds, settle)
         alignments.append(alignment)
-        collect("mocap", tau, mocap.points, mocap.points, "motion-capture")
-    keep = [h for h in holds if all(h.index in got for got in per_hold.values())]
-    if dropped:
-        names = ", ".join(f"{k} (t={holds[k].start_s:.1f} s)" for k in sorted(dropped)[:10])
-        more = f" and {len(dropped) - 10} more" if len(dropped) > 10 else ""
-        reason = next(iter(dropped.values()))
-        warnings.warn(f"{len(dropped)} of {len(holds)} holds dropped: {names}{more}: {reason}",
-                      AlignmentWarning, stacklevel=2)
-    if not keep:
-        raise InputError(f"{csv}: no hold has {MIN_SETTLED} settled measurements; is --settle "
-                         f"{settle:g} s longer than the holds, or did the instruments record "
-                         "another run?")
-    if unsettled:
-        names = ", ".join(f"{k} ({v:.2f} mm)" for k, v in sorted(unsettled.items())[:10])
-        warnings.warn(f"{len(unsettled)} holds still moved after {argument('settle')} "
-                      f"{settle:g} s (drift between the halves of the settled part): {names}; "
-                      f"a longer {argument('settle')} or a longer hold", AlignmentWarning,
-                      stacklevel=2)
+        found.collect("mocap", tau, mocap.points, mocap.points, "motion-capture")
+    keep = found.kept()
+    found.warn(log.csv, keep)
+    table, fbg, tip = _tables(act, tendons, keep, settle, found, fbgs)
+    return BuiltDataset(table, fbg, tip, _meta(log, keep, settle, alignments, robot_path),
+                        holds, alignments, found.dropped, found.unsettled, found.noise,
+                        act.time, act.displacement, tendons, found.traces, settle)
 
-    rows = {"sample": [h.index for h in keep], "time": [h.start_s for h in keep]}
-    table = pd.DataFrame(rows)
+
+def _drive(act: Actuation, tendons: tuple[str, ...]) -> Array:
+    """What each tendon did (N, m): the servo-measured position where the log has it, the
+    command elsewhere (loose entries as 0)."""
+    drive = act.displacement.copy()
+    for j, name in enumerate(tendons):
+        col = f"{name}.position"
+        if col in act.extras.columns:
+            measured = act.extras[col].to_numpy(float)
+            drive[:, j] = np.where(np.isfinite(measured), measured, drive[:, j])
+    return np.nan_to_num(drive)
+
+
+class _Medians:
+    """The instruments' measurements per hold: the median over each hold's settled part,
+    the holds dropped (too few settled measurements) or still moving, each instrument's
+    noise and its trace for the picture."""
+
+    def __init__(self, holds: list[Hold], settle: float) -> None:
+        self.holds, self.settle = holds, settle
+        self.dropped: dict[int, str] = {}
+        self.unsettled: dict[int, float] = {}
+        self.noise: dict[str, float] = {}
+        self.per_hold: dict[str, dict[int, Any]] = {}
+        self.traces: dict[str, tuple[Array, Array]] = {}
+
+    def collect(self, name: str, tau: Array, values: NDArray[Any], motion: Array,
+                label: str) -> None:
+        """One instrument's medians: ``values`` (N, ...) on the run's clock ``tau``;
+        ``motion`` (N, 3) the point that stands for its motion (settling, noise)."""
+        sigma = _noise(motion)
+        self.noise[name] = sigma
+        got: dict[int, Any] = {}
+        for hold in self.holds:
+            window = _settled(tau, hold, self.settle) & np.all(np.isfinite(motion), axis=1)
+            n = int(window.sum())
+            if n < MIN_SETTLED:
+                self.dropped.setdefault(hold.index, f"{n} settled {label} measurements (fewer "
+                                        f"than {MIN_SETTLED}) after {argument('settle')} "
+                                        f"{self.settle:g} s")
+                continue
+            got[hold.index] = np.median(values[window], axis=0)
+            drift = _drift(motion[window])
+            limit = 5 * 1.25 * sigma * math.sqrt(2.0 / max(n // 2, 1)) + 1e-3
+            if drift > limit:
+                self.unsettled[hold.index] = max(self.unsettled.get(hold.index, 0.0), drift)
+        self.per_hold[name] = got
+        self.traces[name] = (tau, np.asarray(motion, dtype=float))
+
+    def kept(self) -> list[Hold]:
+        """The holds every instrument measured."""
+        return [h for h in self.holds if all(h.index in got for got in self.per_hold.values())]
+
+    def warn(self, csv: Path, keep: list[Hold]) -> None:
+        """One warning for the dropped holds and one for those still moving; an error when
+        no hold is left."""
+        if self.dropped:
+            names = ", ".join(f"{k} (t={self.holds[k].start_s:.1f} s)"
+                              for k in sorted(self.dropped)[:10])
+            more = f" and {len(self.dropped) - 10} more" if len(self.dropped) > 10 else ""
+            reason = next(iter(self.dropped.values()))
+            warnings.warn(f"{len(self.dropped)} of {len(self.holds)} holds dropped: {names}"
+                          f"{more}: {reason}", AlignmentWarning, stacklevel=3)
+        if not keep:
+            raise InputError(f"{csv}: no hold has {MIN_SETTLED} settled measurements; is "
+                             f"{argument('settle')} {self.settle:g} s longer than the holds, "
+                             "or did the instruments record another run?")
+        if self.unsettled:
+            names = ", ".join(f"{k} ({v:.2f} mm)" for k, v in sorted(self.unsettled.items())[:10])
+            warnings.warn(f"{len(self.unsettled)} holds still moved after {argument('settle')} "
+                          f"{self.settle:g} s (drift between the halves of the settled part): "
+                          f"{names}; a longer {argument('settle')} or a longer hold",
+                          AlignmentWarning, stacklevel=3)
+
+
+def _tables(act: Actuation, tendons: tuple[str, ...], keep: list[Hold], settle: float,
+            found: _Medians, fbgs: ShapeLog | None) -> tuple[Any, Any, Any]:
+    """The dataset's tables (SPEC 4): actuation (each hold's command, and the servos'
+    position and current over its settled part), fbg and/or tip."""
+    import pandas as pd
+
+    table = pd.DataFrame({"sample": [h.index for h in keep], "time": [h.start_s for h in keep]})
     for j, name in enumerate(tendons):
         table[name] = [h.command[j] for h in keep]
     for kind in ("position", "current"):
@@ -609,30 +643,33 @@ def build_dataset(robot: Any, run: str | Path | Run, *, fbgs: ShapeLog | None = 
                               for h in keep]
     fbg = tip = None
     if fbgs is not None:
-        got = per_hold["fbgs"]
-        shapes = np.stack([got[h.index] for h in keep]).astype(float)
+        shapes = np.stack([found.per_hold["fbgs"][h.index] for h in keep]).astype(float)
         p = len(fbgs.s)
         fbg = pd.DataFrame({"sample": np.repeat([h.index for h in keep], p),
                             "s": np.tile(fbgs.s, len(keep)),
                             "x": shapes[:, :, 0].ravel(), "y": shapes[:, :, 1].ravel(),
                             "z": shapes[:, :, 2].ravel()})
-    if mocap is not None:
-        got = per_hold["mocap"]
-        pts = np.stack([got[h.index] for h in keep])
+    if "mocap" in found.per_hold:
+        pts = np.stack([found.per_hold["mocap"][h.index] for h in keep])
         tip = pd.DataFrame({"sample": [h.index for h in keep], "x": pts[:, 0],
                             "y": pts[:, 1], "z": pts[:, 2]})
-    out_meta: dict[str, Any] = {}
+    return table, fbg, tip
+
+
+def _meta(log: Run, keep: list[Hold], settle: float, alignments: list[Alignment],
+          robot_path: str | Path | None) -> dict[str, Any]:
+    """meta.yaml of the dataset: the robot, the run's start and how it was made."""
+    out: dict[str, Any] = {}
     if robot_path is not None:
-        out_meta["robot"] = str(robot_path)
-    elif meta.get("robot"):
-        out_meta["robot"] = str(meta["robot"])
-    if meta.get("start_utc") is not None:
-        out_meta["start_utc"] = str(meta["start_utc"])
-    lines = [f"ujtool dataset: {len(keep)} samples, one per hold of {csv} (median after "
+        out["robot"] = str(robot_path)
+    elif log.meta.get("robot"):
+        out["robot"] = str(log.meta["robot"])
+    if log.meta.get("start_utc") is not None:
+        out["start_utc"] = str(log.meta["start_utc"])
+    lines = [f"ujtool dataset: {len(keep)} samples, one per hold of {log.csv} (median after "
              f"{settle:g} s)"] + [a.describe() for a in alignments]
-    out_meta["notes"] = "\n".join(lines)
-    return BuiltDataset(table, fbg, tip, out_meta, holds, alignments, dropped, unsettled,
-                        noise, act.time, act.displacement, tendons, traces, settle)
+    out["notes"] = "\n".join(lines)
+    return out
 
 
 def _window_rows(act: Actuation, hold: Hold, settle: float) -> NDArray[np.int64]:

@@ -167,139 +167,213 @@ def solve_target(chain: Chain, target: Array, gamma: Array, t0: Array, q0: Array
     One Newton system in (q, t): the equilibrium rows are not solved to the end between
     steps but linearized with the tip, ``dq = a + B dt`` (``a`` the equilibrium correction,
     ``B = dq/dt``), so a step costs one evaluation of the fast solver's system. The merit
-    adds the equilibrium residual, as a tip distance (rad times the robot's length)."""
-    c = chain.tendon_stretch
-    n2, m = 2 * chain.n_joints, chain.n_tendons
-    lim = chain.bend_limit
-    zero = np.zeros(m)
-    length = float(np.sum(chain.link_lengths))
-
-    def point(t: Array, q: Array) -> _Point:
-        f, jac, st = newton_system(chain, q, t, zero, gamma)
-        vertices, V = kinematics.backbone_and_tip_jacobian(q, chain.link_lengths)
-        fq = f[:n2]
-        return scored(_Point(t, q, fq, jac, st, vertices[-1], V, st.displacement + c * t,
-                             0.0, float(np.abs(fq).max(initial=0.0)), 0.0, vertices))
-
-    def scored(p: _Point) -> _Point:  # the tip error and merit for this target
-        viol = np.where(allowed, np.maximum(np.maximum(p.d - d_max, d_min - p.d), 0.0), 0.0)
-        miss = target - p.tip
-        p.err = math.sqrt(float(miss @ miss))
-        p.merit = (p.err * p.err + float((LIMIT_WEIGHT * viol) @ (LIMIT_WEIGHT * viol))
-                   + length * length * float(p.fq @ p.fq))
-        return p
-
-    t = np.where(allowed, np.maximum(t0, 0.0), 0.0)
-    if warm is not None and warm.last is not None and warm.last.t is warm.t:
-        here = scored(replace(warm.last))
-    else:
-        here = point(t, np.clip(np.array(q0, dtype=float), -lim, lim))
-    if here.balance * length > 1.0:  # the start is far from its equilibrium: solve it first
-        q_eq, ok = equilibrium_at_tensions(chain, t, gamma, here.q)[:2]
-        if ok:
-            here = point(t, q_eq)
-    if scale is None:
-        scale = tension_scale_for_stop(chain, gamma)  # the tensions' natural sizes
-    clamped = np.zeros(m, dtype=bool)
-    lam = LAMBDA0
-    it = 0
+    adds the equilibrium residual, as a tip distance (rad times the robot's length). Each
+    step either drifts toward less tension on the target (``_Search.drift``) or moves
+    toward it (``_Search.toward``); the answer is then balanced (``_Search.polish``)."""
+    search = _Search(chain, np.asarray(target, dtype=float), gamma, allowed, d_max, d_min,
+                     tol_mm, tension_scale_for_stop(chain, gamma) if scale is None else scale)
+    here = search.start(t0, q0, warm)
+    lam, it = LAMBDA0, 0
+    clamped = np.zeros(chain.n_tendons, dtype=bool)
     drifting, drifts = True, 0
     linear: tuple[_Point, Array, Array] | None = None
     while it < MAX_OUTER:
         it += 1
-        done = here.merit < tol_mm ** 2 and here.balance * length < tol_mm
+        done = search.met(here)
         if done and drifting and linear is not None:
-            # whether a drift can gain, from the last linearization: not worth a new one
-            # when the tensions are already the least for the tip (no redundancy left)
-            x = least_tension_step(here.V @ linear[2], np.zeros(3), here.t, allowed)[0]
-            drifting = float(here.t @ here.t) - float(x @ x) > DRIFT_GAIN * float(
-                here.t @ here.t)
+            drifting = search.drift_gains(here, linear[2])
         if done and not drifting:
             break  # on the target, in equilibrium, every held tendon at its limit
         if linear is None or linear[0] is not here:
-            linear = (here, *_linearize(here, n2))
-        _, a, B = linear
-        G = here.V @ B
-        r = target - here.tip - here.V @ a           # the tip's linear miss after dq = a
-        dd_dt = here.st.grad @ B                     # d(displacement taken up)/dt
-        dd_dt.flat[:: m + 1] += c
-        d_lin = here.d + here.st.grad @ a
-        high = allowed & (here.d > d_max - 1e-9)
-        low = allowed & (here.d < d_min + 1e-9)
-        held = high | low
-        t = here.t
-        if drifting and done and here.err < DRIFT_FROM_MM and not held.any():
-            # on the target: drift along the solutions toward the least tension; a step
-            # also takes back the tip error the last one left, and the Levenberg-Marquardt
-            # steps below what it leaves itself
-            norm = float(t @ t)
-            x = least_tension_step(G, np.zeros(3), t, allowed)[0]  # the drift alone
-            moved = False
-            if norm - float(x @ x) > DRIFT_GAIN * norm and drifts < MAX_DRIFT:
+            linear = (here, *_linearize(here, search.n2))
+        step = search.linear_step(here, linear[1], linear[2])
+        if drifting and done and here.err < DRIFT_FROM_MM and not step.held.any():
+            if drifts < MAX_DRIFT and search.drift_gains(here, linear[2]):
                 drifts += 1
-                x, clamped = least_tension_step(G, r, t, allowed)
-                alpha = 1.0
-                while alpha > 1e-3:
-                    tn = np.maximum(t + alpha * (x - t), 0.0)
-                    trial = point(tn, _advance(q=here.q, a=a, B=B, dt=tn - t, lim=lim))
-                    if trial.err < DRIFT_TOL_MM and float(tn @ tn) < norm:
-                        moved = True
-                        break
-                    alpha *= 0.5
-            if moved:
-                here = trial
+                moved, clamped = search.drift(here, step)
             else:
+                moved = None
+            if moved is None:
                 drifting = False  # no more to gain: the least tension near here
+            else:
+                here = moved
             continue
-        # toward the target: Levenberg-Marquardt in tensions scaled to their natural size,
-        # projected on t >= 0 (a tension at zero that the step would lower stays there)
-        if held.any():
-            # a bound, not an equality: a tendon the step without the holds takes back
-            # inside its range is let go
-            As, gs = G * scale, (G * scale).T @ r
-            free = allowed & ~((t <= 0) & (gs < 0))
-            inward = dd_dt @ damped_step(As.T @ As, gs, free, lam, scale, B, lim, t)
-            held &= ~((high & (d_lin + inward < d_max)) | (low & (d_lin + inward > d_min)))
-        if held.any():  # hold them at their limit: d_lin + dd/dt dt = limit
-            bound = np.where(high, d_max, d_min)[held]
-            A = np.vstack([G, LIMIT_WEIGHT * dd_dt[held]])
-            res = np.concatenate([r, LIMIT_WEIGHT * (bound - d_lin[held])])
-        else:
-            A, res = G, r
-        As = A * scale
-        H, g = As.T @ As, As.T @ res
-        free = allowed & ~((t <= 0) & (g < 0))
-        clamped = allowed & ~free
-        moved = False
-        for k in range(16):
-            step = damped_step(H, g, free, lam, scale, B, lim, t)
-            tn = np.where(allowed, np.maximum(t + step, 0.0), 0.0)
-            # the equilibrium correction is damped too once the step alone fails
-            trial = point(tn, _advance(here.q, a * 0.5 ** max(k - 3, 0), B, tn - t, lim))
-            if trial.merit < here.merit:
-                moved = True
-                lam = max(lam / 3.0, 1e-9)
-                break
-            lam = max(lam * 10.0, 1e-4)
-        if not moved:
+        trial, lam, clamped = search.toward(here, step, lam)
+        if trial is None:
             break
         here = trial
-    for _ in range(3):  # balance the joints exactly at the tensions found (Newton on q)
-        if here.balance < POLISH_RAD:
-            break
-        J = here.jac()[:n2, :n2]
-        _, _, a, info = gesv(J, -here.fq)
-        if info != 0 or not np.isfinite(a).all():
-            break
-        polished = point(here.t, _advance(here.q, a, np.zeros((n2, 0)), np.zeros(0), lim))
-        if polished.balance >= here.balance:
-            break
-        here = polished
+    here = search.polish(here)
     at_limit = allowed & ((here.d > d_max - 1e-6) | (here.d < d_min + 1e-6))
     return InverseState(t=here.t, q=here.q, displacement=here.d, tip=here.tip,
                         error_mm=here.err, iterations=it, clamped=clamped,
-                        at_limit=at_limit, converged=here.balance * length < tol_mm,
+                        at_limit=at_limit, converged=here.balance * search.length < tol_mm,
                         last=here)
+
+
+@dataclass(frozen=True)
+class _Step:
+    """The linearization of one iterate for a step: ``a``/``B`` (dq = a + B dt), the tip's
+    Jacobian in tensions ``G`` and its linear miss ``r`` after dq = a, d(displacement)/dt,
+    the linearized displacements and the tendons at their upper / lower limit."""
+
+    a: Array
+    B: Array
+    G: Array
+    r: Array
+    dd_dt: Array
+    d_lin: Array
+    high: Mask
+    low: Mask
+
+    @property
+    def held(self) -> Mask:
+        return self.high | self.low
+
+
+@dataclass
+class _Search:
+    """One target's search (``solve_target``): the chain, the target and bounds, and the
+    named steps of the iteration."""
+
+    chain: Chain
+    target: Array
+    gamma: Array
+    allowed: Mask
+    d_max: Array
+    d_min: Array
+    tol_mm: float
+    scale: Array
+
+    def __post_init__(self) -> None:
+        self.c = self.chain.tendon_stretch
+        self.n2, self.m = 2 * self.chain.n_joints, self.chain.n_tendons
+        self.lim = self.chain.bend_limit
+        self.zero = np.zeros(self.m)
+        self.length = float(np.sum(self.chain.link_lengths))
+
+    def point(self, t: Array, q: Array) -> _Point:
+        """The iterate at tensions t and angles q, scored for the target."""
+        f, jac, st = newton_system(self.chain, q, t, self.zero, self.gamma)
+        vertices, V = kinematics.backbone_and_tip_jacobian(q, self.chain.link_lengths)
+        fq = f[:self.n2]
+        return self.scored(_Point(t, q, fq, jac, st, vertices[-1], V,
+                                  st.displacement + self.c * t, 0.0,
+                                  float(np.abs(fq).max(initial=0.0)), 0.0, vertices))
+
+    def scored(self, p: _Point) -> _Point:
+        """``p`` with the tip error and merit for this target."""
+        viol = np.where(self.allowed, np.maximum(np.maximum(p.d - self.d_max,
+                                                            self.d_min - p.d), 0.0), 0.0)
+        miss = self.target - p.tip
+        p.err = math.sqrt(float(miss @ miss))
+        p.merit = (p.err * p.err + float((LIMIT_WEIGHT * viol) @ (LIMIT_WEIGHT * viol))
+                   + self.length * self.length * float(p.fq @ p.fq))
+        return p
+
+    def start(self, t0: Array, q0: Array, warm: InverseState | None) -> _Point:
+        """The first iterate: the warm solution's last one, or t0/q0 (its equilibrium
+        solved first when it is far from one)."""
+        t = np.where(self.allowed, np.maximum(t0, 0.0), 0.0)
+        if warm is not None and warm.last is not None and warm.last.t is warm.t:
+            here = self.scored(replace(warm.last))
+        else:
+            here = self.point(t, np.clip(np.array(q0, dtype=float), -self.lim, self.lim))
+        if here.balance * self.length > 1.0:
+            q_eq, ok = equilibrium_at_tensions(self.chain, t, self.gamma, here.q)[:2]
+            if ok:
+                here = self.point(t, q_eq)
+        return here
+
+    def met(self, p: _Point) -> bool:
+        """On the target and in equilibrium, to the tolerance."""
+        return p.merit < self.tol_mm ** 2 and p.balance * self.length < self.tol_mm
+
+    def drift_gains(self, here: _Point, B: Array) -> bool:
+        """Whether drifting toward less tension would still gain (from the last
+        linearization; false once the tensions are the least for the tip)."""
+        x = least_tension_step(here.V @ B, np.zeros(3), here.t, self.allowed)[0]
+        norm = float(here.t @ here.t)
+        return norm - float(x @ x) > DRIFT_GAIN * norm
+
+    def linear_step(self, here: _Point, a: Array, B: Array) -> _Step:
+        G = here.V @ B
+        dd_dt = here.st.grad @ B                     # d(displacement taken up)/dt
+        dd_dt.flat[:: self.m + 1] += self.c
+        return _Step(a, B, G, self.target - here.tip - here.V @ a, dd_dt,
+                     here.d + here.st.grad @ a,
+                     self.allowed & (here.d > self.d_max - 1e-9),
+                     self.allowed & (here.d < self.d_min + 1e-9))
+
+    def drift(self, here: _Point, step: _Step) -> tuple[_Point | None, Mask]:
+        """On the target: one step along the solutions toward the least tension, which
+        also takes back the tip error the last one left (the Levenberg-Marquardt steps take
+        back what it leaves itself); None when no step of it keeps the tip near."""
+        t = here.t
+        norm = float(t @ t)
+        x, clamped = least_tension_step(step.G, step.r, t, self.allowed)
+        alpha = 1.0
+        while alpha > 1e-3:
+            tn = np.maximum(t + alpha * (x - t), 0.0)
+            trial = self.point(tn, _advance(q=here.q, a=step.a, B=step.B, dt=tn - t,
+                                            lim=self.lim))
+            if trial.err < DRIFT_TOL_MM and float(tn @ tn) < norm:
+                return trial, clamped
+            alpha *= 0.5
+        return None, clamped
+
+    def toward(self, here: _Point, step: _Step, lam: float
+               ) -> tuple[_Point | None, float, Mask]:
+        """Toward the target: Levenberg-Marquardt in tensions scaled to their natural
+        size, projected on t >= 0 (a tension at zero that the step would lower stays
+        there), tendons at a displacement limit held there unless the step takes them back
+        inside. The better iterate (None when none lowers the merit), the new damping and
+        the tendons held at zero tension."""
+        t, held, G, r = here.t, step.held, step.G, step.r
+        if held.any():
+            # a bound, not an equality: a tendon the step without the holds takes back
+            # inside its range is let go
+            As, gs = G * self.scale, (G * self.scale).T @ r
+            free = self.allowed & ~((t <= 0) & (gs < 0))
+            inward = step.dd_dt @ damped_step(As.T @ As, gs, free, lam, self.scale, step.B,
+                                              self.lim, t)
+            held = held & ~((step.high & (step.d_lin + inward < self.d_max))
+                            | (step.low & (step.d_lin + inward > self.d_min)))
+        if held.any():  # hold them at their limit: d_lin + dd/dt dt = limit
+            bound = np.where(step.high, self.d_max, self.d_min)[held]
+            A = np.vstack([G, LIMIT_WEIGHT * step.dd_dt[held]])
+            res = np.concatenate([r, LIMIT_WEIGHT * (bound - step.d_lin[held])])
+        else:
+            A, res = G, r
+        As = A * self.scale
+        H, g = As.T @ As, As.T @ res
+        free = self.allowed & ~((t <= 0) & (g < 0))
+        clamped = self.allowed & ~free
+        for k in range(16):
+            dt = damped_step(H, g, free, lam, self.scale, step.B, self.lim, t)
+            tn = np.where(self.allowed, np.maximum(t + dt, 0.0), 0.0)
+            # the equilibrium correction is damped too once the step alone fails
+            trial = self.point(tn, _advance(here.q, step.a * 0.5 ** max(k - 3, 0), step.B,
+                                            tn - t, self.lim))
+            if trial.merit < here.merit:
+                return trial, max(lam / 3.0, 1e-9), clamped
+            lam = max(lam * 10.0, 1e-4)
+        return None, lam, clamped
+
+    def polish(self, here: _Point) -> _Point:
+        """The joints balanced exactly at the tensions found (Newton on q alone)."""
+        for _ in range(3):
+            if here.balance < POLISH_RAD:
+                break
+            J = here.jac()[:self.n2, :self.n2]
+            _, _, a, info = gesv(J, -here.fq)
+            if info != 0 or not np.isfinite(a).all():
+                break
+            polished = self.point(here.t, _advance(here.q, a, np.zeros((self.n2, 0)),
+                                                   np.zeros(0), self.lim))
+            if polished.balance >= here.balance:
+                break
+            here = polished
+        return here
 
 
 @dataclass

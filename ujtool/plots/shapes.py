@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.axes3d import Axes3D
@@ -41,7 +42,6 @@ def shape_figure(shapes: Sequence[Shape], *, title: str = "", tube_radius: float
     x-z, y-z and x-y views (labelled so), equal axes in mm, base frame; several shapes are
     coloured by sample with a colour bar; ``targets`` (k, 3): tip targets, drawn as black
     crosses (a line through them when there are several: a path)."""
-    several = len(shapes) > 1
     colours, mappable, ticks, tick_labels = sample_colours(shapes, labels)
     fig = plt.figure(figsize=(12, 7.6))
     grid = fig.add_gridspec(2, 3, width_ratios=[1.5, 0.9, 0.9], height_ratios=[2, 1],
@@ -52,47 +52,76 @@ def shape_figure(shapes: Sequence[Shape], *, title: str = "", tube_radius: float
              fig.add_subplot(grid[1, 1], label="x-y")]
     every = []
     for j, shape in enumerate(shapes):
-        pts = shape.backbone_mm
-        colour = colours[j]
-        every.append(pts)
-        ax.plot(*pts.T, "-", color=colour, lw=2.5, gid="backbone",
-                label=(f"backbone ({labels[0]})" if labels else "backbone") if j == 0 else None)
-        ax.plot(*pts[:-1].T, "o", color=colour, ms=4, label="joints" if j == 0 else None)
-        if tube_radius:
-            frames, origins = shape.link_poses
-            for k, length in enumerate(shape.link_lengths_mm):
-                for z in (0.0, length):
-                    ring = _tube_ring(tube_radius, z, frames[k], origins[k])
-                    ax.plot(*ring.T, color="0.6", lw=0.6)
-        wp = shape.tendon_paths_mm
-        for i, name in enumerate(shape.names):
-            tendon = TENDON_COLOURS[i % len(TENDON_COLOURS)]
-            tension = shape.tensions[name]
-            style = "-" if tension > 0 else ":"
-            tag = (name if several else
-                   f"{name} ({'slack' if tension <= 0 else f'T={tension:.2f}'})")
-            ax.plot(*wp[i].T, style, color=tendon, lw=0.9 if several else 1.4,
-                    alpha=0.7 if several else 1.0, label=tag if j == 0 else None)
-            if not several:  # one shape: its tendons in the orthogonal views too
-                for view, (_, a, b) in zip(views, SHAPE_VIEWS, strict=True):
-                    view.plot(wp[i][:, a], wp[i][:, b], style, color=tendon, lw=1.1)
-            every.append(wp[i])
-        ax.plot(*pts[-1], "*", color="crimson", ms=12, label="tip" if j == 0 else None)
-        for view, (_, a, b) in zip(views, SHAPE_VIEWS, strict=True):
-            view.plot(pts[:, a], pts[:, b], "-", color=colour, lw=2.2, gid="backbone",
-                      zorder=3)
-            view.plot(pts[:-1, a], pts[:-1, b], "o", color=colour, ms=3, zorder=3)
-            view.plot(pts[-1, a], pts[-1, b], "*", color="crimson", ms=10, zorder=4)
-    if targets is not None and len(targets):
-        goal = np.asarray(targets, dtype=float).reshape(-1, 3)
-        marks: dict[str, Any] = dict(color="black", marker="x", ms=8, mew=1.6,
-                                     ls="-" if len(goal) > 1 else "", lw=0.8, gid="target")
-        ax.plot(*goal.T, label="target" if len(goal) == 1 else "target path", **marks)
-        for view, (_, a, b) in zip(views, SHAPE_VIEWS, strict=True):
-            view.plot(goal[:, a], goal[:, b], zorder=5, **marks)
+        every += _draw_shape(ax, views, shape, colours[j], several=len(shapes) > 1, first=j == 0,
+                             label=labels[0] if labels else None, tube_radius=tube_radius)
+    goal = None if targets is None or not len(targets) else np.asarray(
+        targets, dtype=float).reshape(-1, 3)
+    if goal is not None:
+        _draw_targets(ax, views, goal)
         every.append(goal)
-    points = np.vstack(every)
-    least = 4 * (tube_radius or 5.0)
+    _frame_views(ax, views, np.vstack(every), least=4 * (tube_radius or 5.0))
+    corner = grid[1, 2].subgridspec(2, 1, height_ratios=[4, 1], hspace=0.9)
+    key = fig.add_subplot(corner[0] if mappable else grid[1, 2], label="legend")
+    key.axis("off")
+    handles, names = (ax.get_legend_handles_labels() if len(shapes) <= 1 else
+                      _several_legend(shapes[0].names, goal))
+    key.legend(handles, names, loc="center", fontsize=9, frameon=False,
+               ncol=2 if len(names) > 7 else 1)
+    if mappable is not None:
+        cax = fig.add_subplot(corner[1], label="colour bar")
+        bar = fig.colorbar(mappable, cax=cax, orientation="horizontal")
+        bar.set_ticks(ticks, labels=tick_labels)
+        bar.ax.tick_params(labelsize=8)
+        bar.set_label("sample (backbone colour)")
+    fig.suptitle(title + "   (base frame, mm)" if title else "base frame, mm")
+    return fig
+
+
+def _draw_shape(ax: Axes3D, views: list[Axes], shape: Shape, colour: Any, *, several: bool,
+                first: bool, label: str | None, tube_radius: float | None) -> list[np.ndarray]:
+    """One shape in the 3-D view (backbone, joints, link outlines, tendons, tip) and the
+    orthogonal views (its tendons there only when it is the only shape); the points drawn."""
+    pts = shape.backbone_mm
+    ax.plot(*pts.T, "-", color=colour, lw=2.5, gid="backbone",
+            label=(f"backbone ({label})" if label else "backbone") if first else None)
+    ax.plot(*pts[:-1].T, "o", color=colour, ms=4, label="joints" if first else None)
+    if tube_radius:
+        frames, origins = shape.link_poses
+        for k, length in enumerate(shape.link_lengths_mm):
+            for z in (0.0, length):
+                ring = _tube_ring(tube_radius, z, frames[k], origins[k])
+                ax.plot(*ring.T, color="0.6", lw=0.6)
+    drawn = [pts]
+    for i, (name, path) in enumerate(zip(shape.names, shape.tendon_paths_mm, strict=True)):
+        tendon = TENDON_COLOURS[i % len(TENDON_COLOURS)]
+        tension = shape.tensions[name]
+        style = "-" if tension > 0 else ":"
+        tag = name if several else f"{name} ({'slack' if tension <= 0 else f'T={tension:.2f}'})"
+        ax.plot(*path.T, style, color=tendon, lw=0.9 if several else 1.4,
+                alpha=0.7 if several else 1.0, label=tag if first else None)
+        if not several:  # one shape: its tendons in the orthogonal views too
+            for view, (_, a, b) in zip(views, SHAPE_VIEWS, strict=True):
+                view.plot(path[:, a], path[:, b], style, color=tendon, lw=1.1)
+        drawn.append(path)
+    ax.plot(*pts[-1], "*", color="crimson", ms=12, label="tip" if first else None)
+    for view, (_, a, b) in zip(views, SHAPE_VIEWS, strict=True):
+        view.plot(pts[:, a], pts[:, b], "-", color=colour, lw=2.2, gid="backbone", zorder=3)
+        view.plot(pts[:-1, a], pts[:-1, b], "o", color=colour, ms=3, zorder=3)
+        view.plot(pts[-1, a], pts[-1, b], "*", color="crimson", ms=10, zorder=4)
+    return drawn
+
+
+def _draw_targets(ax: Axes3D, views: list[Axes], goal: np.ndarray) -> None:
+    """Tip targets (k, 3) as black crosses, a line through them when several (a path)."""
+    marks: dict[str, Any] = dict(color="black", marker="x", ms=8, mew=1.6,
+                                 ls="-" if len(goal) > 1 else "", lw=0.8, gid="target")
+    ax.plot(*goal.T, label="target" if len(goal) == 1 else "target path", **marks)
+    for view, (_, a, b) in zip(views, SHAPE_VIEWS, strict=True):
+        view.plot(goal[:, a], goal[:, b], zorder=5, **marks)
+
+
+def _frame_views(ax: Axes3D, views: list[Axes], points: np.ndarray, least: float) -> None:
+    """Equal axes around every point drawn (each side at least ``least`` mm), labels."""
     equal_box_3d(ax, *box_around(points, least), fill=0.95)
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
@@ -106,33 +135,24 @@ def shape_figure(shapes: Sequence[Shape], *, title: str = "", tube_radius: float
         view.set_ylabel(f"{'xyz'[b]} (mm)")
         view.set_title(name, fontsize=10)
         view.grid(alpha=0.3)
-    corner = grid[1, 2].subgridspec(2, 1, height_ratios=[4, 1], hspace=0.9)
-    key = fig.add_subplot(corner[0] if mappable else grid[1, 2], label="legend")
-    key.axis("off")
-    handles, names = ax.get_legend_handles_labels()
-    if several:  # the first shape's slack tendons must not make every tendon look slack
-        mid = SAMPLE_CMAP(0.5)
-        handles = [Line2D([], [], color=mid, lw=2.5), Line2D([], [], color=mid, ls="", marker="o",
-                                                             ms=4)]
-        handles += [Line2D([], [], color=TENDON_COLOURS[i % len(TENDON_COLOURS)], lw=1.2)
-                    for i in range(len(shapes[0].names))]
-        handles += [Line2D([], [], color="crimson", ls="", marker="*", ms=10),
-                    Line2D([], [], color="0.3", ls=":", lw=1.2)]
-        names = (["backbone (colour: sample)", "joints", *shapes[0].names, "tip",
-                  "dotted: slack tendon"])
-        if targets is not None and len(targets):
-            handles.append(Line2D([], [], color="black", marker="x", ms=8, lw=0.8))
-            names.append("target path" if len(targets) > 1 else "target")
-    key.legend(handles, names, loc="center", fontsize=9, frameon=False,
-               ncol=2 if len(names) > 7 else 1)
-    if mappable is not None:
-        cax = fig.add_subplot(corner[1], label="colour bar")
-        bar = fig.colorbar(mappable, cax=cax, orientation="horizontal")
-        bar.set_ticks(ticks, labels=tick_labels)
-        bar.ax.tick_params(labelsize=8)
-        bar.set_label("sample (backbone colour)")
-    fig.suptitle(title + "   (base frame, mm)" if title else "base frame, mm")
-    return fig
+
+
+def _several_legend(tendons: Sequence[str], goal: np.ndarray | None
+                    ) -> tuple[list[Line2D], list[str]]:
+    """The legend of several shapes: one entry per kind of line (the first shape's slack
+    tendons must not make every tendon look slack)."""
+    mid = SAMPLE_CMAP(0.5)
+    handles = [Line2D([], [], color=mid, lw=2.5), Line2D([], [], color=mid, ls="", marker="o",
+                                                         ms=4)]
+    handles += [Line2D([], [], color=TENDON_COLOURS[i % len(TENDON_COLOURS)], lw=1.2)
+                for i in range(len(tendons))]
+    handles += [Line2D([], [], color="crimson", ls="", marker="*", ms=10),
+                Line2D([], [], color="0.3", ls=":", lw=1.2)]
+    names = ["backbone (colour: sample)", "joints", *tendons, "tip", "dotted: slack tendon"]
+    if goal is not None:
+        handles.append(Line2D([], [], color="black", marker="x", ms=8, lw=0.8))
+        names.append("target path" if len(goal) > 1 else "target")
+    return handles, names
 
 
 def plot_shape(path: str | Path, shapes: Sequence[Shape], *, title: str = "",
