@@ -109,10 +109,10 @@ def main() -> None:
                 ujtool.sweep(_first(study, folder), client=client)
                 ujtool.sweep(_first(heavy, folder), client=client)
                 t0 = time.perf_counter()
-                frame = ujtool.sweep(study, client=client, out=folder / f"r{workers}.parquet")
+                frame = ujtool.sweep(study, client=client, out=folder / f"r{workers}.parquet").frame
                 wall = time.perf_counter() - t0
                 t0 = time.perf_counter()
-                big = ujtool.sweep(heavy, client=client, out=folder / f"h{workers}.parquet")
+                big = ujtool.sweep(heavy, client=client, out=folder / f"h{workers}.parquet").frame
                 heavy_rates[workers] = (len(big) / (time.perf_counter() - t0),
                                         float(big["seconds"].mean()))
                 if workers == 2:  # the best of nine

@@ -8,6 +8,7 @@ from .api import (
     InverseSolver,
     Robot,
     Shape,
+    SweepResult,
     SweepSpec,
     TipSolution,
     UjtoolError,
@@ -26,7 +27,7 @@ from .api import (
 __version__ = "0.1.0"
 __all__ = [
     "DescriptionError", "Estimator", "InfeasibleError", "InputError", "InverseSolver",
-    "Robot", "Shape", "SweepSpec", "TipSolution", "UjtoolError", "Workspace",
+    "Robot", "Shape", "SweepResult", "SweepSpec", "TipSolution", "UjtoolError", "Workspace",
     "dump_description", "estimate", "inverse", "load", "load_description",
     "motion_direction", "parse_description", "sweep", "workspace",
 ]

@@ -16,11 +16,11 @@ from .model.commands import motion_direction
 from .shapes.forward import Estimator, Shape, estimate
 from .shapes.inverse import InverseSolver, TipSolution, inverse
 from .shapes.workspace import Workspace, workspace
-from .study import SweepSpec, sweep
+from .study import SweepResult, SweepSpec, sweep
 
 __all__ = [
     "DescriptionError", "Estimator", "InfeasibleError", "InputError", "InverseSolver",
-    "Robot", "Shape", "SweepSpec", "TipSolution", "UjtoolError", "Workspace",
+    "Robot", "Shape", "SweepResult", "SweepSpec", "TipSolution", "UjtoolError", "Workspace",
     "dump_description", "estimate", "inverse", "load", "load_description",
     "motion_direction", "parse_description", "sweep", "workspace",
 ]

@@ -8,9 +8,19 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from ujtool.design.helix import discrete_helix, fit_helix, helix_points, uniform_chain_for
+from ujtool.design.helix import discrete_helix, fit_helix, uniform_chain_for
 from ujtool.design.routing import helix_joint_angles
 from ujtool.model.kinematics import backbone
+
+
+def helix_points(radius_mm: float, pitch_deg: float, n: int, step_mm: float,
+                 handedness: int = 1) -> np.ndarray:
+    """``n`` points spaced ``step_mm`` apart in arc length on a helix about +z (n, 3)."""
+    phi = math.radians(pitch_deg)
+    turn = step_mm * math.cos(phi) / radius_mm * handedness
+    k = np.arange(n)
+    return np.stack([radius_mm * np.cos(turn * k), radius_mm * np.sin(turn * k),
+                     step_mm * math.sin(phi) * k], axis=1)
 
 
 @pytest.mark.parametrize("radius", [1.0, 3.0, 12.0])

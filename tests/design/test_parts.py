@@ -10,9 +10,13 @@ import numpy as np
 import pytest
 
 import ujtool
-from tests.support.design import PROTOTYPE, bore_routed
-from ujtool.design.joint import SEAM, module_volume_estimate
-from ujtool.design.links import link_volume_estimate
+from tests.support.design import (
+    PROTOTYPE,
+    bore_routed,
+    link_volume_estimate,
+    module_volume_estimate,
+)
+from ujtool.design.joint import SEAM
 from ujtool.design.parts import build_design, pose_assembly
 from ujtool.errors import DescriptionError
 from ujtool.io.description import tendon_way_points

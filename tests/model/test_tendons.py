@@ -8,9 +8,24 @@ from scipy.optimize import approx_fprime, check_grad
 
 import ujtool
 from ujtool.model.kinematics import link_frames, world_way_points
-from ujtool.model.tendons import path_lengths, tendon_state
+from ujtool.model.tendons import tendon_state
 
 RNG = np.random.default_rng(7)
+
+
+def path_lengths(world_points: np.ndarray) -> np.ndarray:
+    """Length of every tendon's path through its way points in the base frame, (m,), mm.
+
+    An independent check of ``tendon_state``'s displacement: uses world coordinates.
+    """
+    seg = np.diff(world_points, axis=1)
+    lens = np.linalg.norm(seg, axis=2)
+    return np.nansum(lens, axis=1)
+
+
+def torque_jacobians(state) -> np.ndarray:
+    """d(torque_i)/dq for every tendon, (m, 2n, 2n): one weighted Jacobian per tendon."""
+    return np.stack([state.torque_jacobian(w) for w in np.eye(state.torque.shape[0])])
 
 
 def _random_robot(n: int, m: int, seed: int) -> ujtool.Robot:
@@ -57,7 +72,7 @@ def test_torque_jacobian_matches_finite_differences(n, m, seed, gamma):
     chain = _random_robot(n, m, seed).to_model()
     gam = np.full(m, gamma)
     q = RNG.uniform(-0.3, 0.3, 2 * n)
-    jac = chain.state(q, gam, True).torque_jacobians()
+    jac = torque_jacobians(chain.state(q, gam, True))
     h = 1e-6
     for c in range(2 * n):
         dq = np.zeros(2 * n)

@@ -11,11 +11,15 @@ channels a printed wall.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+import manifold3d as mf
 import numpy as np
 
 import ujtool
+from ujtool.design.joint import JointGeometry
+from ujtool.design.links import LinkSpec
 from ujtool.io.description import tendon_way_points
 from ujtool.model.kinematics import link_frames, rot_x, world_way_points
 
@@ -71,3 +75,42 @@ def crossing_clearance_through_the_chain(robot, geom, alpha, beta=None) -> float
                     gap = float(np.hypot(max(radial, 0.0), max(axial, 0.0)))
                 worst = min(worst, gap)
     return worst - robot.manufacturing.tendon_channel_diameter / 2
+
+
+# -- closed forms of the parts' volumes: independent of the solids they check --------------
+
+def module_volume_estimate(geom: JointGeometry) -> float:
+    """Closed form of the module's volume (mm^3): the band between the two relieved edges,
+    (4 pi face - 8 R_o sin lam) / cos lam in (rad x mm), times (R_o^2 - R_i^2)/2, minus the
+    four keyholes' area inside the band (polygon area of the same definition)."""
+    lam = geom.bend_limit
+    band = (4 * math.pi * geom.face - 8 * geom.r_outer * math.sin(lam)) / math.cos(lam)
+    th = np.linspace(-np.pi / 4, 7 * np.pi / 4, 20001)
+    band_cs = mf.CrossSection.non_zero([np.vstack([np.stack([th, geom.bottom_edge(th)], axis=1),
+                              np.stack([th, geom.top_edge(th)], axis=1)[::-1]])])
+    holes = sum((mf.CrossSection.non_zero([geom.keyhole(k)]) ^ band_cs).area() for k in range(4))
+    return (band - holes) * (geom.r_outer ** 2 - geom.r_inner ** 2) / 2
+
+
+def link_volume_estimate(spec: LinkSpec, geom: JointGeometry, channel_radius: float) -> float:
+    """Volume (mm^3) from the part's definition in closed form: tube body, plus per prong
+    the neck and lobe sections in the (tangential y, axial z) plane weighted by the wall's
+    radial depth t(y) = sqrt(R_o^2 - y^2) - sqrt(R_i^2 - y^2) (1-D quadrature), minus the
+    channels (pi r^2 x body length / cos tilt). The body runs from the link's bore to its
+    outer radius (wider than the tube for links that carry tendons outside the module)."""
+    ro, ri, w, rl = geom.r_outer, geom.r_inner, geom.neck_half_width, geom.lobe_radius
+    z0, z1 = spec.body
+    vol = math.pi * (geom.r_link_outer ** 2 - geom.r_link_inner ** 2) * (z1 - z0)
+    y = np.linspace(-rl, rl, 4001)
+    depth = np.sqrt(ro ** 2 - y ** 2) - np.sqrt(ri ** 2 - y ** 2)
+    half_chord = np.sqrt(np.clip(rl ** 2 - y ** 2, 0, None))
+    neck = np.abs(y) <= w
+    for _, pivot_z in spec.prongs:
+        length = abs((z0 if pivot_z < z0 else z1) - pivot_z)
+        # neck |y| <= w from the pivot to the face, lobe disc radius rl; minus their overlap
+        section = 2 * half_chord + np.where(neck, length - half_chord, 0.0)
+        vol += float(np.trapezoid(section * depth, y))
+    for c in spec.channels:
+        lo, hi = max(c.z0, z0), min(c.z1, z1)
+        vol -= math.pi * channel_radius ** 2 * (hi - lo) / c.direction[2]
+    return vol

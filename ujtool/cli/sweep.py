@@ -4,46 +4,16 @@
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import typer
 
 from ..errors import InputError
 from ..io.files import check_output_file
 from ._app import check_picture, command, err, out, print_json, print_warning
-
-#: The Pareto plot's default measures, the first pair present.
-DEFAULT_PARETO = (("workspace.reach_mm", "workspace.lateral_reach_mm"),
-                  ("helix.turns", "-helix.lead_mm"),
-                  ("workspace.lateral_reach_mm", "-workspace.on_stop_fraction"))
-
-
-def parse_pareto(text: str | None, names: list[str], measures: tuple[str, ...]
-                 ) -> tuple[str, str, tuple[bool, bool]] | None:
-    """``"a,-b"`` -> (a, b, (maximize a, minimize b)); checked against the columns."""
-    numeric = [n for n in names if n.split(".")[0] in measures]
-    if text is None:
-        for pair in DEFAULT_PARETO:
-            if all(p.lstrip("-") in numeric for p in pair):
-                text = ",".join(pair)
-                break
-        else:
-            return None
-    parts = [p.strip() for p in text.split(",")]
-    if len(parts) != 2 or not all(parts):
-        raise InputError(f"--pareto: expected two measures X,Y (a leading - to minimize), "
-                         f"got {text!r}")
-    for p in parts:
-        if p.lstrip("-") not in numeric:
-            raise InputError(f"--pareto: {p.lstrip('-')!r} is not a measure of this sweep; "
-                             f"measures: {', '.join(numeric)}")
-    (a, b) = (p.lstrip("-") for p in parts)
-    return a, b, (not parts[0].startswith("-"), not parts[1].startswith("-"))
 
 
 @command()
@@ -73,48 +43,37 @@ def sweep(
     study), in parallel on Dask, from a laptop to a cluster."""
     from ..study import SweepSpec
     from ..study import sweep as run_sweep
+    from ..study.results import pareto_measures
     from ..study.run import schema
 
     check_output_file(out_file, "--out", [spec_file], suffixes=(".parquet",))
     check_picture(plot, "--plot", [spec_file, out_file])
     if workers is not None and not 0 <= workers <= 512:
         raise InputError(f"--workers: expected 0..512 processes, got {workers}")
-    if batch is not None and not 1 <= batch <= 100_000:
-        raise InputError(f"--batch: expected 1..100000 designs per task, got {batch}")
     if scheduler is not None and workers is not None:
         raise InputError("--workers: not with --scheduler (the cluster has its workers)")
     spec = SweepSpec.from_file(spec_file)
-    names = schema(spec).names
-    chosen = parse_pareto(pareto, names, spec.measures) if plot is not None or pareto else None
+    numeric = [n for n in schema(spec).names if n.split(".")[0] in spec.measures]
+    chosen = pareto_measures(pareto, numeric) if plot is not None or pareto else None
     if plot is not None and chosen is None:
         raise InputError("--plot: name two measures with --pareto X,Y")
     client, where = _client(scheduler, workers)
     start = time.perf_counter()
-    before: list[int] = []
     try:
-        frame = _run(run_sweep, spec, client, out_file, batch, before)
+        result = _run(run_sweep, spec, client, out_file, batch)
     finally:
         if client is not None:
             _close(client, scheduler is None)
     seconds = time.perf_counter() - start
-    resumed = before[0] if before else 0
-    report = _report(spec, frame, out_file, where, seconds, resumed)
+    frame = result.frame
+    report = _report(result, out_file, where, seconds)
     if chosen is not None:
-        from ..study.measures import pareto_front
-
-        x, y, maximize = chosen
-        # the front of what can be built (when the sweep says): any other is no choice
-        usable = np.array(frame["error"].isna(), dtype=bool)
-        if "buildable.ok" in frame:
-            usable &= np.array(frame["buildable.ok"].fillna(False), dtype=bool)
-        front = pareto_front(np.where(usable, frame[x].to_numpy(float), np.nan),
-                             frame[y].to_numpy(float), maximize=maximize)
-        report["pareto"] = {"x": x, "y": y, "maximize": list(maximize),
-                            "designs": [int(frame["design"].iloc[k]) for k in front]}
+        front = result.pareto(*chosen)
+        report["pareto"] = front.to_json(frame)
         if plot is not None:
             from ..plots import plot_pareto
 
-            plot_pareto(plot, frame, x, y, front, maximize=maximize,
+            plot_pareto(plot, frame, front.x, front.y, front.rows, maximize=front.maximize,
                         title=f"{Path(spec_file).name}: {len(frame)} designs",
                         label_columns=spec.columns)
             err.print(f"wrote {plot}")
@@ -154,60 +113,36 @@ def _close(client: Any, local: bool) -> None:
         cluster.close()
 
 
-def _run(run_sweep: Any, spec: Any, client: Any, out_file: Path, batch: int | None,
-         before: list[int]) -> Any:
+def _run(run_sweep: Any, spec: Any, client: Any, out_file: Path, batch: int | None) -> Any:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
     with Progress("designs", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                   console=err, transient=True, disable=not err.is_terminal) as bar:
         task = bar.add_task("sweep", total=spec.size)
+        first = [True]
 
         def progress(done: int, total: int) -> None:
-            if not before:
-                before.append(done)
-                if done:
-                    err.print(f"resuming: {done} of {total} designs already in {out_file}")
+            if first[0] and done:
+                err.print(f"resuming: {done} of {total} designs already in {out_file}")
+            first[0] = False
             bar.update(task, completed=done)
 
         return run_sweep(spec, client, out=out_file, batch=batch, progress=progress)
 
 
-def _report(spec: Any, frame: Any, out_file: Path, where: str, seconds: float,
-            resumed: int) -> dict[str, Any]:
-    from ..study import summarize
-
-    ok = frame["error"].isna()
-    computed = len(frame) - resumed
-    report: dict[str, Any] = {
-        "designs": int(len(frame)), "computed": int(computed), "resumed": int(resumed),
-        "failed": int((~ok).sum()), "out": str(out_file), "ran_on": where,
-        "seconds": round(seconds, 3),
+def _report(result: Any, out_file: Path, where: str, seconds: float) -> dict[str, Any]:
+    """The command's report: the results' summary, where it ran and how fast."""
+    frame = result.frame
+    summary = result.to_json()
+    computed = summary["computed"]
+    return {
+        **{k: summary[k] for k in ("designs", "computed", "resumed", "failed")},
+        "out": str(out_file), "ran_on": where, "seconds": round(seconds, 3),
         "designs_per_second": round(computed / seconds, 3) if seconds > 0 else None,
         "seconds_per_design": round(float(frame["seconds"].mean()), 4) if len(frame) else None,
-        "failures": [{"design": int(d), "error": e} for d, e in
-                     frame.loc[~ok, ["design", "error"]].head(10).itertuples(index=False)],
-        "measures": {},
+        **{k: v for k, v in summary.items() if k not in ("designs", "computed", "resumed",
+                                                         "failed")},
     }
-    for col in frame.columns:
-        head = col.split(".")[0]
-        if head not in spec.measures or head == "tip_spread" or col.endswith(".seconds"):
-            continue
-        values = frame.loc[ok, col]
-        if values.dtype == bool or str(values.dtype) == "boolean":
-            report["measures"][col] = {"true": int(values.fillna(False).astype(bool).sum()),
-                                       "of": int(len(values))}
-        elif values.dtype.kind in "fi":
-            v = values.dropna()
-            if len(v):
-                report["measures"][col] = {"min": float(v.min()), "median": float(v.median()),
-                                           "max": float(v.max())}
-    if "tip_spread" in spec.measures and spec.samples:  # a spread needs drawn designs
-        settings = spec.settings["tip_spread"]
-        table = summarize(frame, [c for c, _, _ in spec.grid_axes],
-                          len(settings["commands"]), settings["quantile"])
-        report["tip_spread"] = [{k: (None if isinstance(v, float) and math.isnan(v) else v)
-                                 for k, v in row.items()} for row in table.to_dict("records")]
-    return report
 
 
 def _print(report: dict[str, Any]) -> None:

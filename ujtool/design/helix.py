@@ -141,16 +141,6 @@ def _helix_points(fit: HelixFit, index: Array) -> Array:
     return fit.centre + ring + (fit.rise_mm_per_rad * angle)[:, None] * fit.axis
 
 
-def helix_points(radius_mm: float, pitch_deg: float, n: int, step_mm: float,
-                 handedness: int = 1) -> Array:
-    """``n`` points spaced ``step_mm`` apart in arc length on a helix about +z (n, 3)."""
-    phi = math.radians(pitch_deg)
-    turn = step_mm * math.cos(phi) / radius_mm * handedness
-    k = np.arange(n)
-    return np.stack([radius_mm * np.cos(turn * k), radius_mm * np.sin(turn * k),
-                     step_mm * math.sin(phi) * k], axis=1)
-
-
 def discrete_helix(bend_rad: float, twist_rad: float, link_mm: float) -> tuple[float, float]:
     """Radius (mm) and pitch angle (deg) of the chain whose every joint bends by
     ``bend_rad`` with the bend direction advancing by ``twist_rad`` per link.

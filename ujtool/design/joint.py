@@ -268,16 +268,3 @@ def module_solid(geom: JointGeometry) -> mf.Manifold:
         polys = [np.column_stack([q[:, 0] / geom.r_outer, q[:, 1]]) for q in part.to_polygons()]
         pieces.append(radial_extrusion(polys, geom.r_inner, geom.r_outer))
     return mf.Manifold.batch_boolean(pieces, mf.OpType.Add)
-
-
-def module_volume_estimate(geom: JointGeometry) -> float:
-    """Closed form of the module's volume (mm^3): the band between the two relieved edges,
-    (4 pi face - 8 R_o sin lam) / cos lam in (rad x mm), times (R_o^2 - R_i^2)/2, minus the
-    four keyholes' area inside the band (polygon area of the same definition)."""
-    lam = geom.bend_limit
-    band = (4 * math.pi * geom.face - 8 * geom.r_outer * math.sin(lam)) / math.cos(lam)
-    th = np.linspace(-np.pi / 4, 7 * np.pi / 4, 20001)
-    band_cs = _cs([np.vstack([np.stack([th, geom.bottom_edge(th)], axis=1),
-                              np.stack([th, geom.top_edge(th)], axis=1)[::-1]])])
-    holes = sum((_cs([geom.keyhole(k)]) ^ band_cs).area() for k in range(4))
-    return (band - holes) * (geom.r_outer ** 2 - geom.r_inner ** 2) / 2

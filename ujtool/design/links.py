@@ -139,27 +139,3 @@ def link_solid(spec: LinkSpec, geom: JointGeometry, channel_radius: float) -> mf
         holes = [channel_solid(c, channel_radius) for c in spec.channels]
         solid = mf.Manifold.batch_boolean([solid, *holes], mf.OpType.Subtract)
     return solid
-
-
-def link_volume_estimate(spec: LinkSpec, geom: JointGeometry, channel_radius: float) -> float:
-    """Volume (mm^3) from the part's definition in closed form: tube body, plus per prong
-    the neck and lobe sections in the (tangential y, axial z) plane weighted by the wall's
-    radial depth t(y) = sqrt(R_o^2 - y^2) - sqrt(R_i^2 - y^2) (1-D quadrature), minus the
-    channels (pi r^2 x body length / cos tilt). The body runs from the link's bore to its
-    outer radius (wider than the tube for links that carry tendons outside the module)."""
-    ro, ri, w, rl = geom.r_outer, geom.r_inner, geom.neck_half_width, geom.lobe_radius
-    z0, z1 = spec.body
-    vol = math.pi * (geom.r_link_outer ** 2 - geom.r_link_inner ** 2) * (z1 - z0)
-    y = np.linspace(-rl, rl, 4001)
-    depth = np.sqrt(ro ** 2 - y ** 2) - np.sqrt(ri ** 2 - y ** 2)
-    half_chord = np.sqrt(np.clip(rl ** 2 - y ** 2, 0, None))
-    neck = np.abs(y) <= w
-    for _, pivot_z in spec.prongs:
-        length = abs((z0 if pivot_z < z0 else z1) - pivot_z)
-        # neck |y| <= w from the pivot to the face, lobe disc radius rl; minus their overlap
-        section = 2 * half_chord + np.where(neck, length - half_chord, 0.0)
-        vol += float(np.trapezoid(section * depth, y))
-    for c in spec.channels:
-        lo, hi = max(c.z0, z0), min(c.z1, z1)
-        vol -= math.pi * channel_radius ** 2 * (hi - lo) / c.direction[2]
-    return vol

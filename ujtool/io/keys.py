@@ -41,20 +41,24 @@ def select(items: list[Any], part: str) -> list[int] | None:
 
 def assign(data: Any, key: str | list[str], value: Any) -> None:
     """Set ``key`` in nested dicts and lists (in place); missing mappings are made on the
-    way. A list part that picks no item is an ``InputError`` naming it."""
-    parts = split_key(key) if isinstance(key, str) else key
+    way. A list part that picks no item is an ``InputError`` naming the key."""
+    parts = split_key(key) if isinstance(key, str) else list(key)
+    _assign(data, parts, value, ".".join(parts))
+
+
+def _assign(data: Any, parts: list[str], value: Any, key: str) -> None:
     head, rest = parts[0], parts[1:]
     if isinstance(data, list):
         picked = select(data, head)
         if picked is None:
-            raise InputError(f"{'.'.join(parts)}: no item {head!r}")
+            raise InputError(f"{key}: no item {head!r}")
         for k in picked:
             if rest:
-                assign(data[k], rest, value)
+                _assign(data[k], rest, value, key)
             else:
                 data[k] = value
         return
     if not rest:
         data[head] = value
         return
-    assign(data.setdefault(head, {}), rest, value)
+    _assign(data.setdefault(head, {}), rest, value, key)

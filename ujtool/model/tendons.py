@@ -163,11 +163,6 @@ class TendonState:
             jac[rows, cols] += diagonal
         return jac
 
-    def torque_jacobians(self) -> Array:
-        """d(torque_i)/dq for every tendon, (m, 2n, 2n) (for tests and inspection)."""
-        return np.stack([self.torque_jacobian(w) for w in np.eye(self.torque.shape[0])])
-
-
 def tendon_state(ts: TendonSet, q: Array, mu: float, gamma: Array,
                  jacobian: bool = True) -> TendonState:
     """Displacements, gradients, tensions and joint torques of every tendon at state q.
@@ -309,13 +304,3 @@ def _masks(n: int) -> tuple[Array, Array, Array, Array]:
         cols = (2 * k + np.array([0, 1, 0, 1])).reshape(-1)
         _MASKS[n] = (strict, incl, rows, cols)
     return _MASKS[n]
-
-
-def path_lengths(world_points: Array) -> Array:
-    """Length of every tendon's path through its way points in the base frame, (m,), mm.
-
-    An independent check of ``tendon_state``'s displacement: uses world coordinates.
-    """
-    seg = np.diff(world_points, axis=1)
-    lens = np.linalg.norm(seg, axis=2)
-    return np.nansum(lens, axis=1)

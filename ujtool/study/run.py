@@ -23,13 +23,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError, OutputError, UjtoolError, shorten
+from ..errors import ArgumentError, InputError, OutputError, UjtoolError, shorten
 from .measures import columns as measure_columns
 from .measures import measure
+from .results import SweepResult
 from .spec import Design, SweepSpec
 
 FINGERPRINT = b"ujtool.sweep.fingerprint"
-MAX_BATCH = 64     # designs per task at most
+MAX_BATCH = 64     # designs per task at most, by default
+MAX_TASK = 100_000  # designs per task at most, when asked
 TASKS_PER_WORKER = 4
 
 Progress = Callable[[int, int], None]
@@ -220,8 +222,9 @@ def batches(designs: list[Design], workers: int, size: int | None = None) -> lis
 
 def sweep(spec: SweepSpec | str | Path | Mapping[str, Any], client: Any = None, *,
           out: str | Path | None = None, batch: int | None = None,
-          progress: Progress | None = None) -> pd.DataFrame:
-    """Run a sweep and return one row per design (see ``docs/sweep.md``).
+          progress: Progress | None = None) -> SweepResult:
+    """Run a sweep: its results, one row per design (``SweepResult.frame``; see
+    ``docs/sweep.md``).
 
     ``client``: a ``dask.distributed.Client`` to run on; None runs in this process.
     ``out``: the results file (Parquet), written as tasks finish; designs already in it
@@ -230,8 +233,8 @@ def sweep(spec: SweepSpec | str | Path | Mapping[str, Any], client: Any = None, 
     Ctrl-C cancels the tasks not finished and keeps the finished ones in ``out``.
     """
     spec = as_spec(spec)
-    if batch is not None and not 1 <= batch <= 100_000:
-        raise InputError(f"batch: expected 1..100000 designs per task, got {batch}")
+    if batch is not None and not 1 <= batch <= MAX_TASK:
+        raise ArgumentError("batch", f"expected 1..{MAX_TASK} designs per task, got {batch}")
     designs = list(spec.designs())
     store = Store(Path(out), spec) if out is not None else None
     done = store.done() if store is not None else set()
@@ -264,9 +267,8 @@ def sweep(spec: SweepSpec | str | Path | Mapping[str, Any], client: Any = None, 
             raise
     else:
         _on_cluster(client, spec, tasks, finished, store)
-    if store is not None:
-        return store.finish()
-    return _frame(rows, spec)
+    frame = store.finish() if store is not None else _frame(rows, spec)
+    return SweepResult(frame, spec, len(designs) - len(todo))
 
 
 def _on_cluster(client: Any, spec: SweepSpec, tasks: list[list[Design]],

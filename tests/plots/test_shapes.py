@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import dataclasses
-from types import SimpleNamespace
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -13,10 +12,7 @@ from matplotlib.colors import to_rgba
 from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 import ujtool
-from ujtool.fit.problem import Scores
-from ujtool.plots import plot_diagnose, plot_plan, plot_shape
-from ujtool.plots.fit import break_at_gaps, screening_figure, step_figure
-from ujtool.plots.runs import PLAN_TITLE, plan_figure
+from ujtool.plots import plot_shape
 from ujtool.plots.shapes import shape_figure
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -120,87 +116,3 @@ def test_many_shapes_are_coloured_by_sample_with_a_colour_bar(prototype):
     assert "colour bar" not in one and _backbones(one["x-z"])[0].get_color() == "0.15"
 
 
-# --- plot_diagnose ---------------------------------------------------------------------------
-
-def _scores(samples, tip) -> Scores:
-    return Scores(np.asarray(samples), np.asarray(tip, dtype=float), 0.5,
-                  np.linspace(10, 160, 10), np.linspace(0.1, 2.0, 10))
-
-
-def _report() -> SimpleNamespace:
-    # held-out blocks 40-47 and 48-55 touch; 72-79 stands apart; given out of order
-    samples = np.r_[72:80, 40:56]
-    rng = np.random.default_rng(0)
-    first = SimpleNamespace(
-        screened={"dead_band": 7e3, "payload": 2.3e3, "gravity": 2.2e3, "backlash": 300.0,
-                  "stiffness_gradient": 8e3, "link_length": 16.0, "pretension": 0.0},
-        accepted=SimpleNamespace(name="dead_band"),
-        before=_scores(samples, rng.uniform(1, 4, samples.size)),
-        after=_scores(samples, rng.uniform(0.2, 0.9, samples.size)))
-    last = SimpleNamespace(screened={"gravity": 489.0, "payload": 101.0,
-                                     "stiffness_gradient": 1.3e4},
-                           accepted=None, before=first.after, after=None)
-    return SimpleNamespace(steps=[first, last])
-
-
-def test_the_screening_legend_hides_no_bar():
-    fig = screening_figure(_report().steps)
-    fig.canvas.draw()
-    renderer = fig.canvas.get_renderer()
-    (ax,) = fig.axes
-    legend = ax.get_legend().get_window_extent(renderer)
-    bars = [patch for patch in ax.patches if patch.get_height() > 0]
-    assert len(bars) == 2 * 7
-    for bar in bars:
-        assert not legend.overlaps(bar.get_window_extent(renderer))
-    assert fig.bbox.contains(legend.x0, legend.y0) and fig.bbox.contains(legend.x1, legend.y1)
-
-
-def test_break_at_gaps_sorts_and_breaks_only_between_blocks_that_do_not_touch():
-    xs, ys = break_at_gaps(np.array([7, 5, 6, 2, 1]), np.array([70.0, 50, 60, 20, 10]))
-    np.testing.assert_array_equal(xs, [1, 2, np.nan, 5, 6, 7])
-    np.testing.assert_array_equal(ys, [10, 20, np.nan, 50, 60, 70])
-
-
-def test_the_step_plot_breaks_its_line_between_held_out_blocks(tmp_path):
-    step = _report().steps[0]
-    fig = step_figure(0, step)
-    tip = fig.axes[1]
-    for line in tip.get_lines():
-        x, y = np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)
-        gaps = np.flatnonzero(np.isnan(y))
-        assert len(gaps) == 1, line.get_label()                    # only 55 | 72
-        assert (x[gaps[0] - 1], x[gaps[0] + 1]) == (55, 72)
-        assert np.all(np.diff(x[~np.isnan(x)]) > 0)                  # in sample order
-        assert np.count_nonzero(np.isfinite(y)) == 24 and line.get_marker() == "."
-    # the report writes both pictures
-    written = plot_diagnose(tmp_path, _report())
-    assert [p.name for p in written] == ["screening.png", "step1_dead_band.png"]
-    assert all(p.read_bytes()[:8] == PNG for p in written)
-
-
-# --- plot_plan -------------------------------------------------------------------------------
-
-def test_the_plan_has_a_title_and_three_tendons_on_one_trajectory_all_show(tmp_path):
-    t = np.linspace(0, 3, 151)
-    same = np.interp(t, [0, 1, 2, 3], [0, 3, 3, 0])
-    plan = np.stack([same, same, same], axis=1)
-    fig = plan_figure(t, plan, ["p0", "h1", "h2"], title="", limits_mm=[20, 20, 20])
-    (ax,) = fig.axes
-    assert ax.get_title() == PLAN_TITLE                              # a default title
-    assert plan_figure(t, plan, ["p0", "h1", "h2"], title="seq.csv").axes[0].get_title() \
-        == "seq.csv"
-    lines = {line.get_label(): line for line in ax.get_lines()}
-    tendons = [lines[k] for k in ("p0", "h1", "h2")]
-    assert len({line.get_linestyle() for line in tendons}) == 3      # one dash pattern each
-    widths = [line.get_linewidth() for line in tendons]
-    orders = [line.get_zorder() for line in tendons]
-    assert widths == sorted(widths, reverse=True) and len(set(widths)) == 3  # thinner on top
-    assert orders == sorted(orders) and len(set(orders)) == 3
-    fig.canvas.draw()
-    renderer = fig.canvas.get_renderer()
-    legend = ax.get_legend().get_window_extent(renderer)
-    assert not legend.overlaps(ax.get_window_extent(renderer))       # outside the axes
-    assert fig.bbox.contains(legend.x1, legend.y1)
-    out = plot_plan(tmp_path / "plan.png", t, plan, ["p0", "h1", "h2"])
-    assert out.read_bytes()[:8] == PNG

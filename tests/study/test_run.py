@@ -146,7 +146,7 @@ def test_measures_agree_with_the_commands_they_stand_for(tmp_path):
     its row's error, not the sweep's."""
     frame = ujtool.sweep(write(tmp_path, {
         "vary": {"joint.bend_limit": [25.0, 40.0], "links.length": [17.0, 3.0]},
-        "measure": ["buildable", "workspace"], "workspace": {"samples": 80}}))
+        "measure": ["buildable", "workspace"], "workspace": {"samples": 80}})).frame
     assert len(frame) == 4
     for _, row in frame.iterrows():
         text = FAB.read_text().replace("bend_limit: 25.0",
@@ -181,7 +181,7 @@ def test_the_helix_measure_is_the_routing_helix_in_the_tube(tmp_path):
     base.write_text(ujtool.dump_description(routed.robot))
     (tmp_path / "s.yaml").write_text(f"base: {base}\nvary: {{links.count: [20, 12]}}\n"
                                      "measure: [helix]\nhelix: {tube: 21}\n")
-    frame = ujtool.sweep(tmp_path / "s.yaml")
+    frame = ujtool.sweep(tmp_path / "s.yaml").frame
     first = frame.iloc[0]
     assert first["helix.fits"]
     assert first["helix.pitch_deg"] == pytest.approx(routed.pitch_deg, abs=0.01)
@@ -201,17 +201,44 @@ def test_pareto_front_is_the_undominated_designs():
     assert all(not np.any((x > x[k]) & (y < y[k])) for k in low)
 
 
+def test_the_results_front_is_over_the_designs_that_can_be_built():
+    """``SweepResult.pareto``: a design that failed, or that design parts refuses, is no
+    choice however good its measures; the summary counts and spreads the others."""
+    from types import SimpleNamespace
+
+    from ujtool.study.results import SweepResult, pareto_measures
+
+    frame = pd.DataFrame({"design": [0, 1, 2, 3, 4], "workspace.reach_mm": [5.0, 9.0, 3.0,
+                                                                           8.0, 20.0],
+                          "workspace.lateral_reach_mm": [5.0, 1.0, 9.0, 4.0, 20.0],
+                          "buildable.ok": [True, True, True, False, True],
+                          "error": [None, None, None, None, "failed"], "seconds": 1.0})
+    result = SweepResult(frame, SimpleNamespace(measures=("workspace", "buildable"),
+                                                samples=None), 0)
+    front = result.pareto("workspace.reach_mm", "workspace.lateral_reach_mm")
+    assert list(frame["design"].iloc[front.rows]) == [2, 0, 1]   # not 3 (unbuildable), 4
+    assert result.failed == 1 and result.failures() == [{"design": 4, "error": "failed"}]
+    assert result.measures()["workspace.reach_mm"] == {"min": 3.0, "median": 6.5, "max": 9.0}
+    assert result.measures()["buildable.ok"] == {"true": 3, "of": 4}
+    names = ["workspace.reach_mm", "workspace.lateral_reach_mm"]
+    assert pareto_measures(None, names) == (*names, (True, True))
+    assert pareto_measures("workspace.reach_mm,-workspace.lateral_reach_mm", names)[2] == (
+        True, False)
+    with pytest.raises(ujtool.InputError, match="pareto.*'nope' is not a measure"):
+        pareto_measures("nope,workspace.reach_mm", names)
+
+
 # -- running ----------------------------------------------------------------------------------
 
 def test_a_local_cluster_gives_the_rows_of_a_serial_run(tmp_path):
     from dask.distributed import Client, LocalCluster
 
     path = write(tmp_path, SMALL)
-    serial = ujtool.sweep(path)
+    serial = ujtool.sweep(path).frame
     assert len(serial) == 8 and serial["error"].isna().all()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
-        parallel = ujtool.sweep(path, client=client, out=tmp_path / "r.parquet", batch=2)
+        parallel = ujtool.sweep(path, client=client, out=tmp_path / "r.parquet", batch=2).frame
     _same(serial, parallel)
     on_disk = pd.read_parquet(tmp_path / "r.parquet")
     _same(serial, on_disk)
@@ -221,7 +248,7 @@ def test_a_local_cluster_gives_the_rows_of_a_serial_run(tmp_path):
 def test_an_interrupted_sweep_resumes_without_computing_a_design_twice(tmp_path):
     path = write(tmp_path, SMALL)
     out = tmp_path / "r.parquet"
-    straight = ujtool.sweep(path)
+    straight = ujtool.sweep(path).frame
 
     def stop_after(done, total):
         if done >= 3:
@@ -288,7 +315,7 @@ def test_a_failed_design_is_its_rows_error(tmp_path):
     names it; the other rows are measured."""
     frame = ujtool.sweep(write(tmp_path, {
         "vary": {"tendons.*.radius": {"normal": [7.15, 0.4]}}, "samples": 30,
-        "measure": "tip_spread", "tip_spread": {"commands": [{"p0": 1.0}]}}))
+        "measure": "tip_spread", "tip_spread": {"commands": [{"p0": 1.0}]}})).frame
     failed = frame[frame["error"].notna()]
     assert len(failed) and (frame["error"].isna()).sum() > 0
     assert all("radius" in e for e in failed["error"])
@@ -305,7 +332,7 @@ def test_tip_spread_grows_with_the_tolerance_and_its_mean_is_the_nominal_tip(tmp
     frame = ujtool.sweep(write(tmp_path, {
         "vary": {"tendons.*.radius": {"normal": [7.15, [0.01, 0.03, 0.09]]}},
         "samples": 60, "seed": 2, "measure": "tip_spread",
-        "tip_spread": {"commands": commands}}))
+        "tip_spread": {"commands": commands}})).frame
     table = summarize(frame, ["tendons.*.radius.std"], 2, 0.95)
     est = ujtool.Estimator(ujtool.load(FAB))
     for k, cmd in enumerate(commands):
@@ -392,4 +419,4 @@ def test_the_command_starts_a_local_cluster(tmp_path):
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     assert report["ran_on"] == "local cluster, 2 workers" and report["computed"] == 3
-    _same(ujtool.sweep(path), pd.read_parquet(tmp_path / "r.parquet"))
+    _same(ujtool.sweep(path).frame, pd.read_parquet(tmp_path / "r.parquet"))

@@ -18,13 +18,13 @@ import yaml
 from typer.testing import CliRunner
 
 import ujtool
-from tests.support.design import PROTOTYPE, bore_routed, with_tendon
+from tests.support.design import PROTOTYPE, bore_routed, link_volume_estimate, with_tendon
 from ujtool.cli import app
 from ujtool.design.channels import channel_limits, passage_of
 from ujtool.design.checks import check_design
 from ujtool.design.crossings import EXTREMES, crossing_clearance, outside_clear_radius
 from ujtool.design.joint import JointGeometry
-from ujtool.design.links import _frame, link_specs, link_volume_estimate
+from ujtool.design.links import _frame, link_specs
 from ujtool.design.parts import build_design, placements
 from ujtool.design.parts_output import summary
 from ujtool.errors import DescriptionError
