@@ -142,27 +142,33 @@ def test_bad_hold_plans_are_one_line(tmp_path, args, message) -> None:
 
 
 def test_gait_run_moves_the_tendons_a_third_of_a_period_apart(emu, tmp_path) -> None:
+    """The servos' measured positions of a helical-roll run, compared sample by sample (so
+    a loaded machine's late cycles do not matter): three tendons a third of a period
+    apart with one amplitude make a rotating vector of constant length, sum_i d_i
+    exp(2 pi j i / 3) = 3 A / 2 exp(j theta), whose angle turns once per period."""
     robot = ujtool.load(robot_file(tmp_path, emu.port))
-    f = 2.0
-    plan = gait_plan(robot, "helical-roll", frequency_hz=f, amplitude_mm=1.5, cycles=1,
+    f, amplitude = 2.0, 1.5
+    plan = gait_plan(robot, "helical-roll", frequency_hz=f, amplitude_mm=amplitude, cycles=1,
                      rate_hz=200)
     check_plan(robot, plan, dict.fromkeys(NAMES, 0))
     result = execute(robot, plan, dict.fromkeys(NAMES, 0), robot_path="robot.yaml",
                      log_dir=tmp_path / "gait")
-    assert result.rate_hz > 150  # 200 Hz asked; bounded below so a loaded CI machine passes
+    assert result.rate_hz > 100  # 200 Hz asked; bounded below so a loaded machine passes
     table = read_actuation(tmp_path / "gait" / "actuation.csv", robot.tendon_names)
-    t = table.time
-    steady = (t > 0.3) & (t < 0.7)
-    measured = table.extras[[f"{n}.position" for n in NAMES]].to_numpy()[steady]
-    basis = np.column_stack([np.cos(2 * np.pi * f * t[steady]), np.sin(2 * np.pi * f * t[steady])])
-    phases = []
-    for i in range(3):
-        (a, b), *_ = np.linalg.lstsq(basis, measured[:, i], rcond=None)
-        phases.append(np.arctan2(b, a))
-        # The emulator runs in real time; on a loaded machine its servos lag a little.
-        assert np.hypot(a, b) == pytest.approx(1.5, rel=0.12)
-    lags = (np.array(phases) - phases[0]) % (2 * np.pi)
-    np.testing.assert_allclose(lags, [0, 2 * np.pi / 3, 4 * np.pi / 3], atol=0.1)
+    commanded = table.displacement
+    measured = table.extras[[f"{n}.position" for n in NAMES]].to_numpy()
+    # the steady part: the planned amplitude full (the ramps in and out left aside)
+    steady = np.hypot(*(commanded @ np.array([np.cos(2 * np.pi * np.arange(3) / 3),
+                                              np.sin(2 * np.pi * np.arange(3) / 3)]).T).T
+                      ) > 0.99 * 1.5 * amplitude
+    assert steady.sum() > 50
+    turn = measured[steady] @ np.exp(2j * np.pi * np.arange(3) / 3)
+    length = np.abs(turn)
+    assert length.mean() == pytest.approx(1.5 * amplitude, rel=0.05)
+    assert length.std() < 0.05 * length.mean()   # a phase off by 0.1 rad: 0.1 of it
+    # the angle advances (tendon 1 follows tendon 0): once per period, forward
+    advance = np.unwrap(np.angle(turn))
+    assert np.all(np.diff(advance) > -0.05) and advance[-1] - advance[0] > np.pi
 
 
 def _faulty_run(emu: Emulator, seq: Path, tmp_path: Path) -> tuple[int, str, Path]:

@@ -44,9 +44,14 @@ Array = NDArray[np.float64]
 Progress = Callable[[int, int, float, Array, Array], None]
 
 
+#: A cycle later than this many control periods slips the rest of the plan by its delay.
+SLIP_PERIODS = 0.5
+
+
 @dataclass
 class RunResult:
-    """What a finished run did: cycles, time, achieved rate, where the log is."""
+    """What a finished run did: cycles, time, achieved rate, cycles that came late (each
+    slipped the rest of the plan by its delay), where the log is."""
 
     cycles: int
     duration_s: float
@@ -325,14 +330,19 @@ def execute(robot: Robot, plan: Plan, zeros: dict[str, int], *, robot_path: str 
         clock["running"], n = True, len(full.time)
         every = max(1, int(full.rate_hz / 10))
         t0 = clock["t0"] = time.monotonic()
+        slip = 0.0  # how far the schedule has slipped behind the plan (s)
         if log is not None:
             log.started(time.time_ns())
         for k in range(n):
-            delay = t0 + full.time[k] - time.monotonic()
+            delay = t0 + slip + full.time[k] - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            elif delay < -0.5 / full.rate_hz:
+            elif delay < -SLIP_PERIODS / full.rate_hz:
+                # late (a busy machine, a slow bus): the rest of the plan slips by the delay
+                # instead of hurrying, so no servo moves faster than planned and every hold
+                # keeps its length
                 clock["late"] += 1
+                slip -= delay
             bus.write_goals(goals[k])
             state = bus.read_state()
             t, wall = time.monotonic() - t0, time.time_ns()
