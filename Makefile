@@ -13,7 +13,7 @@ $(BIN)/ujtool: pyproject.toml $(LOCK)
 	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 
-.PHONY: setup demo test lint bench lock
+.PHONY: setup demo test test-fast lint bench lock
 setup: $(BIN)/ujtool
 
 demo: setup
@@ -21,6 +21,11 @@ demo: setup
 
 test: setup
 	$(BIN)/python -m pytest
+
+# The developer's loop: every test but the slow ones (the confusion matrix, the round
+# trips, the emulator chains, the design files), about a minute.
+test-fast: setup
+	$(BIN)/python -m pytest -m "not slow"
 
 lint: setup
 	$(BIN)/ruff check ujtool tests benchmarks

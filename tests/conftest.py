@@ -34,6 +34,14 @@ def conformance() -> dict:
     return json.loads(CONFORMANCE.read_text())
 
 
+@pytest.hookimpl(tryfirst=True)  # before -m deselection
+def pytest_itemcollected(item: pytest.Item) -> None:
+    """The confusion matrix's tests read whole diagnoses: slow (make test-fast leaves them
+    out)."""
+    if "confusion" in getattr(item, "fixturenames", ()):
+        item.add_marker(pytest.mark.slow)
+
+
 @pytest.hookimpl(trylast=True)  # after -k/-m deselection: only tests that will run count
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Tests that read the confusion matrix run last, so every other test runs while its

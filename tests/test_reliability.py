@@ -405,6 +405,7 @@ def test_usage_errors_are_one_line_off_a_terminal(args, words):
     assert words in result.stderr
 
 
+@pytest.mark.slow
 def test_sigterm_while_writing_parts_leaves_no_folder(tmp_path):
     """`design parts` stopped by SIGTERM while it writes: a message, a non-zero exit, and
     neither the parts folder nor a temporary one left."""

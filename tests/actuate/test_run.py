@@ -100,6 +100,7 @@ def test_every_cycle_has_its_utc_wallclock_and_meta_the_start(emu, seq, tmp_path
     assert "." in (log / "actuation.csv").read_text().splitlines()[1].split(",")[2]
 
 
+@pytest.mark.slow
 def test_a_preset_with_holds_holds_every_pose_and_runs(emu, tmp_path) -> None:
     """--trajectory PRESET --hold S: each of the preset's poses held S seconds, moves at
     actuators.approach_speed, equal neighbours one hold; the servos get there."""

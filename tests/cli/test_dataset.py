@@ -72,6 +72,7 @@ def built(bench, tmp_path_factory) -> tuple[Path, dict, str]:
     return out, json.loads(stdout), stderr
 
 
+@pytest.mark.slow
 def test_the_instruments_defects_are_warned_about_in_counts(built) -> None:
     _, _, stderr = built
     assert "skipped the last line" in stderr and "cut short" in stderr
@@ -104,6 +105,7 @@ def test_one_sample_per_hold_and_both_clocks_within_one_fbgs_sample(bench, built
     ujtool.io.dataset.read_dataset(out, names)
 
 
+@pytest.mark.slow
 def test_calibrate_recovers_the_truth_as_from_the_spec_dataset(bench, built, tmp_path) -> None:
     """Friction, stretch and sensor pose from the instruments' files, against the same
     fit on the truth simulator's SPEC dataset of the held commands (its own noise)."""
@@ -125,6 +127,7 @@ def test_calibrate_recovers_the_truth_as_from_the_spec_dataset(bench, built, tmp
     assert ours["test"]["tip_error_mm"]["mean"] <= direct["test"]["tip_error_mm"]["mean"]
 
 
+@pytest.mark.slow
 def test_a_fibre_along_x_calibrates(tmp_path) -> None:
     """The FBGS frame often has the fibre along x: a 90 deg misregistration about y."""
     bench = tmp_path / "bench"
@@ -177,6 +180,7 @@ def test_bad_input_is_one_line_and_writes_nothing(bench, tmp_path, args, words) 
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_the_readme_chain_on_the_servo_emulator(tmp_path) -> None:
     """actuate --trajectory --hold on the emulator, the instruments simulated for that log,
     dataset, calibrate: every hold a sample, the clock found."""

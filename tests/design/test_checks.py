@@ -100,6 +100,7 @@ def test_bad_channel_is_named(case):
         _check(robot)
 
 
+@pytest.mark.slow
 def test_good_design_writes_every_file(tmp_path):
     import json
     import zipfile
@@ -157,6 +158,7 @@ def test_tendons_nearer_the_axis_stay_clear_longer_and_near_it_throughout():
     assert math.degrees(clear) == pytest.approx(25.0, abs=0.01)
 
 
+@pytest.mark.slow
 def test_design_json_and_the_command_report_where_tendons_touch(tmp_path):
     import json
 
@@ -186,6 +188,7 @@ def test_crossing_clearance_at_any_pose_matches_the_chain(which):
                                       abs=1e-9)
 
 
+@pytest.mark.slow
 def test_a_posed_assembly_reports_its_crossings(tmp_path):
     import json
 

@@ -102,6 +102,7 @@ def test_bundled_designs_report_their_crossings_clear_to_the_bend_limit(built):
     assert min(t.radius for t in robot.tendons) > robot.tube.outer_diameter / 2
 
 
+@pytest.mark.slow
 def test_crossings_touch_nothing_at_the_bend_limit(built):
     """Every joint at its limit, about each axis and both at once, both signs: each tendon
     crossing, as a cylinder of the channel diameter, shares no volume with its module or the

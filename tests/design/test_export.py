@@ -41,6 +41,7 @@ def _stl(path: Path) -> trimesh.Trimesh:
     return mesh
 
 
+@pytest.mark.slow
 def test_every_part_stl_reloads_as_one_closed_outward_body(parts):
     name, out = parts
     info = json.loads((out / "design.json").read_text())

@@ -276,6 +276,7 @@ def test_model_only_designs_are_refused_with_what_to_change(name, words):
     assert "\n" not in str(info.value)
 
 
+@pytest.mark.slow
 def test_a_lobe_is_held_only_by_a_slot_narrower_than_it():
     """Where the neck slot leaves its socket, at the bore (the narrowest place of a radial
     cut), it must be narrower than the lobe or the lobe slides out: design.json says by how

@@ -77,6 +77,7 @@ def _model_way_points(robot, q) -> dict[str, np.ndarray]:
 
 # -- the files ---------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_design_parts_writes_both_pictures_as_sensible_pngs(robot, tmp_path):
     from ujtool.shapes.forward import estimate
 

@@ -96,6 +96,7 @@ def designed(tmp_path_factory) -> dict[float, dict]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pitch", [70.0, 75.0, 80.0])
 def test_feasible_targets_form_the_helix_when_estimated_again(designed, pitch):
     """The written description with the printed displacements, estimated from scratch,
@@ -217,6 +218,7 @@ def test_friction_tapers_the_helix():
     assert rows[0.05]["fit_rms_mm"] > 10 * max(rows[0.0]["fit_rms_mm"], 0.01)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pitch", [70.0, 75.0, 80.0])
 def test_design_parts_builds_the_routed_description(designed, pitch):
     """Every check of `design parts` passes (passages through the module's bore, channel
@@ -236,12 +238,14 @@ def test_design_parts_builds_the_routed_description(designed, pitch):
         assert part.solid.volume() > 0 and part.solid.status().name == "NoError"
 
 
+@pytest.mark.slow
 def test_design_parts_command_accepts_the_routed_description(designed, tmp_path):
     result = run("design", "parts", designed[75.0]["yaml"], "--out", tmp_path / "parts")
     assert result.exit_code == 0, result.output
     assert (tmp_path / "parts" / "design.json").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("passage", ["bore", "outside"])
 @pytest.mark.parametrize("twist", [0.0, 27.0, 54.0])
 def test_the_searched_radius_range_is_what_design_parts_accepts(twist, passage):

@@ -45,6 +45,7 @@ def fitted(mixed):
     return calibrate(robot, read_dataset(mixed, robot.tendon_names))
 
 
+@pytest.mark.slow
 def test_recovers_friction_sensor_pose_and_reaches_the_noise_floor(fitted):
     p = fitted.params
     assert abs(p[0] - TRUTH.friction) < 0.10 * TRUTH.friction
@@ -138,6 +139,7 @@ def test_split_is_contiguous_reproducible_and_disjoint():
         assert np.all(np.diff(block) == 1)
 
 
+@pytest.mark.slow
 def test_cli_writes_the_calibrated_description_keeping_everything_else(tmp_path, mixed):
     out, report = tmp_path / "cal.yaml", tmp_path / "report"
     result = CliRunner().invoke(app, ["calibrate", ROBOT, str(mixed), "--out", str(out),

@@ -120,6 +120,7 @@ def test_model_effects_change_the_estimate_like_the_truth(prototype):
     np.testing.assert_allclose(a.tip_mm, b.tip, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_cli_writes_the_augmented_description_and_the_spec_json(tmp_path):
     robot = ujtool.load(ROBOT)
     table = trajectory_preset("mixed", robot.tendon_names, 4.0, steps=4)

@@ -63,6 +63,7 @@ def test_the_marker_is_carried_by_the_last_link(tracked):
     np.testing.assert_allclose(r, measured - marker, atol=1e-9)  # registration identity
 
 
+@pytest.mark.slow
 def test_analytic_columns_match_finite_differences(tracked):
     """friction, stretch, the marker, dead band, pretension, segment stretch and stiffness,
     gravity and a tip load (as vectors):

@@ -87,6 +87,7 @@ def test_holds_are_the_runs_of_one_command(robot) -> None:
         find_holds(flat)
 
 
+@pytest.mark.slow
 def test_clock_offsets_are_found_within_one_fbgs_sample(robot, bench) -> None:
     run, folder = bench
     built = build_dataset(robot, folder, fbgs=shape_log(run), mocap=tip_log(run))

@@ -66,6 +66,7 @@ def _round_trip(robot: ujtool.Robot, est: ujtool.Estimator, solver: ujtool.Inver
 
 @pytest.mark.parametrize("name,friction", [(name, mu) for name in SINGLE_SEGMENT
                                            for mu in (0.0, 0.1)])
+@pytest.mark.slow
 def test_round_trip_through_the_estimator(name, friction):
     """500 random reachable displacement sets -> the estimated tip -> inverse -> the
     estimate at the displacements found puts the tip on that target (0.01 mm), with no
@@ -99,6 +100,7 @@ def test_round_trip_through_the_estimator(name, friction):
     assert met == ROUND_TRIPS if friction == 0 else met >= 0.99 * ROUND_TRIPS
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", MULTI_SEGMENT)
 def test_multi_segment_round_trip_through_the_estimator(name):
     """Three segments, nine tendons, a 3-D tip: 100 random reachable displacement sets.
@@ -196,6 +198,7 @@ def _brute_force(robot, samples: int) -> np.ndarray:
     return ujtool.workspace(robot, samples, seed=11).tips
 
 
+@pytest.mark.slow
 def test_an_unreachable_target_gets_the_closest_reachable_tip():
     robot = ujtool.load(DESIGNS / "ujtdcr-170.yaml")
     tips = _brute_force(robot, 4000)

@@ -140,6 +140,7 @@ def test_the_base_is_read_relative_to_the_sweep_file(tmp_path):
 
 # -- what it measures ---------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_measures_agree_with_the_commands_they_stand_for(tmp_path):
     """buildable: what `design parts` says (exit 0, or exit 2 with the same line);
     workspace: `ujtool.workspace` with the same samples; a design that cannot be made is
@@ -230,6 +231,7 @@ def test_the_results_front_is_over_the_designs_that_can_be_built():
 
 # -- running ----------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_local_cluster_gives_the_rows_of_a_serial_run(tmp_path):
     from dask.distributed import Client, LocalCluster
 
@@ -245,6 +247,7 @@ def test_a_local_cluster_gives_the_rows_of_a_serial_run(tmp_path):
     assert not (tmp_path / "r.parquet.parts").exists()
 
 
+@pytest.mark.slow
 def test_an_interrupted_sweep_resumes_without_computing_a_design_twice(tmp_path):
     path = write(tmp_path, SMALL)
     out = tmp_path / "r.parquet"
@@ -266,6 +269,7 @@ def test_an_interrupted_sweep_resumes_without_computing_a_design_twice(tmp_path)
     assert final["design"].is_unique
 
 
+@pytest.mark.slow
 def test_ctrl_c_on_the_command_keeps_the_finished_designs(tmp_path):
     """A real SIGINT to `ujtool sweep`: exit 130, the finished designs in --out; the rerun
     computes only the others. Forty quick designs: the signal, sent once two are finished,
@@ -347,6 +351,7 @@ def test_tip_spread_grows_with_the_tolerance_and_its_mean_is_the_nominal_tip(tmp
         assert np.all(rows["mean_offset_mm"] <= 3.5 * rows["mean_error_mm"])
 
 
+@pytest.mark.slow
 def test_the_command_reports_and_plots(tmp_path):
     path = write(tmp_path, SMALL)
     result = run("sweep", path, "--out", tmp_path / "r.parquet", "--workers", "0",
@@ -383,6 +388,7 @@ def test_the_bundled_studies_are_valid(path):
     assert spec.size > 1 and spec.measures
 
 
+@pytest.mark.slow
 def test_a_full_disk_stops_with_one_line_and_keeps_the_finished_designs(tmp_path, monkeypatch):
     import errno
 

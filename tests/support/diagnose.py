@@ -96,7 +96,7 @@ def case(args: tuple) -> dict:
         source = SEGMENTED
     path = write_dataset(simulate(robot, table, truth), folder, source)
     report = diagnose(robot, read_dataset(path, robot.tendon_names), without=without)
-    return {"named": report.named, "before": report.test_before, "after": report.test_after,
+    return {"named": list(report.named), "before": report.test_before, "after": report.test_after,
             "effects": report.model_effects, "floor": report.noise_floor_mm,
             "unexplained": report.unexplained,
             "alike": [a for s in report.steps for a in s.alike]}

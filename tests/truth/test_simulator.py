@@ -37,6 +37,7 @@ def _tips(sim, robot):
     return np.array([tip_position(q, robot.link_lengths) for q in sim.joint_angles])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mu", [0.0, 0.15])
 def test_truth_agrees_with_the_estimator_where_the_physics_coincide(prototype, mu):
     """Two independent implementations (world-frame way-point forces + scipy root vs local
@@ -278,6 +279,7 @@ def test_bend_friction_grows_the_capstan_loss_with_the_wrap(three):
     assert np.abs(on.tensions_n[1] - plain.tensions_n[1]).max() > 1e-3
 
 
+@pytest.mark.slow
 def test_segments_preset_bends_every_segment_past_60_degrees_with_reversals(three, prototype):
     """The documented recipe (docs/simulate.md), with fewer samples per ramp."""
     segments = [members for _, members in three.segments]
@@ -294,6 +296,7 @@ def test_segments_preset_bends_every_segment_past_60_degrees_with_reversals(thre
     assert one.shape[1] == 3 and (ujtool.motion_direction(one) < 0).any()
 
 
+@pytest.mark.slow
 def test_cli_writes_a_tip_only_multi_segment_dataset(tmp_path, three):
     """The documented recipe's command line, with fewer samples per ramp."""
     out = tmp_path / "ds"

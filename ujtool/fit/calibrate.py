@@ -108,6 +108,7 @@ class Calibrator:
     def __init__(self, *, loss: str = "soft_l1", f_scale: float = 1.0,
                  effects: Sequence[EffectSpec] = (), fixed: Iterable[str] = (),
                  effect_start: dict[str, Array] | None = None, max_nfev: int = 200,
+                 tolerance: float = 1e-10,
                  progress: Callable[[int, float], None] | None = None) -> None:
         self.loss = loss
         self.f_scale = f_scale
@@ -115,6 +116,7 @@ class Calibrator:
         self.fixed = fixed
         self.effect_start = effect_start
         self.max_nfev = max_nfev
+        self.tolerance = tolerance
         self.progress = progress
 
     def fit(self, robot: Robot, dataset: Dataset, samples: Array | None = None, *,
@@ -191,8 +193,8 @@ class Calibrator:
         from scipy.optimize import least_squares  # imported by the fit, not by every command
 
         result = least_squares(fun, x0, jac=jac, bounds=(lower, upper), loss=self.loss,
-                               f_scale=self.f_scale, x_scale="jac", xtol=1e-10, ftol=1e-10,
-                               gtol=1e-10, max_nfev=max_nfev)
+                               f_scale=self.f_scale, x_scale="jac", xtol=self.tolerance,
+                               ftol=self.tolerance, gtol=self.tolerance, max_nfev=max_nfev)
         theta = theta0.copy()
         theta[free] = result.x
         return problem.tied(theta), result

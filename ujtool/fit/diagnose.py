@@ -52,7 +52,8 @@ COLLINEAR = 1e-6           # share of a candidate's column left after projection
 ALIKE = 0.10               # refits within 10 % of the best held-out error look alike
 TRADE_OFF = 0.9            # |correlation| at which two fitted parameters trade off
 UNEXPLAINED = 2.0          # held-out tip error this many noise floors up is structured
-REFIT_EVALUATIONS = 30     # least-squares evaluations of a candidate's refit
+REFIT_EVALUATIONS = 30     # least-squares evaluations of a candidate's refit, at most ...
+REFIT_TOLERANCE = 1e-6     # ... to this relative change (a verdict needs no tighter fit)
 #: What can be left out of the base calibration to become a candidate.
 LEFT_OUT = (*BASE_GROUPS, "tip_marker")
 
@@ -271,11 +272,11 @@ def _refit(name: str, spec: EffectSpec, score: float, base: _Baseline, split: Sp
     robot, dataset = problem.robot, problem.dataset
     if name in BASE_GROUPS:
         trial = Calibrator(loss=loss, effects=effects, fixed=fixed - {name},
-                           max_nfev=REFIT_EVALUATIONS)
+                           max_nfev=REFIT_EVALUATIONS, tolerance=REFIT_TOLERANCE)
         start = theta.copy()
     else:
         trial = Calibrator(loss=loss, effects=[*effects, spec], fixed=fixed,
-                           max_nfev=REFIT_EVALUATIONS)
+                           max_nfev=REFIT_EVALUATIONS, tolerance=REFIT_TOLERANCE)
         start = np.concatenate([theta, np.clip(spec.typical, spec.lower, spec.upper)])
     try:
         trial.fit(robot, dataset, split.train, start=start)

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from ..errors import InputError
 from ..io.description import Robot
-from ..model import Chain, Equilibrium, solve, solve_fast
+from ..model import Chain, Equilibrium, solve_fast
 from ..model.commands import motion_direction
 from ..model.effects import (
     ANALYTIC,
@@ -32,6 +32,7 @@ from ..model.effects import (
     apply,
     fit_spec,
 )
+from ..model.estimate import rescue
 from ..model.kinematics import (
     arc_lengths,
     cross,
@@ -268,9 +269,11 @@ class CalibrationProblem:
             eq = solve_fast(model.chain, model.commands[k], self.gamma[k])
         if not eq.converged:
             # A command beyond the model's reach (joint stops, antagonists held against each
-            # other) or far from every start: the continuation of ``solve`` finds the shape
-            # (or the closest feasible one) from the straight robot.
-            eq = solve(model.chain, model.commands[k], self.gamma[k], precision=REACH_PRECISION)
+            # other) or far from every start: the continuation of the pull from zero finds
+            # the shape (or the closest feasible one); the tension-space search is left out
+            # (after the starts above it found nothing in any calibration tried).
+            eq = rescue(model.chain, model.commands[k], self.gamma[k], eq,
+                        precision=REACH_PRECISION, by_tensions=False)
         memo[k] = eq
         return eq
 

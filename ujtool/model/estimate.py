@@ -30,11 +30,23 @@ def solve(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
     eq = solve_fast(chain, commanded, gamma, **kwargs)  # type: ignore[arg-type]
     if eq.feasible and eq.converged:
         return eq
-    rescued = _by_tensions(chain, np.asarray(commanded, dtype=float), gamma)
-    if rescued is not None:
-        return rescued
-    return _closest_feasible(chain, np.asarray(commanded, dtype=float), gamma, solve_fast, eq,
-                             precision)
+    return rescue(chain, commanded, gamma, eq, precision=precision)
+
+
+def rescue(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None, failed: Equilibrium,
+           *, precision: float = 1e-9, by_tensions: bool = True) -> Equilibrium:
+    """The shape of a command the fast solver failed on (``failed``): the equilibrium
+    searched in tension space from the straight robot (``by_tensions``), else the
+    continuation of the pull from zero, which ends on the command when it is reachable and
+    at the closest feasible shape when it is not. A caller that has already tried the fast
+    solver from nearby shapes (a calibration following its recorded sequence) leaves the
+    tension-space search out: it then almost never finds what the continuation does not."""
+    cmd = np.asarray(commanded, dtype=float)
+    if by_tensions:
+        rescued = _by_tensions(chain, cmd, gamma)
+        if rescued is not None:
+            return rescued
+    return _closest_feasible(chain, cmd, gamma, solve_fast, failed, precision)
 
 
 def _by_tensions(chain: Chain, commanded: Array, gamma: ArrayLike | None
