@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .compiled import frames_single
+
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 
 
@@ -79,15 +81,10 @@ def link_frames(q: ArrayLike, link_lengths: ArrayLike) -> tuple[Array, Array]:
     """
     lengths = np.asarray(link_lengths, dtype=float)
     q = np.asarray(q, dtype=float)
-    rel = joint_rotations(q)
     n, batch = len(lengths), q.shape[:-1]
-    if not batch:  # one state: the common case inside the solvers, kept lean
-        frames = np.empty((n, 3, 3))
-        current = np.eye(3)
-        for k in range(n):
-            current = frames[k] = current @ rel[k]
-        steps = frames[:, :, 2] * lengths[:, None]
-        return frames, np.concatenate([np.zeros((1, 3)), np.cumsum(steps, axis=0)])
+    if not batch:  # one state: the common case inside the solvers, compiled
+        return frames_single(np.ascontiguousarray(q), np.ascontiguousarray(lengths))
+    rel = joint_rotations(q)
     frames = np.empty((*batch, n, 3, 3))
     current = np.broadcast_to(np.eye(3), (*batch, 3, 3))
     for k in range(n):

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .compiled import load_torques_single
 from .kinematics import cross, joint_axes, joint_torques, link_frames
 
 if TYPE_CHECKING:
@@ -46,9 +47,14 @@ def load_torques(chain: Chain, qs: Array) -> Array:
 
 def external_torque(chain: Chain, q: Array) -> tuple[Array, Callable[[], Array]]:
     """Generalized torques (2n,) of the link weights and tip force (rad, per stiffness), and
-    a deferred analytic Jacobian d/dq (see ``load_jacobian``)."""
-    q = np.asarray(q, dtype=float)
-    return load_torques(chain, q[None, :])[0], lambda: load_jacobian(chain, q)
+    a deferred analytic Jacobian d/dq (see ``load_jacobian``); one state, compiled
+    (``ujtool.model.compiled.load_torques_single``; ``load_torques`` is the batch form)."""
+    q = np.ascontiguousarray(q, dtype=float)
+    zero = np.zeros(3)
+    weight = zero if chain.link_weight is None else np.asarray(chain.link_weight, float)
+    tip = zero if chain.tip_force is None else np.asarray(chain.tip_force, float)
+    torque = load_torques_single(q, np.asarray(chain.link_lengths, dtype=float), weight, tip)
+    return torque, lambda: load_jacobian(chain, q)
 
 
 @lru_cache(maxsize=8)
