@@ -77,7 +77,7 @@ def test_the_instruments_defects_are_warned_about_in_counts(built) -> None:
     _, _, stderr = built
     assert "skipped the last line" in stderr and "cut short" in stderr
     assert "non-zero error status" in stderr
-    assert "not tracked (empty cells)" in stderr
+    assert "not tracked (empty or NaN cells, lines " in stderr
     assert "Traceback" not in stderr
 
 

@@ -142,17 +142,20 @@ def test_motive_cut_last_line_is_skipped(tmp_path: Path) -> None:
     assert len(log.time) == 5
 
 
-def test_motive_repeated_and_backward_times_are_skipped(tmp_path: Path) -> None:
-    rows = ("0,0.000000,0,0,0,1,0.1,0.2,0.3,0.0001,0.1,0.2,0.3,1,0.1,0.2,0.3\n"
-            "1,0.008333,0,0,0,1,0.1,0.2,0.3,0.0001,0.1,0.2,0.3,1,0.1,0.2,0.3\n"
-            "1,0.008333,0,0,0,1,0.1,0.2,0.3,0.0001,0.1,0.2,0.3,1,0.1,0.2,0.3\n"
-            "0,0.000000,0,0,0,1,0.1,0.2,0.3,0.0001,0.1,0.2,0.3,1,0.1,0.2,0.3\n"
-            "2,0.016667,0,0,0,1,0.1,0.2,0.3,0.0001,0.1,0.2,0.3,1,0.1,0.2,0.3\n")
-    path = put(tmp_path, motive(rows=rows))
-    with pytest.warns(InstrumentWarning, match=r"2 rows skipped whose time is missing, "
-                                               r"repeated or not after .*line 10"):
-        log = read_mocap(path)
+def test_motive_repeated_times_are_skipped_and_backward_ones_refused(tmp_path: Path) -> None:
+    """A frame that repeats the time before it is skipped (a note); a clock that runs back
+    is one line naming the file and the line where it does."""
+    row = "0,{t},0,0,0,1,0.1,0.2,0.3,0.0001,0.1,0.2,0.3,1,0.1,0.2,0.3\n"
+    repeated = row.format(t="0.000000") + 2 * row.format(t="0.008333") + row.format(
+        t="0.016667")
+    with pytest.warns(InstrumentWarning, match=r"1 rows skipped whose time is missing or "
+                                               r"repeats the row before's .*line 10"):
+        log = read_mocap(put(tmp_path, motive(rows=repeated)))
     np.testing.assert_allclose(log.time - log.time[0], [0.0, 0.008333, 0.016667], atol=1e-6)
+    backward = repeated + row.format(t="0.000000")
+    refused(put(tmp_path, motive(rows=backward), "back.csv"),
+            r"back\.csv: line 12: the time 0 s is before line 11's 0.016667 s; the times "
+            r"must not run back$")
 
 
 SEVERAL = (
@@ -368,7 +371,8 @@ def test_vicon_refusals(tmp_path: Path) -> None:
 def test_plain_relative_times_with_a_gap(tmp_path: Path) -> None:
     path = put(tmp_path, "time,x,y,z\n0.0,1,2,3\n0.01,1.5,2,3\n0.02,,,\n0.03,2,2.5,3\n")
     with pytest.warns(InstrumentWarning, match=r"1 of 4 frames where the point was not "
-                                               r"tracked \(empty cells\): kept as NaN rows"):
+                                               r"tracked \(empty or NaN cells, lines 4\): "
+                                               r"kept as gaps"):
         log = read_mocap(path)
     assert log.body == "" and not log.absolute and log.rate_hz == pytest.approx(100.0)
     np.testing.assert_allclose(log.time, [0.0, 0.01, 0.02, 0.03])
@@ -410,7 +414,7 @@ def test_plain_cut_and_unordered_rows(tmp_path: Path) -> None:
         log = read_mocap(path)
     messages = sorted(str(w.message) for w in caught)
     assert len(messages) == 2
-    assert "2 rows skipped whose time is missing, repeated or not after the row before " \
+    assert "2 rows skipped whose time is missing or repeats the row before's " \
            "(the first at line 4)" in messages[0]
     assert "the last line (7) is cut short: skipped" in messages[1]
     np.testing.assert_allclose(log.time, [0, 1, 2])

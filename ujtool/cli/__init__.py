@@ -1,31 +1,55 @@
-"""Command-line interface: ``ujtool <command>``. Each command parses, calls the core, prints."""
+"""Command-line interface: ``ujtool <command>``. Each command parses, calls the core, prints.
+
+``main`` installs the signal handlers before it loads anything else, so Ctrl-C or SIGTERM
+at any instant, start-up included, ends with one line and the signal's exit code.
+"""
 
 from __future__ import annotations
 
-from . import (  # noqa: F401
-    actuate,  # noqa: F401
-    calibrate,
-    dataset,  # noqa: F401
-    design,  # noqa: F401
-    design_routing,  # noqa: F401
-    diagnose,
-    estimate,  # noqa: F401  (registers the command)
-    inverse,  # noqa: F401
-    simulate,
-    sweep,  # noqa: F401
-)
-from ._app import app, install_signal_handlers, print_error
+from typing import Any
+
+from .signals import exit_interrupted, install_signal_handlers
+
+
+def _commands() -> Any:
+    """The typer application with every command registered (importing a command's module
+    registers it)."""
+    from . import (  # noqa: F401
+        actuate,
+        calibrate,
+        dataset,
+        design,
+        design_routing,
+        diagnose,
+        estimate,
+        inverse,
+        simulate,
+        sweep,
+    )
+    from ._app import app
+
+    return app
 
 
 def main(argv: list[str] | None = None) -> None:
     """The ``ujtool`` command. Where stderr is not a terminal (a pipe, a log, CI), a usage
     error is one line instead of typer's framed box."""
+    install_signal_handlers()
+    try:
+        _main(argv)
+    except KeyboardInterrupt as exc:  # outside every command's own handler: start-up
+        exit_interrupted(exc)
+
+
+def _main(argv: list[str] | None) -> None:
     import os
     import sys
 
     import typer
 
-    install_signal_handlers()
+    from ._app import print_error
+
+    app = _commands()
     if sys.stderr.isatty() and not os.environ.get("CI"):
         app(args=argv)
         return
@@ -40,6 +64,12 @@ def main(argv: list[str] | None = None) -> None:
         print_error("aborted")
         sys.exit(1)
     sys.exit(code if isinstance(code, int) else 0)
+
+
+def __getattr__(name: str) -> Any:
+    if name == "app":
+        return _commands()
+    raise AttributeError(f"module 'ujtool.cli' has no attribute {name!r}")
 
 
 __all__ = ["app", "main"]

@@ -5,7 +5,6 @@ from __future__ import annotations
 import functools
 import json
 import math
-import signal
 import sys
 import warnings
 from collections.abc import Callable, Iterable
@@ -24,6 +23,7 @@ from ..io.files import (
     check_output_file,
     output_folder,
 )
+from .signals import exit_code, signal_name
 
 # markup=False: paths, tendon names and messages are printed as they are (a file called
 # "[bold].yaml" or a hint "[gx, gy, gz]" must not be read as rich markup).
@@ -108,32 +108,11 @@ def handles_errors(fn: F) -> F:
                 print_error(user_message(exc))
                 raise typer.Exit(exc.exit_code) from None
             except KeyboardInterrupt as exc:
-                name = exc.signal_name if isinstance(exc, Interrupted) else "Ctrl-C"
-                print_error(f"interrupted ({name}); files not finished were removed, "
-                            "finished ones kept")
-                raise typer.Exit(128 + getattr(exc, "signum", signal.SIGINT)) from None
+                print_error(f"interrupted ({signal_name(exc)}); files not finished were "
+                            "removed, finished ones kept")
+                raise typer.Exit(exit_code(exc)) from None
 
     return wrapper  # type: ignore[return-value]
-
-
-class Interrupted(KeyboardInterrupt):
-    """SIGTERM or SIGHUP, raised where the process is, like Ctrl-C, so that every command
-    unwinds the same way (temporary outputs removed, servos' torque off)."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signum)
-        self.signum = signum
-        self.signal_name = signal.Signals(signum).name
-
-
-def _raise_interrupted(signum: int, frame: Any) -> None:
-    raise Interrupted(signum)
-
-
-def install_signal_handlers() -> None:
-    """SIGTERM and SIGHUP end a command like Ctrl-C (see ``Interrupted``)."""
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, _raise_interrupted)
 
 
 def flag_of(argument: str) -> str:

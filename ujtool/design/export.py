@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
+import sys
+import tempfile
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import ezdxf
 import manifold3d as mf
 import numpy as np
 import trimesh
@@ -68,10 +72,39 @@ def export_3mf(solid: mf.Manifold, path: Path, name: str = "part") -> None:
         z.writestr("3D/3dmodel.model", model)
 
 
+@contextlib.contextmanager
+def _no_user_config() -> Iterator[None]:
+    """ezdxf reads its configuration from the user's home as it is imported
+    (``$XDG_CONFIG_HOME`` or ``~/.config/ezdxf/ezdxf.ini``, and ``EZDXF_CONFIG_FILE``): a
+    home it may not read makes the import fail, a config file in another encoding exits
+    the process. ujtool's DXF needs none of it, so ezdxf is imported with its search
+    pointed at an empty folder."""
+    saved = {k: os.environ.get(k) for k in ("XDG_CONFIG_HOME", "EZDXF_CONFIG_FILE")}
+    with tempfile.TemporaryDirectory(prefix="ujtool-ezdxf-") as empty:
+        os.environ["XDG_CONFIG_HOME"] = empty
+        os.environ.pop("EZDXF_CONFIG_FILE", None)
+        try:
+            yield
+        finally:
+            for key, value in saved.items():
+                if value is None:
+                    os.environ.pop(key, None)
+                else:
+                    os.environ[key] = value
+
+
+def _ezdxf() -> Any:
+    if "ezdxf" not in sys.modules:
+        with _no_user_config():
+            import ezdxf  # noqa: F401
+    return sys.modules["ezdxf"]
+
+
 def export_dxf(geom: JointGeometry, path: Path) -> None:
     """Unrolled cut pattern, mm: x along the circumference of the outer surface from the seam,
     y along the tube axis (0 = joint mid-plane). Closed part outlines on layer CUT; the two
     seam edges (x = 0 and x = pi D, joined by the rotary axis, not cut) also on layer SEAM."""
+    ezdxf = _ezdxf()
     doc = ezdxf.new("R2010", setup=False)
     doc.units = ezdxf.units.MM
     doc.header["$MEASUREMENT"] = 1

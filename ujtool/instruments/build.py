@@ -394,6 +394,7 @@ def align(name: str, path: Path, times: Array, absolute: bool, y: Array, act: Ac
     """An instrument's ``Alignment`` and its times on the run's axis."""
     abs_clock = absolute and clock is not None
     u = nominal_time(times, absolute, clock)
+    missing = int((~np.all(np.isfinite(y), axis=1)).sum())
     run0, run1 = float(act.time[0]), float(act.time[-1])
     duration = run1 - run0
     if given is not None:
@@ -415,7 +416,7 @@ def align(name: str, path: Path, times: Array, absolute: bool, y: Array, act: Ac
         offset, sharp, score, runner, runner_score = estimate_offset(sig, lo, hi, period,
                                                                      min_share)
         if not math.isfinite(offset):
-            raise InputError(_no_overlap(path, name, u, act, abs_clock))
+            raise InputError(_no_overlap(path, name, u, act, abs_clock, missing=missing))
         alignment = Alignment(name, path, offset, False, abs_clock, sharp, score, runner,
                               runner_score,
                               runner_score is not None and runner_score < AMBIGUOUS * score)
@@ -429,12 +430,13 @@ def align(name: str, path: Path, times: Array, absolute: bool, y: Array, act: Ac
     tau = u - alignment.offset_s
     inside = (tau >= run0) & (tau <= run1)
     if inside.sum() < MIN_OVERLAP * min(len(u), duration / max(period, 1e-9)):
-        raise InputError(_no_overlap(path, name, tau, act, abs_clock, alignment.offset_s))
+        raise InputError(_no_overlap(path, name, tau, act, abs_clock, alignment.offset_s,
+                                     missing))
     return alignment, tau
 
 
 def _no_overlap(path: Path, name: str, u: Array, act: Actuation, absolute: bool,
-                offset: float | None = None) -> str:
+                offset: float | None = None, missing: int = 0) -> str:
     flag = argument("clock_offset" if name == "fbgs" else "mocap_clock_offset")
     zone = " " + (FBGS_UTC_OFFSET if name == "fbgs" else MOCAP_UTC_OFFSET) + " HOURS"
     at = f" at the offset {offset:+.3f} s" if offset is not None else ""
@@ -448,6 +450,9 @@ def _no_overlap(path: Path, name: str, u: Array, act: Actuation, absolute: bool,
         hours = round(gap / 1800) / 2
         hint = (f"it is {gap / 3600:+.2f} h off: if that computer's clock is on UTC{hours:+g}, "
                 f"pass{zone.replace('HOURS', f'{hours:g}')}; or give {flag} S")
+    if missing * 2 > len(u):  # not the clocks: most rows have no position
+        return (f"{path}: {missing} of {len(u)} rows have no position (not tracked, or NaN): "
+                "too few measurements to put on the run's clock")
     return (f"{path}: does not overlap the run in time ({span}; at least "
             f"{100 * MIN_OVERLAP:.0f}% must); {hint}")
 
@@ -496,14 +501,29 @@ def read_run(run: str | Path, tendons: tuple[str, ...]) -> Run:
     run = Path(run)
     csv = run / "actuation.csv" if run.is_dir() else run
     if not csv.is_file():
-        raise InputError(f"{run}: not an actuate log (expected a folder with actuation.csv "
-                         "and meta.yaml, as `ujtool actuate --log` writes)")
+        raise InputError(f"{run}: not an actuate log (expected the folder of a run's log, "
+                         "with actuation.csv and meta.yaml)")
     act = read_actuation(csv, tendons)
+    _check_clock(csv, "time", act.time, act.samples)
+    if "wallclock" in act.extras.columns:
+        _check_clock(csv, "wallclock", act.extras["wallclock"].to_numpy(float), act.samples)
     meta_path = csv.parent / "meta.yaml"
     meta = (read_yaml(meta_path) or {}) if meta_path.is_file() else {}
     if not isinstance(meta, dict):
         raise InputError(f"{meta_path}: expected a mapping (robot, start_utc, notes)")
     return Run(act, meta, csv, find_holds(act, csv), host_clock(act, meta))
+
+
+def _check_clock(csv: Path, column: str, values: Array, samples: NDArray[np.int64]) -> None:
+    """A log's clock must not run back: the first sample where it does is an error naming
+    the column (a clock that stands for a cycle or two is a coarse one, not a fault)."""
+    ok = np.flatnonzero(np.isfinite(values))
+    back = np.flatnonzero(np.diff(values[ok]) < 0)
+    if len(back):
+        i, j = ok[back[0]], ok[back[0] + 1]
+        raise InputError(f"{csv}: column {column!r}: sample {samples[j]}'s {values[j]:.6f} is "
+                         f"before sample {samples[i]}'s {values[i]:.6f}; the log's clock "
+                         "must not run back")
 
 
 def build_dataset(robot: Any, run: str | Path | Run, *, fbgs: ShapeLog | None = None,

@@ -268,18 +268,20 @@ def _finish(path: Path, time: Array, points: Array, lines: list[int], what: str,
     no row left, a position beyond +-MAX_ABS_MM or a point never tracked is an error."""
     if len(time) == 0:
         raise InputError(f"{path}: no data rows after the header (line {header_line})")
-    keep = np.zeros(len(time), dtype=bool)
-    latest = -math.inf
-    for i, t in enumerate(time):
-        if t > latest:  # False for NaN
-            keep[i] = True
-            latest = float(t)
-    if not keep.any():
+    stamped = np.flatnonzero(np.isfinite(time))
+    if not len(stamped):
         raise InputError(f"{path}: no data row has a time (lines {lines[0]} to {lines[-1]})")
+    back = np.flatnonzero(np.diff(time[stamped]) < 0)
+    if len(back):  # a clock that runs back cannot be put on the run's
+        i, j = stamped[back[0]], stamped[back[0] + 1]
+        raise InputError(f"{path}: line {lines[j]}: the time {time[j]:g} s is before line "
+                         f"{lines[i]}'s {time[i]:g} s; the times must not run back")
+    keep = np.zeros(len(time), dtype=bool)
+    keep[stamped] = np.r_[True, np.diff(time[stamped]) > 0]  # a repeated time: skipped
     if not keep.all():
         first = lines[int(np.flatnonzero(~keep)[0])]
-        notes.append(f"{int((~keep).sum())} rows skipped whose time is missing, repeated or "
-                     f"not after the row before (the first at line {first})")
+        notes.append(f"{int((~keep).sum())} rows skipped whose time is missing or repeats the "
+                     f"row before's (the first at line {first})")
     time, points = time[keep], points[keep]
     kept_lines = [line for line, k in zip(lines, keep, strict=True) if k]
     wild = np.abs(points) > MAX_ABS_MM  # False for NaN
@@ -294,8 +296,10 @@ def _finish(path: Path, time: Array, points: Array, lines: list[int], what: str,
                          "empty")
     if gap.any():
         points[gap] = np.nan
+        where = ", ".join(str(kept_lines[i]) for i in np.flatnonzero(gap)[:8])
+        more = " ..." if gap.sum() > 8 else ""
         notes.append(f"{int(gap.sum())} of {len(gap)} frames where {what} was not tracked "
-                     "(empty cells): kept as NaN rows")
+                     f"(empty or NaN cells, lines {where}{more}): kept as gaps")
     return np.ascontiguousarray(time, dtype=float), np.ascontiguousarray(points, dtype=float)
 
 
