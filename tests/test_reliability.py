@@ -444,7 +444,7 @@ def test_json_is_strict_where_values_are_undefined(tmp_path, dataset):
     pd.DataFrame(rows).to_csv(folder / "ds" / "tip.csv", index=False)
     result = CliRunner().invoke(app, ["calibrate", str(folder / "robot.yaml"),
                                       str(folder / "ds"), "--out", str(folder / "c.yaml"),
-                                      "--no-baseline", "--json"])
+                                      "--no-baseline", "--force", "--json"])
     assert result.exit_code == 0, result.output
 
     def refuse(token: str) -> None:

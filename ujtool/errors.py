@@ -9,12 +9,17 @@ from collections.abc import Callable
 MAX_SHOWN = 200
 
 
+#: Marks a library argument named inside a message (``argument``); user text never holds
+#: it (``shorten`` escapes control characters).
+_ARGUMENT = "\x1f"
+
+
 def shorten(text: str, limit: int = MAX_SHOWN) -> str:
     """``text`` on one line (line breaks and other control characters escaped), cut to
     ``limit`` characters with an ellipsis: for echoing user input in an error message."""
     if len(text) > 4 * limit:  # escaping cannot shrink the text: cut before, not after
         text = text[: 4 * limit]
-    flat = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    flat = "".join(c if c.isprintable() or c == _ARGUMENT else repr(c)[1:-1] for c in text)
     return flat if len(flat) <= limit else flat[: limit - 1] + "\u2026"
 
 
@@ -34,9 +39,6 @@ _REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = MAX_SHOWN // 2
 _REPR.maxlevel = 4
 
 
-#: Marks a library argument named inside a message (``argument``); user text never holds
-#: it (``shorten`` escapes control characters).
-_ARGUMENT = "\x1f"
 
 
 def argument(name: str, of: str | None = None) -> str:
@@ -139,3 +141,15 @@ class OutputError(UjtoolError):
     """An output that cannot be written where asked (an input's path, a file where a folder
     is needed, a read-only place, a full disk); nothing is left half-written."""
 
+
+#: Largest random seed taken (numpy's generators take any non-negative integer; a seed
+#: is a name for a sample, not a quantity, and a bound keeps it one on every platform).
+MAX_SEED = 2**63 - 1
+
+
+def check_seed(seed: object, argument: str = "seed") -> int:
+    """A random seed as given: a whole number 0..MAX_SEED, else an ``ArgumentError``."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ArgumentError(argument, f"expected a whole number 0..{MAX_SEED}, got "
+                            f"{show(seed)}")
+    return seed

@@ -220,12 +220,26 @@ def test_isolated_bad_rows_are_named_and_excluded(copy_of):
     assert 7 not in data.samples and 9 not in data.samples
 
 
-def test_too_few_samples_is_an_error(copy_of):
-    folder = copy_of(_edit_csv("actuation.csv", lambda f: f[f["sample"] < 6]))
-    folder_fbg = _edit_csv("fbg.csv", lambda f: f[f["sample"] < 6])
-    folder_fbg(folder)
+def test_too_few_distinct_commands_is_an_error(copy_of):
+    """Tip-only, three samples (two to train): 6 coordinates for 11 parameters (the base
+    nine but the arc offset, and the tip marker's offset). The same three commands recorded
+    twice more add no information: still refused."""
     robot = ujtool.load(ROBOT)
-    with pytest.raises(InputError, match="too few"):
+    folder = copy_of(_edit_csv("actuation.csv", lambda f: f[f["sample"] < 3]))
+    fbg = pd.read_csv(folder / "fbg.csv")
+    tips = (fbg[fbg["sample"] < 3].sort_values("s").groupby("sample").last()
+            .reset_index()[["sample", "x", "y", "z"]])
+    tips.to_csv(folder / "tip.csv", index=False)
+    (folder / "fbg.csv").unlink()
+    with pytest.raises(InputError, match="2 training samples measure 6 coordinates, too few"):
+        calibrate(robot, read_dataset(folder, robot.tendon_names))
+    act = pd.read_csv(folder / "actuation.csv")
+    more = pd.concat([act, act.assign(sample=act["sample"] + 100),
+                      act.assign(sample=act["sample"] + 200)])
+    more.to_csv(folder / "actuation.csv", index=False)
+    pd.concat([tips, tips.assign(sample=tips["sample"] + 100),
+               tips.assign(sample=tips["sample"] + 200)]).to_csv(folder / "tip.csv", index=False)
+    with pytest.raises(InputError, match="distinct commands measure .* too few"):
         calibrate(robot, read_dataset(folder, robot.tendon_names))
 
 

@@ -36,8 +36,9 @@ err = Console(stderr=True, highlight=False, soft_wrap=True, markup=False)
 class Status:
     """Progress of a long job on stderr: a live status line on a terminal; off one (a log,
     CI, a pipe) a plain line for each new stage and at most one every ``every`` seconds
-    within a stage, so that a run of minutes still shows where it is; ``after``: off a
-    terminal, nothing for the first seconds (a job that is over by then says nothing)."""
+    within a stage, so that a run of minutes still shows where it is; ``after``: nothing
+    for the first seconds (a job that is over by then says nothing). ``count`` adds how
+    much is done and the time left."""
 
     def __init__(self, label: str, every: float = 15.0, after: float = 0.0) -> None:
         import time
@@ -46,6 +47,7 @@ class Status:
         self._live: Any = None
         self._stage, self._last = "", -math.inf
         self._start = time.monotonic()
+        self._stage_start = self._start
 
     def __enter__(self) -> Status:
         if err.is_terminal:
@@ -61,16 +63,37 @@ class Status:
         """Show ``message``; ``stage`` (default: the message) marks a new step."""
         import time
 
+        now = time.monotonic()
+        stage = message if stage is None else stage
+        if stage != self._stage:
+            self._stage_start = now
         if self._live is not None:
+            self._stage = stage
             self._live.update(message)
             return
-        stage = message if stage is None else stage
-        now = time.monotonic()
         if now - self._start < self.after:
+            self._stage = stage
             return
         if stage != self._stage or now - self._last >= self.every:
             self._stage, self._last = stage, now
             err.print(message)
+
+    def count(self, done: float, total: float, what: str, stage: str | None = None,
+              most: bool = False, note: str = "") -> None:
+        """``what``: done of total, and the time left at this stage's pace (``most``: the
+        total is a bound, the time left one too); ``note`` after it."""
+        import time
+
+        from ..work import time_left
+
+        stage = self.label if stage is None else stage
+        elapsed = time.monotonic() - (self._stage_start if stage == self._stage else
+                                      time.monotonic())
+        left = time_left(done, total, elapsed)
+        bound = "at most " if most else ""
+        text = f"{stage}: {done:g} of {bound}{total:g} {what}" + (
+            f", {bound}{left}" if left else "") + (f"; {note}" if note else "")
+        self.update(text, stage)
 
 
 # -h as well as --help, on every command.

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from ..fit.calibrate import LOSSES, CalibrationResult, calibrate
+from ..fit.calibrate import FIT_EVALUATIONS, LOSSES, CalibrationResult, calibrate
 from ..io.description import load
 from ._app import Status, check_outcome, command, out, print_json, write_outcome
 
@@ -22,6 +22,11 @@ def calibrate_cmd(
     seed: int = typer.Option(0, help="Seed of the block split."),
     loss: str = typer.Option("soft_l1", help=f"Robust loss: {', '.join(LOSSES)}."),
     baseline: bool = typer.Option(True, help="Also fit the frictionless baseline."),
+    force: bool = typer.Option(False, "--force", help="Write the description even when the "
+                               "data cannot identify some parameters (a warning then)."),
+    max_minutes: float = typer.Option(60.0, "--max-minutes", metavar="MIN",
+                                      help="Refuse a calibration that could take longer, "
+                                           "before it starts."),
     json_out: bool = typer.Option(False, "--json",
                                    help="Print one JSON object on stdout (docs/cli.md)."),
 ) -> None:
@@ -33,11 +38,12 @@ def calibrate_cmd(
     data = read_dataset(dataset, desc.tendon_names)
     with Status("calibrating") as status:
         def progress(stage: str, k: int, cost: float) -> None:
-            status.update(f"calibrating ({stage}): evaluation {k}, cost {cost:.4g} mm^2",
-                          stage)
+            status.count(k, FIT_EVALUATIONS, "evaluations", f"calibrating ({stage})",
+                         most=True, note=f"cost {cost:.4g} mm^2")
 
         result = calibrate(desc, data, test_fraction=test_fraction, seed=seed, loss=loss,
-                           baseline=baseline, progress=progress)
+                           baseline=baseline, force=force, max_minutes=max_minutes,
+                           progress=progress)
     write_outcome(robot, result.updates, out_yaml, result.split.describe(data.samples),
                   report, lambda folder: write_report(folder, result, robot, dataset))
     if json_out:

@@ -24,6 +24,9 @@ def diagnose_cmd(
     without: list[str] = typer.Option([], help="Base parameters to leave out of the base "
                                       "calibration (friction, stretch, sensor_pose, "
                                       "tip_marker): they become candidates."),
+    max_minutes: float = typer.Option(120.0, "--max-minutes", metavar="MIN",
+                                      help="Refuse a diagnosis that could take longer, "
+                                           "before it starts."),
     json_out: bool = typer.Option(False, "--json",
                                    help="Print one JSON object on stdout (docs/cli.md)."),
 ) -> None:
@@ -38,7 +41,7 @@ def diagnose_cmd(
     data = read_dataset(dataset, desc.tendon_names)
     with Status("diagnosing") as status:
         result = diagnose(desc, data, test_fraction=test_fraction, seed=seed,
-                          without=tuple(without),
+                          without=tuple(without), max_minutes=max_minutes,
                           progress=lambda msg: status.update(f"diagnosing: {msg}"))
     write_outcome(robot, result.updates, out_yaml, result.split.describe(data.samples),
                   report, lambda folder: write_report(folder, result, robot, dataset))

@@ -162,6 +162,9 @@ def workspace(
     samples: int = typer.Option(10_000, "--samples", metavar="N",
                                 help="Shapes to sample."),
     seed: int = typer.Option(0, "--seed", help="Random seed of the sample."),
+    max_minutes: float = typer.Option(30.0, "--max-minutes", metavar="MIN",
+                                      help="Refuse a sample that would take longer (told "
+                                           "after its first shapes)."),
     out_csv: Path | None = typer.Option(None, "--out", help="Write the reachable tips and "
                                         "their displacements here (CSV)."),
     plot: Path | None = typer.Option(None, help="Draw the reachable tips in three views "
@@ -176,9 +179,9 @@ def workspace(
     if out_csv is not None:
         check_output_file(out_csv, "--out", [robot], suffixes=(".csv",))
     desc = load(robot)
-    with Status("sampling the workspace", after=2.0) as status:
-        ws = sample_workspace(desc, samples, seed=seed,
-                              progress=lambda k: status.update(f"{k} of {samples} shapes"))
+    with Status("sampling the workspace", after=5.0) as status:
+        ws = sample_workspace(desc, samples, seed=seed, max_minutes=max_minutes,
+                              progress=lambda k: status.count(k, samples, "shapes"))
     if ws.samples == 0:  # before anything is written
         raise InputError(f"{robot}: no sampled shape stays within the servos' range")
     if out_csv is not None:

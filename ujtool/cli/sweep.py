@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import os
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -13,7 +14,9 @@ import typer
 
 from ..errors import InputError
 from ..io.files import check_output_file
-from ._app import check_picture, command, err, out, print_json, print_warning
+from ..study.spec import DEFAULT_MAX_DESIGNS
+from ._app import check_picture, command, err, out, print_error, print_json, print_warning
+from .signals import exit_code, signal_name
 
 
 @command()
@@ -37,6 +40,9 @@ def sweep(
                                       help="The plot's two measures, e.g. "
                                            "helix.turns,-helix.lead_mm (a "
                                            "leading - minimizes)."),
+    max_designs: int = typer.Option(DEFAULT_MAX_DESIGNS, "--max-designs", metavar="N",
+                                    help="Refuse a sweep of more designs than this, before "
+                                         "anything runs."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
 ) -> None:
     """Measure many variants of one robot description (a grid, random or Monte Carlo
@@ -44,7 +50,7 @@ def sweep(
     from ..study import SweepSpec
     from ..study import sweep as run_sweep
     from ..study.results import pareto_measures
-    from ..study.run import schema
+    from ..study.run import end_children, schema
 
     check_output_file(out_file, "--out", [spec_file], suffixes=(".parquet",))
     check_picture(plot, "--plot", [spec_file, out_file])
@@ -52,18 +58,34 @@ def sweep(
         raise InputError(f"--workers: expected 0..512 processes, got {workers}")
     if scheduler is not None and workers is not None:
         raise InputError("--workers: not with --scheduler (the cluster has its workers)")
-    spec = SweepSpec.from_file(spec_file)
+    spec = SweepSpec.from_file(spec_file, max_designs=max_designs)
     numeric = [n for n in schema(spec).names if n.split(".")[0] in spec.measures]
     chosen = pareto_measures(pareto, numeric) if plot is not None or pareto else None
     if plot is not None and chosen is None:
         raise InputError("--plot: name two measures with --pareto X,Y")
-    client, where = _client(scheduler, workers)
-    start = time.perf_counter()
+    local = scheduler is None and workers != 0
+    client = None
     try:
+        client, where = _client(scheduler, workers)
+        start = time.perf_counter()
         result = _run(run_sweep, spec, client, out_file, batch)
+    except KeyboardInterrupt as exc:
+        if not local:
+            raise
+        # A local cluster stopped part way (even while it starts): close it and end its
+        # processes here; distributed's own exit handlers would trip on a half-started one.
+        _close(client, True, quietly=True)
+        end_children()
+        print_error(f"interrupted ({signal_name(exc)}); files not finished were removed, "
+                    "finished ones kept")
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(exit_code(exc))
     finally:
         if client is not None:
-            _close(client, scheduler is None)
+            _close(client, local)
+        if local:
+            end_children()
     seconds = time.perf_counter() - start
     frame = result.frame
     report = _report(result, out_file, where, seconds)
@@ -106,11 +128,19 @@ def _client(scheduler: str | None, workers: int | None) -> tuple[Any, str]:
     return local_client(count), f"local cluster, {count} workers"
 
 
-def _close(client: Any, local: bool) -> None:
-    cluster = client.cluster if local else None
-    client.close()
-    if cluster is not None:
-        cluster.close()
+def _close(client: Any, local: bool, quietly: bool = False) -> None:
+    """Close the client (and the local cluster it runs); ``quietly``: whatever state it is
+    left in (a stop signal part way through)."""
+    if client is None:
+        return
+    try:
+        cluster = client.cluster if local else None
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    except Exception:  # noqa: BLE001 - stopping: its processes are ended next either way
+        if not quietly:
+            raise
 
 
 def _run(run_sweep: Any, spec: Any, client: Any, out_file: Path, batch: int | None) -> Any:

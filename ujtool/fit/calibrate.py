@@ -21,10 +21,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ArgumentError, InputError, UjtoolWarning
+from ..errors import ArgumentError, InputError, UjtoolWarning, argument, check_seed
 from ..io.description import Robot
 from ..model.effects import EffectSpec
 from ..model.kinematics import euler_xyz
+from ..work import check_minutes, refuse_beyond
 from .problem import (
     ARC_OFFSET,
     FRICTION,
@@ -46,6 +47,11 @@ STRETCH_STARTS = (1.0, 10.0, 100.0)
 #: Samples (at most, evenly spread) on which the starts are compared.
 START_SAMPLES = 60
 LARGE_BEND_DEG = 90.0  # a fit on shapes bent further starts from the gentler ones
+#: Least-squares evaluations of a fit at the most.
+FIT_EVALUATIONS = 200
+#: ... and of a calibration's fit with its first stage on the gentler half of the shapes
+#: (a quarter of the evaluations, on half the samples) and its starts, in whole-fit units.
+CALIBRATION_EVALUATIONS = FIT_EVALUATIONS + FIT_EVALUATIONS // 8 + 10
 #: Held-out shapes a calibration result keeps for its picture.
 SHAPES_SHOWN = 4
 
@@ -80,6 +86,7 @@ def block_split(count: int, test_fraction: float, seed: int = 0, blocks: int = 0
     """Split sample indices 0..count-1 into contiguous blocks, some held out (reproducible)."""
     if not 0.0 < test_fraction < 1.0:
         raise ArgumentError("test_fraction", f"must be between 0 and 1, got {test_fraction:g}")
+    check_seed(seed)
     nb = blocks or int(np.clip(count // 8, 4, 10))
     if count < 2 * nb:
         nb = max(2, count // 2)
@@ -107,7 +114,8 @@ class Calibrator:
 
     def __init__(self, *, loss: str = "soft_l1", f_scale: float = 1.0,
                  effects: Sequence[EffectSpec] = (), fixed: Iterable[str] = (),
-                 effect_start: dict[str, Array] | None = None, max_nfev: int = 200,
+                 effect_start: dict[str, Array] | None = None,
+                 max_nfev: int = FIT_EVALUATIONS,
                  tolerance: float = 1e-10,
                  progress: Callable[[int, float], None] | None = None) -> None:
         self.loss = loss
@@ -239,15 +247,48 @@ class Calibrator:
         return np.sort(idx[np.argsort(bend, kind="stable")[: len(idx) // 2]])
 
 
+#: A direction of the free parameters whose residual change is below this share of the
+#: strongest one is one the data cannot see (columns scaled to unit length first).
+UNSEEN = 1e-6
+
+
+def unidentified(cal: Calibrator) -> tuple[int, list[str]]:
+    """The rank of a fit (of its Jacobian at the answer, each parameter's column scaled to
+    unit length) and the free parameters the data cannot identify: those with no effect on
+    the residuals, and those that take part in a direction no residual changes along (they
+    can only be told apart together). Empty when every parameter is identified."""
+    J = np.asarray(cal.result_.jac, dtype=float)
+    names = [n for n, f in zip(cal.names_, cal.free_, strict=True) if f]
+    norms = np.linalg.norm(J, axis=0)
+    dead = norms <= 1e-12 * max(float(norms.max(initial=0.0)), 1e-300)
+    found = {names[j] for j in np.flatnonzero(dead)}
+    live = np.flatnonzero(~dead)
+    rank = 0
+    if len(live):
+        _, sv, vt = np.linalg.svd(J[:, live] / norms[live], full_matrices=False)
+        weak = sv <= UNSEEN * sv[0]
+        rank = int((~weak).sum())
+        for v in vt[weak]:
+            found |= {names[live[j]] for j in np.flatnonzero(np.abs(v) > 0.3)}
+    return rank, [n for n in names if n in found]
+
+
 def _check_enough(problem: CalibrationProblem, idx: Array, masks: dict, free: int) -> None:
-    """Each shape is one observation of the actuation-to-shape map: friction and stretch
-    need several, so ask for at least as many training shapes as parameters."""
-    n_res = (3 * len(idx) if problem.tip_only else
-             sum(3 * len(p[0]) for p in masks.values()))
-    if len(idx) < free or n_res < 3 * free:
-        raise InputError(f"{problem.dataset.path}: {len(idx)} training samples are too few "
-                         f"to fit {free} parameters (need at least {free}); record more "
-                         "shapes")
+    """A repeated command shows the same shape again (noise apart), so only distinct commands
+    count: their measured coordinates must outnumber the free parameters (one left over at
+    least, for the noise). Whether they identify the parameters is the rank check's
+    question (``unidentified``)."""
+    commands = np.where(np.isfinite(problem.commanded[idx]), problem.commanded[idx], -1e9)
+    _, first = np.unique(np.round(commands, 6), axis=0, return_index=True)
+    distinct = len(first)
+    n_res = 3 * int(np.sum(problem.point_counts(idx, masks)[first]))
+    if n_res <= free:
+        what = (f"{len(idx)} training samples" if distinct == len(idx) else
+                f"{len(idx)} training samples of {distinct} distinct command"
+                f"{'s' if distinct != 1 else ''}")
+        raise InputError(f"{problem.dataset.path}: {what} measure {n_res} coordinates, too "
+                         f"few to fit {free} parameters (need more than {free}); record "
+                         "more shapes, under other commands")
 
 
 def _register(problem: CalibrationProblem, theta: Array, idx: Array, masks: dict) -> Array:
@@ -277,20 +318,29 @@ def _register(problem: CalibrationProblem, theta: Array, idx: Array, masks: dict
 
 def _uncertainty(result: Any, free: NDArray[np.bool_]) -> tuple[Array, Array]:
     """1-sigma of every parameter (NaN where fixed) and their correlations, from the
-    Jacobian at the answer and the residual variance."""
-    J = result.jac
+    Jacobian at the answer and the residual variance. A parameter the data cannot identify
+    (in a direction of the columns no residual changes along, as ``unidentified`` finds) has
+    an infinite sigma and no correlations."""
+    J = np.asarray(result.jac, dtype=float)
     dof = max(len(result.fun) - J.shape[1], 1)
     s2 = float(result.fun @ result.fun) / dof
     P = len(free)
     std = np.full(P, np.nan)
     corr = np.full((P, P), np.nan)
-    try:
-        cov = np.linalg.inv(J.T @ J) * s2
-    except np.linalg.LinAlgError:
-        return std, corr
+    norms = np.linalg.norm(J, axis=0)
+    scale = np.where(norms > 0, norms, 1.0)
+    _, sv, vt = np.linalg.svd(J / scale, full_matrices=False)
+    weak = sv <= UNSEEN * max(float(sv[0]) if len(sv) else 0.0, 1e-300)
+    blind = (norms <= 0) | np.any(np.abs(vt[weak]) > 1e-6, axis=0)
+    strong = vt[~weak]
+    cov = (strong.T / sv[~weak] ** 2) @ strong * s2 / np.outer(scale, scale)
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    sd[blind] = np.inf
     std[free] = sd
-    c = cov / np.outer(sd, sd).clip(1e-300)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = cov / np.outer(sd, sd)
+    c[blind, :] = np.nan
+    c[:, blind] = np.nan
     corr[np.ix_(free, free)] = c
     return std, corr
 
@@ -371,16 +421,43 @@ def has_reversals(gamma: Array, commanded: Array, idx: Array) -> bool:
     return bool(np.any((g < 0) & np.isfinite(d) & (d > 0.05)))
 
 
+def project_fit(robot: Robot, dataset: Dataset, samples: Array, evaluations: int,
+                max_minutes: float, what: str) -> float:
+    """The most a fit of ``samples`` could take (s): one evaluation of its residuals and
+    Jacobian there, times the ``evaluations`` it may need; refused when beyond
+    ``max_minutes`` (``ujtool.work.refuse_beyond``)."""
+    import time
+
+    check_minutes(max_minutes)
+    problem = CalibrationProblem(robot, dataset)
+    masks = problem.measured_points(samples, problem.initial[ARC_OFFSET])
+    took = math.inf
+    for _ in range(2):   # the first evaluation also loads the compiled kernels
+        began = time.perf_counter()
+        problem.residuals(problem.initial, samples, masks, jacobian=True)
+        took = min(took, time.perf_counter() - began)
+    refuse_beyond(took * evaluations, max_minutes, f"{what} {len(samples)} training samples "
+                  f"({evaluations} evaluations at most, {took:.2g} s each)", bound=True)
+    return took * evaluations
+
+
 def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
-              loss: str = "soft_l1", baseline: bool = True,
+              loss: str = "soft_l1", baseline: bool = True, force: bool = False,
+              max_minutes: float = 60.0,
               progress: Callable[[str, int, float], None] | None = None) -> CalibrationResult:
-    """Fit on training blocks, report on held-out blocks, beside the frictionless baseline."""
+    """Fit on training blocks, report on held-out blocks, beside the frictionless baseline.
+    Data that cannot identify the parameters is an ``InputError`` naming them, unless
+    ``force`` (then a warning); a fit that could take longer than ``max_minutes`` is
+    refused before it starts."""
     split = block_split(len(dataset.samples), test_fraction, seed)
+    project_fit(robot, dataset, split.train, CALIBRATION_EVALUATIONS * (2 if baseline else 1),
+                max_minutes, "calibrating")
 
     def stage(name: str) -> Callable[[int, float], None] | None:
         return None if progress is None else (lambda k, c: progress(name, k, c))
 
     cal = Calibrator(loss=loss, progress=stage("full model")).fit(robot, dataset, split.train)
+    check_identified(cal, dataset, force)
     problem = cal.problem_
     settling = settling_summary(dataset)
     notes = _notes(cal, dataset, split, settling)
@@ -403,6 +480,22 @@ def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, see
         problem.length, before, after, base_scores, base_params,
         _updates(problem, cal.params_), dict(cal.convergence_), tuple(notes), settling,
         _comparisons(problem, cal.params_, split.test))
+
+
+def check_identified(cal: Calibrator, dataset: Dataset, force: bool) -> None:
+    """Refuse (or with ``force`` warn about) a fit whose data cannot identify some of its
+    parameters: its values there would be whatever the start was, not the robot's."""
+    rank, names = unidentified(cal)
+    if not names:
+        return
+    free = int(cal.free_.sum())
+    text = (f"{dataset.path}: the data cannot identify {', '.join(names)}: the fit's Jacobian "
+            f"has rank {rank} for {free} free parameters (they change no residual, or only "
+            "together); record shapes that differ (pulls and releases of every tendon, "
+            "bends in several directions)")
+    if not force:
+        raise InputError(f"{text}, or pass {argument('force')} to write the values anyway")
+    warnings.warn(text, CalibrationWarning, stacklevel=3)
 
 
 def _notes(cal: Calibrator, dataset: Dataset, split: Split,

@@ -31,7 +31,15 @@ from numpy.typing import NDArray
 from ..errors import ArgumentError, UjtoolError
 from ..io.description import Robot
 from ..model.effects import REGISTRY, EffectSpec, fit_spec, library
-from .calibrate import Calibrator, Split, block_split, settling_summary
+from ..work import duration
+from .calibrate import (
+    CALIBRATION_EVALUATIONS,
+    Calibrator,
+    Split,
+    block_split,
+    project_fit,
+    settling_summary,
+)
 from .problem import BASE_GROUPS, CalibrationProblem, Scores
 from .residuals import noise_floor, per_sample_ss, residual_summary, where_it_sits
 
@@ -406,15 +414,21 @@ def model_effects(cal: Calibrator) -> dict[str, dict[str, float]]:
 
 def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
              loss: str = "soft_l1", without: tuple[str, ...] = (), max_effects: int = 5,
+             max_minutes: float = 120.0,
              progress: Callable[[str], None] | None = None) -> DiagnoseResult:
     """Run the workflow; ``without``: base groups (friction, stretch, sensor_pose, and on
     tip-only data tip_marker) to leave out of the base calibration (they then become
-    candidates); at most ``max_effects`` are named."""
+    candidates); at most ``max_effects`` are named. A diagnosis that could take longer than
+    ``max_minutes`` at the most is refused before it starts."""
     say = progress or (lambda msg: None)
     split = block_split(len(dataset.samples), test_fraction, seed)
+    # the base fit, then per round each refit (two evaluations per least-squares step)
+    most = project_fit(robot, dataset, split.train, CALIBRATION_EVALUATIONS + (max_effects + 1)
+                       * SCREEN_KEEP * REFIT_EVALUATIONS, max_minutes, "diagnosing")
     lib = _candidates(robot, dataset, without)
     fixed = set(without)
-    say("calibrating the base model")
+    say(f"calibrating the base model (the whole diagnosis: at most about {duration(most)} "
+        "on this machine)")
     cal = Calibrator(loss=loss, fixed=fixed).fit(robot, dataset, split.train)
     steps: list[Step] = []
     named: list[str] = []

@@ -208,3 +208,8 @@ def _check_creatable(folder: Path, label: str, path: Path) -> None:
         raise OutputError(f"{label} {path}: {probe} is a file, not a folder")
     if not os.access(probe, os.W_OK | os.X_OK):
         raise OutputError(f"{label} {path}: {probe} is not writable")
+    try:  # the permission bits do not tell all (a read-only or virtual file system, root)
+        os.rmdir(tempfile.mkdtemp(prefix=".ujtool-probe-", dir=probe))
+    except OSError as exc:
+        raise OutputError(f"{label} {path}: cannot create anything in {probe} "
+                          f"({describe_os_error(exc)})") from None

@@ -326,6 +326,10 @@ def result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
 
 # -- paper: normalized moments vs normalized angles, SLSQP ------------------------------
 
+#: The smallest pull the paper solver bends the robot for (mm); below it, straight.
+PAPER_PULL_MM = 1e-6
+
+
 def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
                 q0: ArrayLike | None = None, max_iter: int = 200) -> Equilibrium:
     """The published formulation: minimize ``|m/|m| - q/|q||^2`` with SLSQP.
@@ -345,7 +349,9 @@ def solve_paper(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = No
     guess_q, guess_t = initial_guess(chain, commanded, gamma)
     if q0 is not None:
         guess_q = np.asarray(q0, dtype=float)
-    active = [i for i in range(m) if commanded[i] > 1e-12]
+    # A pull below a micrometre moves nothing any instrument sees, and the normalized
+    # formulation has no direction at q = 0: the straight robot is its answer.
+    active = [i for i in range(m) if commanded[i] > PAPER_PULL_MM]
     if not active:
         q = np.zeros(n2)
         st = chain.state(q, gamma, jacobian=False)

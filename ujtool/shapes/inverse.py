@@ -9,7 +9,6 @@ objects over the array kernels of ``ujtool.model.inverse``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -115,8 +114,9 @@ class InverseSolver:
         if getattr(self, "chain_", None) is not None:
             return
         robot = self.robot
-        if not self.tolerance_mm > 0 or not math.isfinite(self.tolerance_mm):
-            raise ArgumentError("tolerance", f"must be a positive distance in mm, got "
+        if not 0 < self.tolerance_mm <= robot.length_mm:
+            raise ArgumentError("tolerance", f"must be a positive distance in mm, at most the "
+                                f"robot's length ({robot.length_mm:g} mm), got "
                                 f"{self.tolerance_mm:g}")
         self.chain_, self.commands_ = robot.model_and_commands()
         self.names_ = tuple(robot.tendon_names)

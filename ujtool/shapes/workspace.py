@@ -3,6 +3,7 @@ holdable displacement sets for round-trip checks (``reachable_displacements``)."
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -10,13 +11,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ArgumentError
+from ..errors import ArgumentError, check_seed
 from ..io.description import Robot
 from ..model.inverse import equilibrium_at_tensions, random_shapes, tension_scale_for_stop
+from ..work import check_minutes, project, refuse_beyond
 from .inverse import InverseSolver
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
+#: Most shapes one workspace samples.
+MAX_SAMPLES = 10_000_000
+#: Shapes timed (after the straight robot) to project a workspace's time.
+PROBE = 5
 
 
 @dataclass(frozen=True)
@@ -77,7 +83,7 @@ class Workspace:
 
 
 def workspace(robot: Robot, samples: int = 10_000, *, seed: int = 0,
-              tendons: Iterable[str] | None = None,
+              tendons: Iterable[str] | None = None, max_minutes: float = 30.0,
               progress: Callable[[int], None] | None = None) -> Workspace:
     """Sample the shapes the driven tendons can hold and their tips.
 
@@ -88,10 +94,14 @@ def workspace(robot: Robot, samples: int = 10_000, *, seed: int = 0,
     1/2, at least one; the first sample is the straight robot) with tensions uniform up to
     twice what brings the most-loaded joint to its stop alone, without friction's loss (a
     tendon pulled from rest). Samples whose displacements leave a servo's range are
-    rejected; the rest are the workspace. ``progress(k)`` is called every 500 samples.
+    rejected; the rest are the workspace. ``progress(k)`` is called about a hundred times
+    along the way. A sample whose first shapes project it beyond ``max_minutes`` is
+    refused then (``ujtool.work.refuse_beyond``).
     """
-    if not 1 <= samples <= 10_000_000:
-        raise ArgumentError("samples", f"must be 1..10000000, got {samples}")
+    if not 1 <= samples <= MAX_SAMPLES:
+        raise ArgumentError("samples", f"must be 1..{MAX_SAMPLES}, got {samples}")
+    check_seed(seed)
+    check_minutes(max_minutes)
     solver = InverseSolver(robot, tendons=tendons)
     solver.prepare()
     chain, driven = solver.chain_, solver.driven_
@@ -100,14 +110,23 @@ def workspace(robot: Robot, samples: int = 10_000, *, seed: int = 0,
     tips, disps, stops = [], [], []
     rejected = 0
     rng = np.random.default_rng(seed)
+    every = max(1, samples // 100)
+    began = time.perf_counter()
     for k, (_, q, tip, d, ok) in enumerate(random_shapes(chain, driven, samples, rng)):
+        if k == 0:  # the straight robot: the others are timed from here
+            began = time.perf_counter()
+        elif k == PROBE:
+            took = time.perf_counter() - began
+            refuse_beyond(project(PROBE, took, samples), max_minutes,
+                          f"sampling {samples} shapes of a {chain.n_joints}-joint robot "
+                          f"({PROBE} took {took:.2g} s)")
         if not ok or np.any(driven & ((d > hi + 1e-9) | (d < lo - 1e-9))):
             rejected += 1
         else:
             tips.append(tip)
             disps.append(solver.command_for(d, gamma)[driven])
             stops.append(bool(np.any(np.abs(q) >= chain.bend_limit - 1e-6)))
-        if progress is not None and (k + 1) % 500 == 0:
+        if progress is not None and (k + 1) % every == 0:
             progress(k + 1)
     names = tuple(np.asarray(solver.names_)[driven])
     return Workspace(np.array(tips).reshape(-1, 3), np.array(disps).reshape(-1, len(names)),

@@ -23,11 +23,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..errors import ArgumentError, InputError, OutputError, UjtoolError, shorten
+from ..errors import ArgumentError, InputError, OutputError, UjtoolError, argument, shorten
 from .measures import columns as measure_columns
 from .measures import measure
 from .results import SweepResult
-from .spec import Design, SweepSpec
+from .spec import DEFAULT_MAX_DESIGNS, Design, SweepSpec
 
 FINGERPRINT = b"ujtool.sweep.fingerprint"
 MAX_BATCH = 64     # designs per task at most, by default
@@ -37,14 +37,15 @@ TASKS_PER_WORKER = 4
 Progress = Callable[[int, int], None]
 
 
-def as_spec(spec: SweepSpec | str | Path | Mapping[str, Any]) -> SweepSpec:
+def as_spec(spec: SweepSpec | str | Path | Mapping[str, Any],
+            max_designs: int = DEFAULT_MAX_DESIGNS) -> SweepSpec:
     """A ``SweepSpec`` from itself, a SWEEP.yaml path or its content (a mapping; a relative
-    ``base`` is then taken from the working folder)."""
+    ``base`` is then taken from the working folder), of at most ``max_designs`` designs."""
     if isinstance(spec, SweepSpec):
         return spec
     if isinstance(spec, (str, Path)):
-        return SweepSpec.from_file(spec)
-    return SweepSpec.from_mapping(spec, folder=Path.cwd())
+        return SweepSpec.from_file(spec, max_designs=max_designs)
+    return SweepSpec.from_mapping(spec, folder=Path.cwd(), max_designs=max_designs)
 
 
 def schema(spec: SweepSpec) -> Any:
@@ -121,6 +122,10 @@ class Store:
     def __init__(self, out: Path, spec: SweepSpec) -> None:
         self.out = Path(out)
         self.parts = self.out.with_name(self.out.name + ".parts")
+        if self.parts.exists() and not self.parts.is_dir():
+            raise OutputError(f"{self.parts}: is a file; the sweep keeps its finished parts in "
+                              f"a folder of that name: move the file, or use another "
+                              f"{argument('out')}")
         self.schema = schema(spec)
         self.fingerprint = spec.fingerprint().encode()
 
@@ -128,7 +133,8 @@ class Store:
         meta = table_schema.metadata or {}
         if meta.get(FINGERPRINT) != self.fingerprint:
             raise InputError(f"{self.out}: written by another sweep (other designs, measures "
-                             f"or settings: {path.name}); use another --out or remove it")
+                             f"or settings: {path.name}); use another {argument('out')} or "
+                             "remove it")
 
     def tables(self, columns: list[str] | None = None) -> list[Any]:
         """The results file and every part, checked to be this sweep's (only ``columns``,
@@ -222,7 +228,8 @@ def batches(designs: list[Design], workers: int, size: int | None = None) -> lis
 
 def sweep(spec: SweepSpec | str | Path | Mapping[str, Any], client: Any = None, *,
           out: str | Path | None = None, batch: int | None = None,
-          progress: Progress | None = None) -> SweepResult:
+          progress: Progress | None = None,
+          max_designs: int = DEFAULT_MAX_DESIGNS) -> SweepResult:
     """Run a sweep: its results, one row per design (``SweepResult.frame``; see
     ``docs/sweep.md``).
 
@@ -230,9 +237,10 @@ def sweep(spec: SweepSpec | str | Path | Mapping[str, Any], client: Any = None, 
     ``out``: the results file (Parquet), written as tasks finish; designs already in it
     (from an interrupted run of the same sweep) are not computed again. ``batch``: designs
     per task (default: a few tasks per worker). ``progress(done, total)`` after each task.
+    ``max_designs``: a sweep file of more designs is refused before anything runs.
     Ctrl-C cancels the tasks not finished and keeps the finished ones in ``out``.
     """
-    spec = as_spec(spec)
+    spec = as_spec(spec, max_designs)
     if batch is not None and not 1 <= batch <= MAX_TASK:
         raise ArgumentError("batch", f"expected 1..{MAX_TASK} designs per task, got {batch}")
     designs = list(spec.designs())
@@ -320,3 +328,21 @@ def local_client(workers: int) -> Any:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.ERROR)
     return Client(cluster)
+
+
+def end_children(timeout_s: float = 10.0) -> None:
+    """End every process this one started and reap it: a local cluster's workers and
+    nannies, and Python's multiprocessing resource tracker (which would otherwise outlive
+    this process for a moment, re-parented to init). Asked to stop first (SIGTERM), killed
+    after ``timeout_s``."""
+    import psutil
+
+    children = psutil.Process().children(recursive=True)
+    for child in children:
+        with contextlib.suppress(psutil.Error):
+            child.terminate()
+    _, alive = psutil.wait_procs(children, timeout=timeout_s)
+    for child in alive:
+        with contextlib.suppress(psutil.Error):
+            child.kill()
+    psutil.wait_procs(alive, timeout=timeout_s)

@@ -30,10 +30,11 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import DescriptionError, show
+from ..errors import MAX_SEED, ArgumentError, DescriptionError, argument, show
 from ..io.description import Robot, load_description, parse_description
 from ..io.keys import assign, item_name, select
 from ..io.yamlio import parse_yaml, read_text
+from ..shapes.workspace import MAX_SAMPLES as WORKSPACE_SAMPLES
 
 #: What a sweep can measure, in the order of the result's columns.
 MEASURES = ("workspace", "buildable", "helix", "tip_spread")
@@ -46,7 +47,11 @@ MEASURE_SETTINGS: dict[str, dict[str, Any]] = {
     "helix": {"tube": None},
     "tip_spread": {"commands": None, "quantile": 0.95},
 }
-MAX_DESIGNS = 1_000_000
+#: Designs a sweep runs unless asked for more (``max_designs``): about a day of the light
+#: measures on one core; beyond, a study is a mistyped range more often than a plan.
+DEFAULT_MAX_DESIGNS = 100_000
+#: Designs a sweep runs at the most, whatever is asked.
+MAX_DESIGNS = 100_000_000
 
 
 class SweepError(DescriptionError):
@@ -63,6 +68,7 @@ class Axis:
     kind: str | None = None
     params: tuple[tuple[float, ...], ...] = ()
     items: tuple[str, ...] = ()   # a drawn key with *: the keys drawn, one per item
+    ranged: bool = False          # a grid from range: [start, stop, steps]
 
     @property
     def drawn(self) -> bool:
@@ -118,16 +124,24 @@ class SweepSpec:
 
     # -- reading ------------------------------------------------------------------------------
     @classmethod
-    def from_file(cls, path: str | Path) -> SweepSpec:
+    def from_file(cls, path: str | Path, *, max_designs: int = DEFAULT_MAX_DESIGNS
+                  ) -> SweepSpec:
         path = Path(path)
         doc = parse_yaml(read_text(path), str(path))
-        return cls.from_mapping(doc.data, source=str(path), folder=path.parent)
+        return cls.from_mapping(doc.data, source=str(path), folder=path.parent,
+                                max_designs=max_designs)
 
     @classmethod
     def from_mapping(cls, data: Any, *, source: str = "<sweep>", folder: Path | None = None,
-                     base: Robot | None = None) -> SweepSpec:
+                     base: Robot | None = None, max_designs: int = DEFAULT_MAX_DESIGNS
+                     ) -> SweepSpec:
         """``data`` as read from SWEEP.yaml; ``base`` overrides its ``base:`` (a Robot
-        already loaded); ``folder``: where a relative ``base`` path starts."""
+        already loaded); ``folder``: where a relative ``base`` path starts; a sweep of more
+        than ``max_designs`` designs is refused before anything runs."""
+        if isinstance(max_designs, bool) or not isinstance(max_designs, int) or not (
+                1 <= max_designs <= MAX_DESIGNS):
+            raise ArgumentError("max_designs", f"expected a whole number 1..{MAX_DESIGNS:,}, "
+                                f"got {show(max_designs)}")
         if not isinstance(data, Mapping):
             raise SweepError(source, "", "expected a mapping with base, vary and measure")
         unknown = [k for k in data if k not in TOP_KEYS]
@@ -148,8 +162,9 @@ class SweepSpec:
             base_path = str(resolved)
         samples = _count(data.get("samples"), source, "samples")
         seed = data.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise SweepError(source, "seed", f"expected a whole number >= 0, got {show(seed)}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+            raise SweepError(source, "seed", f"expected a whole number 0..{MAX_SEED}, got "
+                             f"{show(seed)}")
         measures = _measures(data.get("measure"), source)
         settings = {m: _settings(data.get(m), m, source) for m in MEASURES}
         for key in data:
@@ -164,15 +179,24 @@ class SweepSpec:
             raise SweepError(source, "vary", "expected a mapping of dotted keys to values")
         axes = tuple(_expand(_axis(str(k), v, source), base_data)
                      for k, v in vary.items())
-        keys = [k for a in axes for k in (a.items or (a.key,))]
-        if len(set(keys)) != len(keys):
-            twice = next(k for k in keys if keys.count(k) > 1)
-            raise SweepError(source, f"vary.{twice}", "varied twice (a * key covers it too)")
+        _check_twice(axes, base_data, source)
         spec = cls(base, axes, measures, settings, samples, seed, source, base_path, base_data)
+        spec._check_size(source, max_designs)
         spec._check(source)
         return spec
 
     # -- checks before anything runs ----------------------------------------------------------
+    def _check_size(self, source: str, max_designs: int) -> None:
+        """The study's size is known before anything runs: more than ``max_designs`` is
+        refused with the count (before any design is made, or any value checked)."""
+        total = self.size
+        if total > max_designs:
+            raise SweepError(source, "vary", f"{total:,} designs, more than the "
+                             f"{max_designs:,} allowed; vary fewer values, or allow them "
+                             f"with {argument('max_designs')} {total}")
+        if total == 0:
+            raise SweepError(source, "vary", "no design: an axis has no values")
+
     def _check(self, source: str) -> None:
         drawn = [a for a in self.axes if a.drawn]
         if drawn and self.samples is None:
@@ -189,6 +213,8 @@ class SweepSpec:
                     raise SweepError(source, where, f"a distribution needs a number; the "
                                      f"description has {show(current)}")
                 trial = [axis.nominal((p[0], p[1])) for p in itertools.product(*axis.params)]
+            elif axis.ranged:  # a range's values lie between its ends: the ends tell
+                trial = [axis.values[0], axis.values[-1]]
             else:
                 trial = list(axis.values)
                 if isinstance(current, int) and not isinstance(current, bool):
@@ -204,11 +230,6 @@ class SweepSpec:
                         said = (exc.message if exc.message.startswith("unknown key")
                                 else f"{show(value)} is not valid: {exc.message}")
                         raise SweepError(source, where, said) from None
-        total = self.size
-        if total > MAX_DESIGNS:
-            raise SweepError(source, "vary", f"{total} designs; at most {MAX_DESIGNS}")
-        if total == 0:
-            raise SweepError(source, "vary", "no design: an axis has no values")
         if "tip_spread" in self.measures:
             self._check_commands(source)
         if "helix" in self.measures and self.settings["helix"]["tube"] is None:
@@ -370,11 +391,11 @@ def _settings(value: Any, measure: str, source: str) -> dict[str, Any]:
                              f"{', '.join(known) or 'none'}")
     out = {**known, **value}
     if measure == "workspace":
-        for k in ("samples", "seed"):
-            v = out[k]
-            if isinstance(v, bool) or not isinstance(v, int) or v < (1 if k == "samples" else 0):
-                raise SweepError(source, f"workspace.{k}", f"expected a whole number, got "
-                                 f"{show(v)}")
+        for k, top in (("samples", WORKSPACE_SAMPLES), ("seed", MAX_SEED)):
+            v, low = out[k], 1 if k == "samples" else 0
+            if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= top:
+                raise SweepError(source, f"workspace.{k}", f"expected a whole number "
+                                 f"{low}..{top:,}, got {show(v)}")
     if measure == "helix" and out["tube"] is not None:
         v = out["tube"]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
@@ -404,11 +425,14 @@ def _axis(key: str, value: Any, source: str) -> Axis:
             raise SweepError(source, f"{where}.range", f"expected [start, stop, steps] with "
                              f"a whole number of steps >= 1, got {show(args)}")
         start, stop, steps = args
+        if steps > MAX_DESIGNS:
+            raise SweepError(source, f"{where}.range", f"{steps:,} steps: more designs than "
+                             f"any sweep runs (at most {MAX_DESIGNS:,})")
         values = np.linspace(start, stop, steps)
         if all(isinstance(a, int) for a in (start, stop)) and np.allclose(values,
                                                                             np.round(values)):
-            return Axis(key, tuple(int(round(v)) for v in values))
-        return Axis(key, tuple(float(v) for v in values))
+            return Axis(key, tuple(int(round(v)) for v in values), ranged=True)
+        return Axis(key, tuple(float(v) for v in values), ranged=True)
     if kind in DISTRIBUTIONS:
         names = DISTRIBUTIONS[kind]
         if not isinstance(args, list) or len(args) != 2:
@@ -456,7 +480,40 @@ def _expand(axis: Axis, data: Any) -> Axis:
                 nxt_nodes.append(node.get(part) if isinstance(node, dict) else None)
         keys, nodes = nxt_keys, nxt_nodes
     return Axis(axis.key, axis.values, axis.kind, axis.params,
-                tuple(k.lstrip(".") for k in keys))
+                tuple(k.lstrip(".") for k in keys), axis.ranged)
+
+
+def _covered(key: str, data: Any) -> list[str]:
+    """The concrete keys a dotted key sets in the base description (each item of a ``*``
+    or a name by its index), for telling when two axes vary one key."""
+    keys: list[tuple[str, ...]] = [()]
+    nodes = [data]
+    for part in key.split("."):
+        nxt_keys, nxt_nodes = [], []
+        for prefix, node in zip(keys, nodes, strict=True):
+            if isinstance(node, list):
+                for k in select(node, part) or []:
+                    nxt_keys.append((*prefix, str(k)))
+                    nxt_nodes.append(node[k])
+            else:
+                nxt_keys.append((*prefix, part))
+                nxt_nodes.append(node.get(part) if isinstance(node, dict) else None)
+        keys, nodes = nxt_keys, nxt_nodes
+    return [".".join(k) for k in keys]
+
+
+def _check_twice(axes: tuple[Axis, ...], data: Any, source: str) -> None:
+    """No key may be varied twice, however it is named (``tendons.*.radius`` covers
+    ``tendons.p0.radius``): one value would silently override the other."""
+    seen: dict[str, str] = {}
+    for axis in axes:
+        for concrete in _covered(axis.key, data):
+            if concrete in seen:
+                other = seen[concrete]
+                what = ("twice" if other == axis.key else f"by {other} too")
+                raise SweepError(source, f"vary.{axis.key}", f"varies {concrete} {what}; "
+                                 "vary each key once")
+            seen[concrete] = axis.key
 
 
 def _same_key(error_key: str, key: str) -> bool:

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import ArgumentError, ConvergenceError, show
+from ..errors import ArgumentError, ConvergenceError, check_seed, show
 from ..io.description import Robot, tendon_way_points
 from ..io.yamlio import dump_yaml
 from ..model.commands import motion_direction
@@ -416,6 +416,7 @@ def simulate(robot: Robot, commanded: Array, truth: Truth, *, time_step: float =
     """Simulate the robot along commanded displacements (N, m), mm; returns the dataset."""
     import pandas as pd
 
+    check_seed(truth.seed)
     commanded = np.asarray(commanded, dtype=float)
     sim = TruthRobot(robot, truth)
     effective = actuator_output(commanded, truth.dead_band_mm, truth.backlash_mm)

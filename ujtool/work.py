@@ -1,0 +1,54 @@
+"""How long work will take, told before and while it runs: a projection from what a first
+part of it took (``project``), refused up front when it is beyond what is allowed
+(``refuse_beyond``), and the time left of work under way (``time_left``)."""
+
+from __future__ import annotations
+
+import math
+
+from .errors import ArgumentError, argument
+
+
+def duration(seconds: float) -> str:
+    """``seconds`` as a person says it: 40 s, 12 min, 3.5 h."""
+    if not math.isfinite(seconds):
+        return "an unbounded time"
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def project(done: int, took_s: float, total: int) -> float:
+    """The time ``total`` units take when ``done`` of them took ``took_s``."""
+    return took_s / max(done, 1) * total
+
+
+def refuse_beyond(estimate_s: float, max_minutes: float, what: str,
+                  bound: bool = False) -> None:
+    """An ``ArgumentError`` (``max_minutes``) when ``what`` would take longer than allowed:
+    the estimate, the sizes (in ``what``) and the option that allows it. ``bound``: the
+    estimate is the most it could take (a fit's evaluations at the most)."""
+    if estimate_s > 60.0 * max_minutes:
+        need = math.ceil(estimate_s / 60.0 * 1.2)
+        takes = "could take up to" if bound else "would take"
+        raise ArgumentError("max_minutes", f"{what} {takes} about {duration(estimate_s)} "
+                            f"on this machine, more than the {max_minutes:g} min allowed; "
+                            f"make it smaller, or allow it with {argument('max_minutes')} "
+                            f"{need}")
+
+
+def check_minutes(max_minutes: float) -> float:
+    if not (isinstance(max_minutes, int | float) and not isinstance(max_minutes, bool)
+            and 0 < max_minutes <= 7 * 24 * 60):
+        raise ArgumentError("max_minutes", f"expected minutes, 0 < m <= {7 * 24 * 60}, got "
+                            f"{max_minutes!r}")
+    return float(max_minutes)
+
+
+def time_left(done: float, total: float, elapsed_s: float) -> str:
+    """The time left of work ``done`` of ``total`` after ``elapsed_s``, as text."""
+    if done <= 0 or total <= done or elapsed_s < 0.5:
+        return ""
+    return f"about {duration(elapsed_s / done * (total - done))} left"
