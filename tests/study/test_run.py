@@ -271,12 +271,12 @@ def test_an_interrupted_sweep_resumes_without_computing_a_design_twice(tmp_path)
 
 @pytest.mark.slow
 def test_ctrl_c_on_the_command_keeps_the_finished_designs(tmp_path):
-    """A real SIGINT to `ujtool sweep`: exit 130, the finished designs in --out; the rerun
-    computes only the others. Forty quick designs: the signal, sent once two are finished,
-    lands long before the last could be, however busy the machine."""
-    count = 40
+    """A real SIGINT to `ujtool sweep`: exit 130, the finished designs in --out, and a
+    rerun would start from them. Four hundred quick designs: the signal, sent once two are
+    finished, lands long before the last could be, however busy the machine."""
+    count = 400
     path = write(tmp_path, {"vary": {"links.count": list(range(6, 16)),
-                                     "model.friction": [0.0, 0.1],
+                                     "model.friction": [0.01 * k for k in range(20)],
                                      "joint.bend_limit": [25.0, 40.0]},
                             "measure": "workspace", "workspace": {"samples": 60}})
     out = tmp_path / "r.parquet"
@@ -295,13 +295,23 @@ def test_ctrl_c_on_the_command_keeps_the_finished_designs(tmp_path):
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
-    done = len(pd.read_parquet(out))
-    assert 2 <= done < count
-    again = run("sweep", path, "--out", out, "--workers", "0", "--json")
-    assert again.exit_code == 0, again.output
-    report = json.loads(again.stdout)
-    assert report["resumed"] == done and report["computed"] == count - done
-    assert report["designs"] == count and report["failed"] == 0
+    kept = pd.read_parquet(out)
+    done = len(kept)
+    assert 2 <= done < count and kept["error"].isna().all()
+    assert not parts.exists() and not list(tmp_path.glob("*.tmp*"))
+
+    # the rerun resumes: its first progress is the kept designs, of the same total (the
+    # rest is stopped there; computing 400 designs again proves nothing more)
+    seen: list[tuple[int, int]] = []
+
+    def stop(finished: int, total: int) -> None:
+        seen.append((finished, total))
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        ujtool.sweep(path, out=out, progress=stop)
+    assert seen == [(done, count)]
+    assert len(pd.read_parquet(out)) == done
 
 
 def test_another_sweeps_results_are_not_resumed(tmp_path):
