@@ -110,6 +110,64 @@ def _cmd(*args: str) -> Callable[[Path], list[str]]:
     return lambda f: [a.format(f=f) for a in args]
 
 
+def _one_command(pick: str) -> Callable[[Path], None]:
+    """Every sample of ds/ the command and the measured shape of one sample: the first
+    (straight) or the most bent."""
+    def edit(folder: Path) -> None:
+        act, fbg = pd.read_csv(folder / "ds/actuation.csv"), pd.read_csv(folder / "ds/fbg.csv")
+        pulls = act[["p0", "h1", "h2"]]
+        row = 0 if pick == "first" else int(pulls.abs().sum(axis=1).idxmax())
+        k = act.loc[row, "sample"]
+        act[["p0", "h1", "h2"]] = pulls.loc[row].to_numpy()
+        act.to_csv(folder / "ds/actuation.csv", index=False)
+        one = fbg[fbg["sample"] == k]
+        pd.concat([one.assign(sample=s) for s in act["sample"]]).to_csv(
+            folder / "ds/fbg.csv", index=False)
+    return edit
+
+
+def _coincident_fibre(folder: Path) -> None:
+    _csv(folder / "ds/fbg.csv", lambda d: d.assign(x=0.0, y=0.0, z=0.0))
+
+
+def _identical_tips(folder: Path) -> None:
+    (folder / "ds/fbg.csv").unlink()
+    act = pd.read_csv(folder / "ds/actuation.csv")
+    pd.DataFrame({"sample": act["sample"], "x": 1.0, "y": 2.0, "z": 160.0}).to_csv(
+        folder / "ds/tip.csv", index=False)
+
+
+def _sweep(body: str) -> Callable[[Path], None]:
+    return _write("s.yaml", "base: robot.yaml\n" + body)
+
+
+def _sw(*args: str) -> Callable[[Path], list[str]]:
+    return _cmd("sweep", "{f}/s.yaml", "--out", "{f}/r.parquet", "--workers", "0", *args)
+
+
+def _tip_log(back: bool = False, untracked: int = 0) -> str:
+    """A plain motion-capture CSV of the tip over _held_run's 1.2 s: its clock running
+    back at one line, or its first frames without a position."""
+    rows = [f"{k / 50},0,0,{160 + k // 20}" for k in range(60)]
+    if back:
+        rows[25] = f"0.1,0,0,{160 + 25 // 20}"
+    for k in range(untracked):
+        rows[k] = f"{k / 50},,,"
+    return "time,x,y,z\n" + "\n".join(rows) + "\n"
+
+
+def _dataset(*extra: str) -> Callable[[Path], list[str]]:
+    return _cmd("dataset", "{f}/robot.yaml", "--run", "{f}/run", "--mocap", "{f}/tip.csv",
+                "--out", "{f}/new", *extra)
+
+
+def _wallclock_back(folder: Path) -> None:
+    rows = [(k, k / 50, min(k // 20, 2)) for k in range(60)]
+    text = "sample,time,p0,h1,h2,wallclock\n" + "".join(
+        f"{k},{t},{d},0,0,{1.7e9 + t - (0.5 if k == 30 else 0.0)}\n" for k, t, d in rows)
+    _write("run/actuation.csv", text)(folder)
+
+
 CASES: dict[str, Case] = {
     # -- estimate: command line -------------------------------------------------------
     "estimate without a tendon": Case(_est(), 2, "give at least one --tendon"),
@@ -335,6 +393,69 @@ CASES: dict[str, Case] = {
         _cmd("design", "routing", "{f}/robot.yaml", "--helix-pitch", "75",
              "--tube-inner-diameter", "21", "--out", "{f}/r.yaml", "--report", "{f}/act.csv"),
         2, "is a file"),
+    # -- refused before the work: sizes, seeds, limits (issue 26) -------------------------
+    "inverse --tolerance 1e308": Case(
+        _cmd("inverse", "{f}/robot.yaml", "--tip", "0,0,200", "--tolerance", "1e308"), 2,
+        "--tolerance: must be a positive distance"),
+    "workspace --seed -1": Case(_cmd("workspace", "{f}/robot.yaml", "--seed", "-1"), 2,
+                                r"--seed: expected a whole number 0\.\."),
+    "workspace --seed beyond 64 bits": Case(
+        _cmd("workspace", "{f}/robot.yaml", "--seed", "9" * 25), 2, "--seed: expected"),
+    "workspace of a 500-link robot beyond --max-minutes": Case(
+        _cmd("workspace", "{f}/robot.yaml", "--samples", "50", "--max-minutes", "0.001"), 2,
+        r"--max-minutes: sampling 50 shapes of a 500-joint robot .* would take about",
+        _edit_robot("count: 10", "count: 500")),
+    "calibrate beyond --max-minutes": Case(
+        _cal("--out", "{f}/c.yaml", "--max-minutes", "0.0001"), 2,
+        r"--max-minutes: calibrating \d+ training samples .* could take up to about"),
+    "diagnose beyond --max-minutes": Case(
+        _cal("--out", "{f}/d.yaml", "--max-minutes", "0.0001", command="diagnose"), 2,
+        r"--max-minutes: diagnosing .* could take up to about"),
+    "sweep a range of 1e9 steps": Case(
+        _sw(), 2, r"vary\.joint\.bend_limit\.range: 1,000,000,000 designs",
+        _sweep("vary:\n  joint.bend_limit: {range: [10, 40, 1e9]}\nmeasure: buildable\n")),
+    "sweep a range of 2e6 steps": Case(
+        _sw(), 2, r"2,000,000 designs, more than the 100,000 allowed.*--max-designs 2000000",
+        _sweep("vary:\n  joint.bend_limit: {range: [10, 40, 2000000]}\nmeasure: buildable\n")),
+    "sweep a grid of a million designs": Case(
+        _sw(), 2, r"vary: 1,000,000 designs.*--max-designs", _sweep(
+            "vary:\n  joint.bend_limit: {range: [10, 40, 1000]}\n"
+            "  model.friction: {range: [0, 0.2, 1000]}\nmeasure: buildable\n")),
+    "sweep --out whose parts folder is a file": Case(
+        _sw(), 2, r"r\.parquet\.parts: is a file", _both(
+            _sweep("vary:\n  links.count: [8]\nmeasure: buildable\n"),
+            _write("r.parquet.parts", "not a folder"))),
+    "sweep a key varied by a wildcard and by name": Case(
+        _sw(), 2, r"vary\.tendons\.p0\.radius: is varied by vary\.tendons\.\*\.radius",
+        _sweep("vary:\n  tendons.*.radius: [5, 6]\n  tendons.p0.radius: [5]\n"
+               "measure: buildable\n")),
+    "sweep workspace.samples 1e9": Case(
+        _sw(), 2, r"workspace\.samples: expected a whole number 1\.\.", _sweep(
+            "vary:\n  links.count: [8]\nmeasure: workspace\nworkspace: {samples: 1e9}\n")),
+    "calibrate on one command and its shape, straight": Case(
+        _cal("--out", "{f}/c.yaml"), 2, r"of 1 distinct command: one command shows one shape",
+        _one_command("first")),
+    "calibrate on one command and its shape, bent": Case(
+        _cal("--out", "{f}/c.yaml"), 2, r"of 1 distinct command: one command shows one shape",
+        _one_command("bent")),
+    "calibrate on a fibre whose points coincide": Case(
+        _cal("--out", "{f}/c.yaml"), 2, r"cannot identify sensor\.rotation.*rank \d+ for \d+",
+        _coincident_fibre),
+    "calibrate on identical tips": Case(
+        _cal("--out", "{f}/c.yaml"), 2, r"cannot identify .*--force", _identical_tips),
+    "dataset of motion capture whose clock runs back": Case(
+        _dataset(), 2, r"tip\.csv: line 27: the time 0\.1 s is before line 26's",
+        _both(_write("run/actuation.csv", _held_run()), _write("tip.csv", _tip_log(True)))),
+    "dataset of an actuate log whose wallclock runs back": Case(
+        _dataset(), 2, r"actuation\.csv: column 'wallclock': sample 30's .* run back",
+        _both(_wallclock_back, _write("tip.csv", _tip_log()))),
+    "dataset of motion capture mostly without a position": Case(
+        _dataset(), 2, r"tip\.csv: 55 of 60 rows have no position",
+        _both(_write("run/actuation.csv", _held_run()), _write("tip.csv", _tip_log(
+            untracked=55)))),
+    "actuate --log where nothing can be created": Case(
+        _cmd("actuate", "{f}/robot.yaml", "{f}/seq.csv", "--log", "/proc/ujtool/run"), 2,
+        r"--log /proc/ujtool/run: cannot create", _seq()),
 }
 
 

@@ -51,4 +51,5 @@ def time_left(done: float, total: float, elapsed_s: float) -> str:
     """The time left of work ``done`` of ``total`` after ``elapsed_s``, as text."""
     if done <= 0 or total <= done or elapsed_s < 0.5:
         return ""
-    return f"about {duration(elapsed_s / done * (total - done))} left"
+    left = elapsed_s / done * (total - done)
+    return "less than a second left" if left < 1 else f"about {duration(left)} left"

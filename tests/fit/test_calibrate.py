@@ -243,6 +243,25 @@ def test_too_few_distinct_commands_is_an_error(copy_of):
         calibrate(robot, read_dataset(folder, robot.tendon_names))
 
 
+def test_parameters_the_data_cannot_see_are_named_and_forced_only_with_a_warning(copy_of):
+    """A fibre whose every point sits at one place: a turn of the sensor about that point
+    changes no residual. Calibration names the rotation and the rank and writes nothing;
+    with ``force`` it goes on, warns, and gives the rotation an unbounded uncertainty
+    (the identified position a finite one)."""
+    robot = ujtool.load(ROBOT)
+    folder = copy_of(_edit_csv("fbg.csv", lambda f: f.assign(x=0.0, y=0.0, z=0.0)))
+    data = read_dataset(folder, robot.tendon_names)
+    with pytest.raises(InputError, match=r"cannot identify sensor\.rotation\.x, "
+                       r"sensor\.rotation\.y, sensor\.rotation\.z: .* rank 5 for 8"):
+        calibrate(robot, data, baseline=False)
+    with pytest.warns(CalibrationWarning, match="cannot identify sensor.rotation"):
+        result = calibrate(robot, data, baseline=False, force=True)
+    std = dict(zip(result.names, result.std, strict=True))
+    assert all(np.isinf(std[f"sensor.rotation.{a}"]) for a in "xyz")
+    assert all(np.isfinite(std[f"sensor.position.{a}"]) for a in "xyz")
+    assert result.to_json()["uncertainty"]["sensor.rotation.x"] == float("inf")
+
+
 def test_cli_bad_dataset_exit_2(tmp_path):
     result = CliRunner().invoke(app, ["calibrate", ROBOT, str(tmp_path / "nope"), "--out",
                                       str(tmp_path / "o.yaml")])

@@ -205,6 +205,20 @@ def test_conformance_cases(conformance, solver):
             assert abs(rel[k] - v) < 1e-3, case["note"]
 
 
+def test_the_paper_solver_leaves_a_robot_pulled_by_nanometres_straight():
+    """Pulls of 1e-9 mm on all nine tendons of the three-segment robot: the normalized
+    formulation has no direction there (it searched for over 30 s); the answer is the
+    straight robot with every tendon slack, in no SLSQP iteration, as the fast solver
+    finds it."""
+    chain = ujtool.load("designs/tdcr-3seg.yaml").to_model()
+    tiny = np.full(chain.n_tendons, 1e-9)
+    paper, fast = solve(chain, tiny, solver="paper"), solve(chain, tiny)
+    assert paper.feasible and paper.iterations == 0
+    np.testing.assert_allclose(paper.joint_angles, 0.0, atol=1e-12)
+    assert np.linalg.norm(paper.tip - fast.tip) < 1e-6
+    assert paper.slack.all()
+
+
 @pytest.mark.parametrize("design,commands", [
     ("ujtdcr-170", [{"p0": 3.0}, {"h1": 3.0, "h2": 3.0}, {"h1": 4.0, "p0": 1.0}]),
     ("locomotion-helix", [{"t0": 3.0}, {"t0": 2.0, "t1": 1.0}]),

@@ -111,7 +111,7 @@ def test_designs_are_the_grid_product_then_the_samples(tmp_path):
      ["workspace", "not in 'measure'"]),
     ({"vary": {"tendons.*.radius": {"normal": [7, 0.1]}, "tendons.h1.radius":
                {"normal": [7, 0.1]}}, "samples": 2, "measure": "buildable"},
-     ["tendons.h1.radius", "tendons.*.radius too", "vary each key once"]),
+     ["vary.tendons.h1.radius", "varied by vary.tendons.*.radius already", "vary each key once"]),
 ])
 def test_a_bad_sweep_is_one_line_before_anything_runs(tmp_path, data, words):
     path = write(tmp_path, data)

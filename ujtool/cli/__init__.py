@@ -36,6 +36,9 @@ def main(argv: list[str] | None = None) -> None:
     error is one line instead of typer's framed box."""
     install_signal_handlers()
     try:
+        from .home import matplotlib_without_a_home
+
+        matplotlib_without_a_home()
         _main(argv)
     except KeyboardInterrupt as exc:  # outside every command's own handler: start-up
         exit_interrupted(exc)

@@ -37,8 +37,9 @@ class Status:
     """Progress of a long job on stderr: a live status line on a terminal; off one (a log,
     CI, a pipe) a plain line for each new stage and at most one every ``every`` seconds
     within a stage, so that a run of minutes still shows where it is; ``after``: nothing
-    for the first seconds (a job that is over by then says nothing). ``count`` adds how
-    much is done and the time left."""
+    for the first seconds (a job that is over by then, or refused, says nothing; one that
+    goes on then shows its first message, the plan, before the present one). ``count``
+    adds how much is done and the time left."""
 
     def __init__(self, label: str, every: float = 15.0, after: float = 0.0) -> None:
         import time
@@ -46,6 +47,7 @@ class Status:
         self.label, self.every, self.after = label, every, after
         self._live: Any = None
         self._stage, self._last = "", -math.inf
+        self._plan = ""
         self._start = time.monotonic()
         self._stage_start = self._start
 
@@ -73,9 +75,12 @@ class Status:
             return
         if now - self._start < self.after:
             self._stage = stage
+            self._plan = self._plan or message
             return
         if stage != self._stage or now - self._last >= self.every:
-            self._stage, self._last = stage, now
+            if self._plan and self._plan != message:
+                err.print(self._plan)
+            self._stage, self._last, self._plan = stage, now, ""
             err.print(message)
 
     def count(self, done: float, total: float, what: str, stage: str | None = None,

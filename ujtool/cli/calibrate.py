@@ -36,14 +36,14 @@ def calibrate_cmd(
 
     desc = load(robot)
     data = read_dataset(dataset, desc.tendon_names)
-    with Status("calibrating") as status:
+    with Status("calibrating", after=2.0) as status:
         def progress(stage: str, k: int, cost: float) -> None:
             status.count(k, FIT_EVALUATIONS, "evaluations", f"calibrating ({stage})",
                          most=True, note=f"cost {cost:.4g} mm^2")
 
         result = calibrate(desc, data, test_fraction=test_fraction, seed=seed, loss=loss,
                            baseline=baseline, force=force, max_minutes=max_minutes,
-                           progress=progress)
+                           progress=progress, say=status.update)
     write_outcome(robot, result.updates, out_yaml, result.split.describe(data.samples),
                   report, lambda folder: write_report(folder, result, robot, dataset))
     if json_out:

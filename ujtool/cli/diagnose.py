@@ -39,7 +39,7 @@ def diagnose_cmd(
     from ..io.dataset import read_dataset
 
     data = read_dataset(dataset, desc.tendon_names)
-    with Status("diagnosing") as status:
+    with Status("diagnosing", after=2.0) as status:
         result = diagnose(desc, data, test_fraction=test_fraction, seed=seed,
                           without=tuple(without), max_minutes=max_minutes,
                           progress=lambda msg: status.update(f"diagnosing: {msg}"))

@@ -17,6 +17,7 @@ import manifold3d as mf
 import numpy as np
 import trimesh
 
+from ..io.files import creatable
 from .joint import SEAM, JointGeometry
 
 # Mesh files hold what the solid is to within this (mm): edges collapse below it before
@@ -78,11 +79,16 @@ def _no_user_config() -> Iterator[None]:
     (``$XDG_CONFIG_HOME`` or ``~/.config/ezdxf/ezdxf.ini``, and ``EZDXF_CONFIG_FILE``): a
     home it may not read makes the import fail, a config file in another encoding exits
     the process. ujtool's DXF needs none of it, so ezdxf is imported with its search
-    pointed at an empty folder."""
-    saved = {k: os.environ.get(k) for k in ("XDG_CONFIG_HOME", "EZDXF_CONFIG_FILE")}
+    pointed at an empty folder (and its font cache too, where the home's cannot be
+    made)."""
+    saved = {k: os.environ.get(k)
+             for k in ("XDG_CONFIG_HOME", "XDG_CACHE_HOME", "EZDXF_CONFIG_FILE")}
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "ezdxf"
     with tempfile.TemporaryDirectory(prefix="ujtool-ezdxf-") as empty:
         os.environ["XDG_CONFIG_HOME"] = empty
         os.environ.pop("EZDXF_CONFIG_FILE", None)
+        if not creatable(cache):  # its font cache, then, in the folder removed after
+            os.environ["XDG_CACHE_HOME"] = empty
         try:
             yield
         finally:

@@ -25,7 +25,7 @@ from ..errors import ArgumentError, InputError, UjtoolWarning, argument, check_s
 from ..io.description import Robot
 from ..model.effects import EffectSpec
 from ..model.kinematics import euler_xyz
-from ..work import check_minutes, refuse_beyond
+from ..work import check_minutes, duration, refuse_beyond
 from .problem import (
     ARC_OFFSET,
     FRICTION,
@@ -142,7 +142,7 @@ class Calibrator:
             theta0[FRICTION] = 0.0
         free = problem.free_mask()
         masks = problem.measured_points(idx, theta0[ARC_OFFSET])
-        _check_enough(problem, idx, masks, int(free.sum()))
+        _check_enough(problem, idx, masks, free)
         stages, chosen = [int(len(idx))], None
         if start is None:
             theta0 = self._multi_start(problem, theta0, idx, masks)
@@ -273,22 +273,31 @@ def unidentified(cal: Calibrator) -> tuple[int, list[str]]:
     return rank, [n for n in names if n in found]
 
 
-def _check_enough(problem: CalibrationProblem, idx: Array, masks: dict, free: int) -> None:
+def _check_enough(problem: CalibrationProblem, idx: Array, masks: dict,
+                  free: NDArray[np.bool_]) -> None:
     """A repeated command shows the same shape again (noise apart), so only distinct commands
     count: their measured coordinates must outnumber the free parameters (one left over at
-    least, for the noise). Whether they identify the parameters is the rank check's
-    question (``unidentified``)."""
+    least, for the noise), and friction or stretch, which say how the shape follows the
+    command, need more than one command to follow. Whether the data identify the parameters
+    is the rank check's question (``unidentified``)."""
     commands = np.where(np.isfinite(problem.commanded[idx]), problem.commanded[idx], -1e9)
     _, first = np.unique(np.round(commands, 6), axis=0, return_index=True)
     distinct = len(first)
+    count = int(free.sum())
     n_res = 3 * int(np.sum(problem.point_counts(idx, masks)[first]))
-    if n_res <= free:
-        what = (f"{len(idx)} training samples" if distinct == len(idx) else
-                f"{len(idx)} training samples of {distinct} distinct command"
-                f"{'s' if distinct != 1 else ''}")
+    what = (f"{len(idx)} training samples" if distinct == len(idx) else
+            f"{len(idx)} training samples of {distinct} distinct command"
+            f"{'s' if distinct != 1 else ''}")
+    if n_res <= count:
         raise InputError(f"{problem.dataset.path}: {what} measure {n_res} coordinates, too "
-                         f"few to fit {free} parameters (need more than {free}); record "
+                         f"few to fit {count} parameters (need more than {count}); record "
                          "more shapes, under other commands")
+    response = [n for n, k in (("model.friction", FRICTION), ("model.stretch", STRETCH))
+                if free[k]]
+    if distinct == 1 and response:
+        raise InputError(f"{problem.dataset.path}: {what}: one command shows one shape, "
+                         f"which cannot tell how the shape follows the command "
+                         f"({', '.join(response)}); record shapes under other commands")
 
 
 def _register(problem: CalibrationProblem, theta: Array, idx: Array, masks: dict) -> Array:
@@ -307,7 +316,9 @@ def _register(problem: CalibrationProblem, theta: Array, idx: Array, masks: dict
     ca, cb = a.mean(axis=0), b.mean(axis=0)
     from scipy.spatial.transform import Rotation
 
-    turn, _ = Rotation.align_vectors(b - cb, a - ca)  # Kabsch: turn (a - ca) onto b - cb
+    with warnings.catch_warnings():  # a nearly straight fibre: any turn about it is as
+        warnings.simplefilter("ignore", UserWarning)  # good a start; the fit settles it
+        turn, _ = Rotation.align_vectors(b - cb, a - ca)  # Kabsch: (a - ca) onto b - cb
     rot = turn.as_matrix()
     out = theta.copy()
     out[ROTATION] = turn.as_euler("xyz", degrees=True)
@@ -421,37 +432,52 @@ def has_reversals(gamma: Array, commanded: Array, idx: Array) -> bool:
     return bool(np.any((g < 0) & np.isfinite(d) & (d > 0.05)))
 
 
+#: Samples a fit's time is measured on (evenly spread; a residual costs the same per sample).
+PROBE_SAMPLES = 100
+
+
 def project_fit(robot: Robot, dataset: Dataset, samples: Array, evaluations: int,
                 max_minutes: float, what: str) -> float:
-    """The most a fit of ``samples`` could take (s): one evaluation of its residuals and
-    Jacobian there, times the ``evaluations`` it may need; refused when beyond
-    ``max_minutes`` (``ujtool.work.refuse_beyond``)."""
+    """The most a fit of ``samples`` could take (s): one least-squares step (its residuals,
+    then their Jacobian) timed on up to ``PROBE_SAMPLES`` of them and scaled to all, times
+    the ``evaluations`` it may need; refused when beyond ``max_minutes``
+    (``ujtool.work.refuse_beyond``)."""
     import time
 
     check_minutes(max_minutes)
+    samples = np.asarray(samples)
+    probe = samples[np.unique(np.linspace(0, len(samples) - 1, min(len(samples),
+                                                                    PROBE_SAMPLES)).astype(int))]
     problem = CalibrationProblem(robot, dataset)
-    masks = problem.measured_points(samples, problem.initial[ARC_OFFSET])
+    masks = problem.measured_points(probe, problem.initial[ARC_OFFSET])
     took = math.inf
-    for _ in range(2):   # the first evaluation also loads the compiled kernels
+    for _ in range(2):   # the first step also loads the compiled kernels
+        problem.forget()
         began = time.perf_counter()
-        problem.residuals(problem.initial, samples, masks, jacobian=True)
-        took = min(took, time.perf_counter() - began)
+        problem.residuals(problem.initial, probe, masks)
+        problem.residuals(problem.initial, probe, masks, jacobian=True)
+        took = min(took, (time.perf_counter() - began) * len(samples) / max(len(probe), 1))
     refuse_beyond(took * evaluations, max_minutes, f"{what} {len(samples)} training samples "
-                  f"({evaluations} evaluations at most, {took:.2g} s each)", bound=True)
+                  f"({evaluations} steps at most, {took:.2g} s each)", bound=True)
     return took * evaluations
 
 
 def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
               loss: str = "soft_l1", baseline: bool = True, force: bool = False,
               max_minutes: float = 60.0,
-              progress: Callable[[str, int, float], None] | None = None) -> CalibrationResult:
+              progress: Callable[[str, int, float], None] | None = None,
+              say: Callable[[str], None] | None = None) -> CalibrationResult:
     """Fit on training blocks, report on held-out blocks, beside the frictionless baseline.
     Data that cannot identify the parameters is an ``InputError`` naming them, unless
     ``force`` (then a warning); a fit that could take longer than ``max_minutes`` is
-    refused before it starts."""
+    refused before it starts. ``progress(stage, evaluation, cost)`` while it fits;
+    ``say(message)`` once before, with the most it could take."""
     split = block_split(len(dataset.samples), test_fraction, seed)
-    project_fit(robot, dataset, split.train, CALIBRATION_EVALUATIONS * (2 if baseline else 1),
-                max_minutes, "calibrating")
+    most = project_fit(robot, dataset, split.train, CALIBRATION_EVALUATIONS
+                       * (2 if baseline else 1), max_minutes, "calibrating")
+    if say is not None:
+        say(f"calibrating on {len(split.train)} training samples (at most about "
+            f"{duration(most)} on this machine)")
 
     def stage(name: str) -> Callable[[int, float], None] | None:
         return None if progress is None else (lambda k, c: progress(name, k, c))

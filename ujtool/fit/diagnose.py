@@ -422,7 +422,7 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
     ``max_minutes`` at the most is refused before it starts."""
     say = progress or (lambda msg: None)
     split = block_split(len(dataset.samples), test_fraction, seed)
-    # the base fit, then per round each refit (two evaluations per least-squares step)
+    # the base fit, then per round each refit (least-squares steps, at most)
     most = project_fit(robot, dataset, split.train, CALIBRATION_EVALUATIONS + (max_effects + 1)
                        * SCREEN_KEEP * REFIT_EVALUATIONS, max_minutes, "diagnosing")
     lib = _candidates(robot, dataset, without)

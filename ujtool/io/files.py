@@ -213,3 +213,13 @@ def _check_creatable(folder: Path, label: str, path: Path) -> None:
     except OSError as exc:
         raise OutputError(f"{label} {path}: cannot create anything in {probe} "
                           f"({describe_os_error(exc)})") from None
+
+
+def creatable(folder: Path) -> bool:
+    """Whether ``folder`` is a writable folder or can be made one (a library's cache in
+    a home that may be read-only)."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return folder.is_dir() and os.access(folder, os.W_OK | os.X_OK)

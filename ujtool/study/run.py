@@ -314,19 +314,34 @@ def _frame(rows: list[dict[str, Any]], spec: SweepSpec) -> pd.DataFrame:
     return frame.sort_values("design").reset_index(drop=True)
 
 
+#: The scratch folders of the local clusters this process started (``end_children``
+#: removes them).
+_SCRATCH: list[str] = []
+
+
 def local_client(workers: int) -> Any:
     """A ``Client`` on a local cluster of ``workers`` processes, one thread each (the model
-    is numpy-bound: processes, not threads, scale it)."""
+    is numpy-bound: processes, not threads, scale it). Its workers keep their files in a
+    temporary folder of its own (not dask's shared ``dask-scratch-space``), removed by
+    ``end_children``."""
     import logging
+    import tempfile
 
     import dask
     from dask.distributed import Client, LocalCluster
 
+    scratch = tempfile.mkdtemp(prefix="ujtool-dask-")
+    _SCRATCH.append(scratch)
     # the workers' statistical profiler samples every thread each 10 ms: for numpy-bound
     # tasks that is time taken from the model, and nobody reads it without a dashboard
-    with dask.config.set({"distributed.worker.profile.enabled": False}):
+    with dask.config.set({"distributed.worker.profile.enabled": False,
+                          "temporary-directory": scratch}):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               # the scheduler's HTTP server (no dashboard without
+                               # bokeh) on a free port of this machine only: two sweeps
+                               # side by side do not contend for 8787
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
+                               local_directory=scratch)
     return Client(cluster)
 
 
@@ -334,7 +349,9 @@ def end_children(timeout_s: float = 10.0) -> None:
     """End every process this one started and reap it: a local cluster's workers and
     nannies, and Python's multiprocessing resource tracker (which would otherwise outlive
     this process for a moment, re-parented to init). Asked to stop first (SIGTERM), killed
-    after ``timeout_s``."""
+    after ``timeout_s``. Then the local clusters' scratch folders are removed."""
+    import shutil
+
     import psutil
 
     children = psutil.Process().children(recursive=True)
@@ -346,3 +363,5 @@ def end_children(timeout_s: float = 10.0) -> None:
         with contextlib.suppress(psutil.Error):
             child.kill()
     psutil.wait_procs(alive, timeout=timeout_s)
+    while _SCRATCH:
+        shutil.rmtree(_SCRATCH.pop(), ignore_errors=True)

@@ -177,7 +177,7 @@ class SweepSpec:
             vary = {}
         if not isinstance(vary, Mapping):
             raise SweepError(source, "vary", "expected a mapping of dotted keys to values")
-        axes = tuple(_expand(_axis(str(k), v, source), base_data)
+        axes = tuple(_expand(_axis(str(k), v, source, max_designs), base_data)
                      for k, v in vary.items())
         _check_twice(axes, base_data, source)
         spec = cls(base, axes, measures, settings, samples, seed, source, base_path, base_data)
@@ -191,9 +191,7 @@ class SweepSpec:
         refused with the count (before any design is made, or any value checked)."""
         total = self.size
         if total > max_designs:
-            raise SweepError(source, "vary", f"{total:,} designs, more than the "
-                             f"{max_designs:,} allowed; vary fewer values, or allow them "
-                             f"with {argument('max_designs')} {total}")
+            raise SweepError(source, "vary", _too_many(total, max_designs))
         if total == 0:
             raise SweepError(source, "vary", "no design: an axis has no values")
 
@@ -404,7 +402,13 @@ def _settings(value: Any, measure: str, source: str) -> dict[str, Any]:
     return out
 
 
-def _axis(key: str, value: Any, source: str) -> Axis:
+def _too_many(total: int, max_designs: int) -> str:
+    allow = (f", or allow them with {argument('max_designs')} {total}" if total <= MAX_DESIGNS
+             else f" (no sweep runs more than {MAX_DESIGNS:,})")
+    return f"{total:,} designs, more than the {max_designs:,} allowed; vary fewer values{allow}"
+
+
+def _axis(key: str, value: Any, source: str, max_designs: int = MAX_DESIGNS) -> Axis:
     where = f"vary.{key}"
     if isinstance(value, list):
         if not value:
@@ -421,13 +425,12 @@ def _axis(key: str, value: Any, source: str) -> Axis:
     (kind, args), = value.items()
     if kind == "range":
         if not (isinstance(args, list) and len(args) == 3 and all(_number(a) for a in args)
-                and isinstance(args[2], int) and args[2] >= 1):
+                and float(args[2]).is_integer() and args[2] >= 1):
             raise SweepError(source, f"{where}.range", f"expected [start, stop, steps] with "
                              f"a whole number of steps >= 1, got {show(args)}")
-        start, stop, steps = args
-        if steps > MAX_DESIGNS:
-            raise SweepError(source, f"{where}.range", f"{steps:,} steps: more designs than "
-                             f"any sweep runs (at most {MAX_DESIGNS:,})")
+        start, stop, steps = args[0], args[1], int(args[2])
+        if steps > max_designs:  # before a value is made: 1e9 steps would not fit in memory
+            raise SweepError(source, f"{where}.range", _too_many(steps, max_designs))
         values = np.linspace(start, stop, steps)
         if all(isinstance(a, int) for a in (start, stop)) and np.allclose(values,
                                                                             np.round(values)):
@@ -510,9 +513,10 @@ def _check_twice(axes: tuple[Axis, ...], data: Any, source: str) -> None:
         for concrete in _covered(axis.key, data):
             if concrete in seen:
                 other = seen[concrete]
-                what = ("twice" if other == axis.key else f"by {other} too")
-                raise SweepError(source, f"vary.{axis.key}", f"varies {concrete} {what}; "
-                                 "vary each key once")
+                what = ("is varied twice" if other == axis.key else
+                        f"is varied by vary.{other} already")
+                raise SweepError(source, f"vary.{axis.key}", f"{what}; one would silently "
+                                 "override the other: vary each key once")
             seen[concrete] = axis.key
 
 
