@@ -73,7 +73,11 @@ def test_the_screening_legend_hides_no_bar():
     (ax,) = fig.axes
     legend = ax.get_legend().get_window_extent(renderer)
     bars = [patch for patch in ax.patches if patch.get_height() > 0]
-    assert len(bars) == 2 * 7
+    assert len(bars) == 6 + 3      # a bar only for a candidate screened, with its score
+    assert sorted(b.get_height() for b in bars) == sorted(
+        v for step in _report().steps for v in step.screened.values() if v > 0)
+    words = sorted(t.get_text() for t in ax.texts)   # the others say why they have none
+    assert words == ["in model"] + ["not tried"] * 4  # dead_band added; 4 never screened
     for bar in bars:
         assert not legend.overlaps(bar.get_window_extent(renderer))
     assert fig.bbox.contains(legend.x0, legend.y0) and fig.bbox.contains(legend.x1, legend.y1)

@@ -222,7 +222,12 @@ def test_the_results_front_is_over_the_designs_that_can_be_built():
     assert result.measures()["workspace.reach_mm"] == {"min": 3.0, "median": 6.5, "max": 9.0}
     assert result.measures()["buildable.ok"] == {"true": 3, "of": 4}
     names = ["workspace.reach_mm", "workspace.lateral_reach_mm"]
-    assert pareto_measures(None, names) == (*names, (True, True))
+    assert pareto_measures(None, names) is None   # no trade-off there: no default pair
+    full = [*names, "workspace.volume_mm3", "workspace.on_stop_fraction"]
+    assert pareto_measures(None, full) == ("workspace.volume_mm3",
+                                           "workspace.on_stop_fraction", (True, False))
+    assert pareto_measures(None, [*full, "helix.turns", "helix.lead_mm"])[:2] == (
+        "helix.turns", "helix.lead_mm")
     assert pareto_measures("workspace.reach_mm,-workspace.lateral_reach_mm", names)[2] == (
         True, False)
     with pytest.raises(ujtool.InputError, match="pareto.*'nope' is not a measure"):
@@ -370,7 +375,7 @@ def test_the_command_reports_and_plots(tmp_path):
     report = json.loads(result.stdout)
     assert report["designs"] == 8 and report["computed"] == 8
     assert set(report["measures"]) >= {"workspace.reach_mm", "buildable.ok"}
-    assert report["pareto"]["x"] == "workspace.reach_mm" and report["pareto"]["designs"]
+    assert report["pareto"]["x"] == "workspace.volume_mm3" and report["pareto"]["designs"]
     assert "tip_spread" not in report        # a grid: no spread without drawn designs
     from PIL import Image
 

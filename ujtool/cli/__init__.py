@@ -11,23 +11,33 @@ from typing import Any
 from .signals import exit_interrupted, install_signal_handlers
 
 
-def _commands() -> Any:
-    """The typer application with every command registered (importing a command's module
-    registers it)."""
-    from . import (  # noqa: F401
-        actuate,
-        calibrate,
-        dataset,
-        design,
-        design_routing,
-        diagnose,
-        estimate,
-        inverse,
-        simulate,
-        sweep,
-    )
-    from ._app import app
+#: The module(s) that register each command: a run of one command loads only its own (and
+#: what they import), so `ujtool estimate` does not load pandas or Dask first.
+MODULES = {"actuate": ("actuate",), "calibrate": ("calibrate",), "dataset": ("dataset",),
+           "design": ("design", "design_routing"), "diagnose": ("diagnose",),
+           "estimate": ("estimate",), "inverse": ("inverse",), "workspace": ("inverse",),
+           "simulate": ("simulate",), "sweep": ("sweep",)}
+#: The order commands are listed in ``ujtool --help``.
+ORDER = ("actuate", "calibrate", "dataset", "estimate", "diagnose", "inverse", "simulate",
+         "sweep", "design")
 
+
+def _commands(argv: list[str] | None = None) -> Any:
+    """The typer application with the commands registered (importing a command's module
+    registers it): the one ``argv`` names, or every one (``--help``, a name not known, the
+    application asked for as ``ujtool.cli.app``)."""
+    import importlib
+
+    words = [w for w in (argv or []) if not w.startswith("-")]
+    wanted = MODULES.get(words[0]) if words else None
+    if not words and argv and "--version" in argv:
+        wanted = ()
+    names = wanted if wanted is not None else tuple(m for c in ORDER for m in MODULES[c])
+    for name in dict.fromkeys(names):
+        importlib.import_module(f"{__name__}.{name}")
+    from ._app import app, reflow_help
+
+    reflow_help(app)
     return app
 
 
@@ -52,13 +62,17 @@ def _main(argv: list[str] | None) -> None:
 
     from ._app import print_error
 
-    app = _commands()
+    if not (sys.argv[1:] if argv is None else argv):  # a bare `ujtool`: its help, exit 0
+        argv = ["--help"]
+    app = _commands(sys.argv[1:] if argv is None else argv)
     if sys.stderr.isatty() and not os.environ.get("CI"):
         app(args=argv)
         return
     try:
         code = app(args=argv, standalone_mode=False)
     except typer.TyperException as exc:  # usage errors (bad option, missing argument)
+        if type(exc).__name__ == "NoArgsIsHelpError":  # `ujtool design`: its help, shown
+            sys.exit(0)
         ctx = getattr(exc, "ctx", None)
         where = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
         print_error(f"{exc.format_message()}{where}")

@@ -166,6 +166,48 @@ def print_warning(message: str) -> None:
     err.print(Text.assemble(("warning: ", "yellow"), " ".join(str(message).split())))
 
 
+def reflow(text: str | None) -> str | None:
+    """A docstring as help: its paragraphs joined into lines the help wraps at words (rich
+    help keeps a docstring's own line breaks, so a summary would break mid-sentence)."""
+    if not text:
+        return text
+    import inspect
+
+    return "\n\n".join(" ".join(p.split()) for p in inspect.cleandoc(text).split("\n\n"))
+
+
+def reflow_help(application: typer.Typer) -> None:
+    """Every command's and group's help, from its docstring, reflowed (``reflow``)."""
+    for info in application.registered_commands:
+        if info.help is None and info.callback is not None:
+            info.help = reflow(info.callback.__doc__)
+    for group in application.registered_groups:
+        if group.typer_instance is not None:
+            reflow_help(group.typer_instance)
+            info_help = group.typer_instance.info.help
+            if isinstance(info_help, str):
+                group.typer_instance.info.help = reflow(info_help)
+
+
+def _plain_flags() -> None:
+    """A flag (``--json``, ``--force``) takes no value: its help shows no type (typer would
+    show ``<bool>``)."""
+    from typer.core import TyperOption
+
+    shown = TyperOption.display_type_rich
+    if getattr(shown, "plain_flags", False):
+        return
+
+    def display_type_rich(self: Any, ctx: Any) -> str | None:
+        return None if self.is_flag else shown(self, ctx)
+
+    display_type_rich.plain_flags = True  # type: ignore[attr-defined]
+    TyperOption.display_type_rich = display_type_rich  # type: ignore[method-assign]
+
+
+_plain_flags()
+
+
 def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
     """``app.command`` with ``handles_errors`` applied."""
 

@@ -61,6 +61,7 @@ PANEL_HEIGHT_IN = 5.6        # the views' height in assembly.png
 CLOSE_UP_WIDTH_IN = 4.4
 ORTHO_WIDTH_IN = 6.5         # most the two side views may take together
 VIEW_MARGIN_IN = (0.5, 0.45, 0.3)  # left (tick labels), bottom (label), top (title)
+Z_LABELS_IN = 0.35  # room right of the 3-D view for its z tick labels and label
 
 
 # -- the parts, placed as pose_assembly places them -------------------------------------------
@@ -238,7 +239,8 @@ def _layout(size_3d: Array, ortho: dict[str, Array]) -> tuple[Figure, dict[str, 
     height = max(float(v[1]) for v in sizes)
     scale = min((hp - mb - mt) / height, ORTHO_WIDTH_IN / sum(float(v[0]) for v in sizes))
     widths = [float(v[0]) * scale for v in sizes]
-    fw = edge + w3 + sum(ml + w + gap for w in widths) + gap + CLOSE_UP_WIDTH_IN + edge
+    fw = (edge + w3 + Z_LABELS_IN + sum(ml + w + gap for w in widths) + gap
+          + CLOSE_UP_WIDTH_IN + edge)
     fh = top_band + hp + bottom_band
     fig = plt.figure(figsize=(fw, fh))
 
@@ -248,7 +250,7 @@ def _layout(size_3d: Array, ortho: dict[str, Array]) -> tuple[Figure, dict[str, 
     # mplot3d draws in the largest square of its axes: a square as high as the panel,
     # centred on the column (its background is not drawn, so it may overhang)
     boxes = {"view-3d": box(edge + w3 / 2 - hp / 2, bottom_band, hp, hp)}
-    x = edge + w3 + gap
+    x = edge + w3 + gap + Z_LABELS_IN
     for (name, v), w in zip(ortho.items(), widths, strict=True):
         h = float(v[1]) * scale
         y = bottom_band + mb + (hp - mb - mt - h) / 2
@@ -282,6 +284,14 @@ def _view_3d(ax: Axes3D, scene: _Scene, tendons: dict[str, Array], lo: Array,
                 gid=f"tendon:{name}")
     equal_box_3d(ax, lo, hi, fill=0.9)
     _style_3d(ax)
+    # few ticks on the short axes: at 7 pt, five labels on a 25 mm wide robot run together
+    from matplotlib.ticker import MaxNLocator
+
+    for axis, count, (a, b) in ((ax.xaxis, 3, (lo[0], hi[0])), (ax.yaxis, 2, (lo[1], hi[1])),
+                                (ax.zaxis, 4, (lo[2], hi[2]))):
+        ticks = MaxNLocator(count, steps=[1, 2, 5, 10]).tick_values(a, b)
+        axis.set_ticks([t for t in ticks if a <= t <= b and (b - a > 60 or t % 20 == 0)])
+    ax.tick_params(axis="z", pad=3)  # clear of the tick marks (pad 0 overlaps "150")
     ax.set_xlabel("x (mm)", fontsize=8, labelpad=-4)
     ax.set_ylabel("y (mm)", fontsize=8, labelpad=-4)
     ax.set_zlabel("z (mm)", fontsize=8, labelpad=-2)
@@ -498,10 +508,13 @@ def joint_figure(geom: JointGeometry, title: str = "") -> Figure:
     u90 = pivot_positions(geom)[90]
     rs = geom.socket_radius
     _dimension(ax, (u90 - d["socket_width_pattern"] / 2, -rs - 0.45),
-               (u90 + d["socket_width_pattern"] / 2, -rs - 0.45),
-               f"socket {d['socket_width_pattern']:.2f}\n"
-               f"(\N{LATIN CAPITAL LETTER O WITH STROKE}{d['socket_diameter_bore']:.2f} "
-               "at the bore)", text_below=True, size=7.5)
+               (u90 + d["socket_width_pattern"] / 2, -rs - 0.45), "", size=7.5)
+    # its value below the pattern's lowest edge (inside, it would cross the outline)
+    ax.annotate(f"socket {d['socket_width_pattern']:.2f} "
+                f"(\N{LATIN CAPITAL LETTER O WITH STROKE}{d['socket_diameter_bore']:.2f} at "
+                "the bore)", xy=(u90, -rs - 0.45), xytext=(u90, bottom - 0.3), ha="center",
+                va="top", fontsize=7.5, arrowprops=dict(arrowstyle="-", lw=0.5, color="0.4"),
+                bbox=dict(fc="white", ec="none", alpha=0.9, pad=0.3))
     z_neck = d["slot_neck_z"]
     w = d["slot_width_pattern"] / 2
     _dimension(ax, (u90 - w, z_neck), (u90 + w, z_neck), "", size=7.5)

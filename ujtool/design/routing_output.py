@@ -53,7 +53,8 @@ def write_description(design: RoutingDesign, path: Path, source: str) -> Path:
 
 def write_report(design: RoutingDesign, folder: Path, *, source: str, out_yaml: str,
                  sensitivity: list[dict[str, Any]] | None = None) -> list[Path]:
-    """``report.md`` and ``helix.png`` in ``folder``; returns the paths written."""
+    """``report.md``, ``helix.png`` and ``routing.json`` in ``folder``; returns the paths
+    written."""
     from ..plots import plot_helix_fit
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -147,8 +148,9 @@ def write_report(design: RoutingDesign, folder: Path, *, source: str, out_yaml: 
     md = folder / "report.md"
     md.write_text("\n".join(lines))
     # The machine-readable result beside it: `ujtool actuate --amplitude-from` reads it.
-    (folder / "routing.json").write_text(json.dumps(data, indent=2) + "\n")
-    return [md, png]
+    result = folder / "routing.json"
+    result.write_text(json.dumps(data, indent=2) + "\n")
+    return [md, png, result]
 
 
 def _sensitivity_row(s: dict[str, Any]) -> str:

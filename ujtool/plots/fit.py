@@ -18,23 +18,42 @@ if TYPE_CHECKING:
 
 def calibration_shapes_figure(result: CalibrationResult) -> Figure:
     """shapes.png of plot_calibration (not saved): a few held-out samples, the model's
-    backbone (lines) and the measured points (dots), x-z and y-z, base frame."""
-    fig, axes = plt.subplots(1, 2, figsize=(10, 5.5))
+    backbone (lines) and the measured points (open circles), x-z and y-z, base frame, at
+    equal scale with each panel as narrow as its shapes (not widened to the robot's
+    length); the legend below, one colour per sample."""
+    from matplotlib.lines import Line2D
+
+    views = [(0, 2, "x", "z"), (1, 2, "y", "z")]
+    every = np.vstack([np.vstack([s.model_mm, s.measured_mm]) for s in result.shapes]
+                      or [np.zeros((1, 3))])
+    lo, hi = every.min(axis=0) - 3.0, every.max(axis=0) + 3.0
+    width = [max(float(hi[a] - lo[a]), 20.0) for a, *_ in views]
+    height = float(hi[2] - lo[2])
+    fig, axes = plt.subplots(1, 2, figsize=(max(6.0, 1.6 + 7.0 * sum(width) / height), 7.5),
+                             gridspec_kw={"width_ratios": width})
     for j, shape in enumerate(result.shapes):
         colour = TENDON_COLOURS[j % len(TENDON_COLOURS)]
         model, meas = shape.model_mm, shape.measured_mm
-        for ax, (a, b, la, lb) in zip(axes, [(0, 2, "x", "z"), (1, 2, "y", "z")], strict=True):
-            ax.plot(model[:, a], model[:, b], "-o", color=colour, ms=3, lw=1.8,
-                    label=f"model, sample {shape.sample}")
-            ax.plot(meas[:, a], meas[:, b], ".", color=colour, ms=3, alpha=0.6,
-                    label=f"measured, sample {shape.sample}")
-            ax.set_xlabel(f"{la} (mm)")
-            ax.set_ylabel(f"{lb} (mm)")
-            ax.set_aspect("equal", adjustable="datalim")
-            ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7, loc="best")
-    fig.suptitle("held-out shapes: measured (dots) vs calibrated model (lines), base frame")
-    fig.tight_layout()
+        for ax, (a, b, _, _) in zip(axes, views, strict=True):
+            ax.plot(model[:, a], model[:, b], "-", color=colour, lw=1.6)
+            ax.plot(meas[::2, a], meas[::2, b], "o", mfc="none", mec=colour, ms=4, mew=0.8)
+    for ax, (a, b, la, lb), w in zip(axes, views, width, strict=True):
+        mid = 0.5 * (lo[a] + hi[a])
+        ax.set_xlim(mid - w / 2, mid + w / 2)
+        ax.set_ylim(lo[b], hi[b])
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlabel(f"{la} (mm)")
+        ax.set_ylabel(f"{lb} (mm)")
+        ax.grid(alpha=0.3)
+    handles = [Line2D([], [], color="0.2", lw=1.6, label="model (line)"),
+               Line2D([], [], ls="none", marker="o", mfc="none", mec="0.2",
+                      label="measured (circles, every other point)")]
+    handles += [Line2D([], [], color=TENDON_COLOURS[j % len(TENDON_COLOURS)], lw=4,
+                       label=f"sample {shape.sample}") for j, shape in enumerate(result.shapes)]
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
+    fig.suptitle("held-out shapes, calibrated model against measurement (base frame)",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     return fig
 
 
@@ -59,7 +78,8 @@ def tip_error_figure(result: CalibrationResult) -> Figure:
     ax.set_ylabel("tip error (mm)")
     ax.set_yscale("log")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3,
+              frameon=False)  # above the axes: no sample hidden
     fig.tight_layout()
     return fig
 
@@ -108,14 +128,27 @@ def screening_figure(steps: Sequence[Step]) -> Figure:
     fig, ax = plt.subplots(figsize=(10, 3.8))
     width = 0.8 / max(len(steps), 1)
     names = sorted({k for s in steps for k in s.screened})
+    scores = [v for s in steps for v in s.screened.values() if v > 0]
+    floor = min(scores, default=1.0) / 3
     for j, step in enumerate(steps):
-        vals = [max(step.screened.get(k, 0.0), 1e-3) for k in names]
+        xs = np.arange(len(names)) + j * width
         label = f"round {j + 1}" + (f": {step.accepted.name} added" if step.accepted else
                                     ": nothing passes")
-        ax.bar(np.arange(len(names)) + j * width, vals, width, label=label)
-    ax.set_xticks(np.arange(len(names)) + 0.4 - width / 2)
+        tried = [(x, step.screened[k]) for x, k in zip(xs, names, strict=True)
+                 if step.screened.get(k, 0.0) > 0]
+        bars = ax.bar([x for x, _ in tried], [v for _, v in tried], width, label=label)
+        colour = bars.patches[0].get_facecolor() if bars.patches else "0.4"
+        for x, k in zip(xs, names, strict=True):  # a candidate not screened: no bar, a word
+            if step.screened.get(k, 0.0) <= 0:
+                earlier = any(s.accepted is not None and s.accepted.name == k
+                              for s in steps[:j])
+                ax.text(x, floor * 1.15, "in model" if earlier else "not tried", rotation=90,
+                        ha="center",
+                        va="bottom", fontsize=7, color=colour)
+    ax.set_xticks(np.arange(len(names)) + width * (len(steps) - 1) / 2)
     ax.set_xticklabels(names, rotation=20)
     ax.set_yscale("log")
+    ax.set_ylim(bottom=floor)
     ax.set_ylabel("screening score")
     ax.grid(alpha=0.3, axis="y")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)

@@ -32,12 +32,17 @@ def plan_figure(time_s: np.ndarray, displacement_mm: np.ndarray, tendons: Sequen
         style, width = PLAN_STYLES[i % len(PLAN_STYLES)]
         ax.plot(time_s, displacement_mm[:, i], color=TENDON_COLOURS[i % len(TENDON_COLOURS)],
                 ls=style, lw=width, zorder=2 + 0.1 * i, label=name)
+    far: list[str] = []
     if limits_mm is not None:  # one thin grey pair per distinct limit, named at the right
         by_limit: dict[float, list[str]] = {}
         for name, limit in zip(tendons, limits_mm, strict=True):
             by_limit.setdefault(float(limit), []).append(name)
         edge = ax.get_yaxis_transform()  # x in axes fractions, y in mm
+        reach = float(np.nanmax(np.abs(displacement_mm), initial=0.0))
         for limit, names in by_limit.items():
+            if limit > 2.0 * max(reach, 0.5):  # drawn, it would squeeze the plan flat
+                far.append(f"{', '.join(names)} \N{PLUS-MINUS SIGN}{limit:g} mm")
+                continue
             for sign in (1, -1):
                 ax.axhline(sign * limit, color="0.45", lw=0.9, zorder=1)
                 ax.text(0.995, sign * limit, f"max_displacement {', '.join(names)}: "
@@ -48,8 +53,12 @@ def plan_figure(time_s: np.ndarray, displacement_mm: np.ndarray, tendons: Sequen
     ax.set_ylabel("displacement (mm, > 0 pulls)")
     ax.set_title(title or PLAN_TITLE)
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False,
-              handlelength=3.5)
+    legend = ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9,
+                       frameon=False, handlelength=3.5)
+    if far:  # limits far off the plan: said under the legend instead of drawn
+        legend.set_title("servo limits (off the scale):\n" + "\n".join(far),
+                         prop={"size": 8})
+        legend._legend_box.align = "left"
     fig.tight_layout()
     return fig
 
@@ -67,41 +76,58 @@ def plot_plan(path: str | Path, time_s: np.ndarray, displacement_mm: np.ndarray,
 
 def plot_alignment(path: str | Path, built: BuiltDataset) -> Path:
     """The run's commands over time and each instrument's measured motion on the run's
-    clock once aligned: every hold shaded, its settled part darker, dropped holds red and
-    holds still moving orange; the motion is the distance of the point standing for the
-    instrument from where it started (so any sensor frame reads the same)."""
+    clock once aligned. Every hold's settled part (where its median is taken) is a thick
+    bar over the traces, at the command and at the median motion there: green when used,
+    orange when it still moved, red when dropped; a hold's steps that miss their bars show
+    a misaligned clock at a glance. The motion is the distance of the point standing for
+    the instrument from where it started (so any sensor frame reads the same)."""
     rows = 1 + len(built.traces)
     fig, axes = plt.subplots(rows, 1, figsize=(11, 2.6 + 2.2 * rows), sharex=True,
                              squeeze=False)
     ax0 = axes[0, 0]
     for j, name in enumerate(built.tendons):
         colour = TENDON_COLOURS[j % len(TENDON_COLOURS)]
-        ax0.plot(built.run_time, built.run_command[:, j], color=colour, lw=1.2,
+        ax0.plot(built.run_time, built.run_command[:, j], color=colour, lw=1.0,
                  ls=("-", "--", ":", "-.")[j % 4], label=name)
     ax0.set_ylabel("command, mm")
     ax0.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
+
+    def shade(hold: object) -> str:
+        index = getattr(hold, "index")
+        return ("tab:red" if index in built.dropped else
+                "tab:orange" if index in built.unsettled else "tab:green")
+
+    windows = [(min(h.start_s + built.settle_s, h.end_s), h.end_s, shade(h))
+               for h in built.holds]
+    for a, b, colour in windows:
+        level = built.run_command[np.searchsorted(built.run_time, 0.5 * (a + b)).clip(
+            0, len(built.run_time) - 1)]
+        for value in np.unique(np.round(level, 6)):
+            ax0.plot([a, b], [value, value], color=colour, lw=5, alpha=0.45,
+                     solid_capstyle="butt")
     titles = {"fbgs": "FBGS shape", "mocap": "motion-capture tip"}
     for row, (name, (tau, motion)) in enumerate(built.traces.items(), start=1):
         ax = axes[row, 0]
         ok = np.all(np.isfinite(motion), axis=1)
         first = motion[ok][0] if ok.any() else np.zeros(3)
-        ax.plot(tau[ok], np.linalg.norm(motion[ok] - first, axis=1), color="0.15", lw=0.7)
+        moved = np.linalg.norm(motion[ok] - first, axis=1)
+        ax.plot(tau[ok], moved, color="0.15", lw=0.7)
+        for a, b, colour in windows:
+            inside = (tau[ok] >= a) & (tau[ok] <= b)
+            if inside.any():
+                value = float(np.median(moved[inside]))
+                ax.plot([a, b], [value, value], color=colour, lw=5, alpha=0.45,
+                        solid_capstyle="butt")
         align = next(a for a in built.alignments if a.instrument == name)
         ax.set_ylabel("moved, mm")
         text = align.describe().replace(" (", "\n(", 1)
         ax.set_title(f"{titles.get(name, name)}: {text}", fontsize=8, loc="left")
     for ax in axes[:, 0]:
-        for hold in built.holds:
-            shade = ("tab:red" if hold.index in built.dropped else
-                     "tab:orange" if hold.index in built.unsettled else "tab:green")
-            ax.axvspan(hold.start_s, hold.end_s, color=shade, alpha=0.08, lw=0)
-            ax.axvspan(min(hold.start_s + built.settle_s, hold.end_s), hold.end_s,
-                       color=shade, alpha=0.18, lw=0)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("run time, s")
-    fig.suptitle(f"{len(built.actuation)} samples from {len(built.holds)} holds (green: "
-                 f"settled part of each, after {built.settle_s:g} s; orange: still moving; "
-                 "red: dropped)", fontsize=9)
+    fig.suptitle(f"{len(built.actuation)} samples from {len(built.holds)} holds (bars: the "
+                 f"settled part of each, after {built.settle_s:g} s, at its median; green "
+                 "used, orange still moving, red dropped)", fontsize=9)
     fig.tight_layout()
     return save(fig, path)
 

@@ -121,11 +121,13 @@ def _draw_targets(ax: Axes3D, views: list[Axes], goal: np.ndarray) -> None:
 
 
 def _frame_views(ax: Axes3D, views: list[Axes], points: np.ndarray, least: float) -> None:
-    """Equal axes around every point drawn (each side at least ``least`` mm), labels."""
-    equal_box_3d(ax, *box_around(points, least), fill=0.95)
+    """Equal axes around every point drawn (each side at least ``least`` mm; the 3-D box
+    4 mm wider still, so no marker at its edge is cut), labels."""
+    lo, hi = box_around(points, least)
+    equal_box_3d(ax, lo - 4.0, hi + 4.0, fill=0.95)
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
-    ax.set_zlabel("z (mm)")
+    ax.set_zlabel("z (mm)", labelpad=8)
     for view, (name, a, b) in zip(views, SHAPE_VIEWS, strict=True):
         view_span(view, points, a, b, least)
         view.set_aspect("equal", adjustable="datalim")
@@ -144,11 +146,10 @@ def _several_legend(tendons: Sequence[str], goal: np.ndarray | None
     mid = SAMPLE_CMAP(0.5)
     handles = [Line2D([], [], color=mid, lw=2.5), Line2D([], [], color=mid, ls="", marker="o",
                                                          ms=4)]
-    handles += [Line2D([], [], color=TENDON_COLOURS[i % len(TENDON_COLOURS)], lw=1.2)
-                for i in range(len(tendons))]
-    handles += [Line2D([], [], color="crimson", ls="", marker="*", ms=10),
-                Line2D([], [], color="0.3", ls=":", lw=1.2)]
-    names = ["backbone (colour: sample)", "joints", *tendons, "tip", "dotted: slack tendon"]
+    handles += [Line2D([], [], color=TENDON_COLOURS[0], lw=1.2),
+                Line2D([], [], color="crimson", ls="", marker="*", ms=10)]
+    names = ["backbone (colour: sample)", "joints",
+             f"{len(tendons)} tendons, in 3-D (dotted: slack)", "tip"]
     if goal is not None:
         handles.append(Line2D([], [], color="black", marker="x", ms=8, lw=0.8))
         names.append("target path" if len(goal) > 1 else "target")
@@ -172,9 +173,25 @@ def plot_shape(path: str | Path, shapes: Sequence[Shape], *, title: str = "",
 def workspace_figure(ws: Workspace, *, title: str = "") -> Figure:
     """Reachable tips (``inverse.Workspace``) in the x-z, y-z and x-y views with the
     straight robot (equal axes, mm, base frame); tips with a joint on its stop in orange."""
-    fig, axes = plt.subplots(1, 3, figsize=(13, 5.2), gridspec_kw={"wspace": 0.3})
     tips, stop = ws.tips, ws.on_stop
     straight = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, ws.length_mm]])
+    # every panel at one scale (mm per inch) and as large as its own two spans: equal axes
+    # without a panel left mostly empty
+    pts = np.vstack([tips, straight]) if len(tips) else straight
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.06 * float((hi - lo).max()) + 2.0
+    lo, hi = lo - pad, hi + pad
+    spans = [(float(hi[a] - lo[a]), float(hi[b] - lo[b])) for _, a, b in SHAPE_VIEWS]
+    margin_l, margin_b, gap, top = 0.75, 0.6, 0.35, 0.75
+    scale = min(11.5 / sum(w for w, _ in spans), 4.6 / max(h for _, h in spans))  # in/mm
+    width = sum(margin_l + w * scale + gap for w, _ in spans) + 0.2
+    height = margin_b + max(h for _, h in spans) * scale + top
+    fig = plt.figure(figsize=(max(width, 7.0), height))
+    fw, fh = fig.get_size_inches()
+    axes, x = [], margin_l + (fw - width) / 2
+    for w, h in spans:
+        axes.append(fig.add_axes((x / fw, margin_b / fh, w * scale / fw, h * scale / fh)))
+        x += w * scale + gap + margin_l
     size = max(1.0, 6.0 / max(1.0, np.sqrt(len(tips) / 500)))
     for ax, (name, a, b) in zip(axes, SHAPE_VIEWS, strict=True):
         ax.scatter(tips[~stop, a], tips[~stop, b], s=size, color="#3a6ea5", alpha=0.5,
@@ -183,12 +200,15 @@ def workspace_figure(ws: Workspace, *, title: str = "") -> Figure:
                    label="a joint on its stop", gid="tips on stop")
         ax.plot(straight[:, a], straight[:, b], "-", color="0.2", lw=3, label="straight robot",
                 gid="straight")
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlim(lo[a], hi[a])
+        ax.set_ylim(lo[b], hi[b])
+        ax.set_aspect("equal", adjustable="box")
         ax.set_xlabel(f"{'xyz'[a]} (mm)")
         ax.set_ylabel(f"{'xyz'[b]} (mm)")
         ax.set_title(name, fontsize=10)
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="lower left", fontsize=8, markerscale=3)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="upper right", fontsize=8,
+               markerscale=3, frameon=False, ncol=3, bbox_to_anchor=(1.0, 1.0 - 0.3 / fh))
     fig.suptitle((title + "   " if title else "") + f"reach {ws.reach_mm:.1f} mm, lateral "
                  f"{ws.lateral_reach_mm:.1f} mm, hull {ws.volume_mm3 / 1000:.1f} cm³, on a "
                  f"stop {100 * ws.on_stop_fraction:.0f}%   (base frame, mm)", fontsize=11)
@@ -217,7 +237,7 @@ def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarr
         return np.stack([rel @ e1, rel @ e2, rel @ axis], axis=1)
 
     bb, hx = frame(backbone_mm), frame(helix_mm)
-    fig, (end, side, wall) = plt.subplots(1, 3, figsize=(14, 5.2),
+    fig, (end, side, wall) = plt.subplots(1, 3, figsize=(14, 5.8),
                                           gridspec_kw={"width_ratios": [1.1, 1.4, 1.4]})
     a = np.linspace(0, 2 * np.pi, 121)
     for u, v in bb[:, :2]:
@@ -230,14 +250,14 @@ def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarr
     end.set_aspect("equal")
     end.set_title("along the helix axis (grey: robot sections)", fontsize=9)
     end.set_xlabel("mm")
-    end.legend(loc="upper right", fontsize=7)
+    end.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8, frameon=False)  # below each panel: off the data
     side.plot(bb[:, 2], bb[:, 0], "o-", color="0.15", lw=1.6, ms=3.5, label="estimated backbone")
     side.plot(hx[:, 2], hx[:, 0], "-", color="tab:blue", lw=1.0, label="fitted helix")
     side.set_xlabel("along the helix axis (mm)")
     side.set_ylabel("across (mm)")
     side.set_title("from the side (axes not to scale)", fontsize=9)
     side.grid(alpha=0.3)
-    side.legend(loc="upper right", fontsize=7)
+    side.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8, frameon=False)
     wall.plot(arc_mm, radial_mm + robot_radius, "o-", color="0.15", ms=3,
               label="robot's outer surface")
     wall.axhline(tube_radius, color="crimson", lw=1.4, label="tube bore")
@@ -247,7 +267,7 @@ def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarr
     wall.set_ylim(min(low - 0.5, tube_radius - 1.0), tube_radius + 0.5)
     wall.set_title("envelope against the bore", fontsize=9)
     wall.grid(alpha=0.3)
-    wall.legend(loc="lower right", fontsize=7)
+    wall.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8, frameon=False)
     fig.suptitle(title)
     fig.tight_layout()
     return save(fig, path)

@@ -37,10 +37,13 @@ def pareto_figure(frame: Any, x: str, y: str, front: np.ndarray, *,
                 + (", buildable" if "buildable.ok" in frame else "") + ")")
         shown_cols = [c for c in label_columns if c in frame][:3]
         if shown_cols and len(front) <= 25:  # each front design named by its varied values
-            for _, p in pts.iterrows():
+            middle = 0.5 * (float(shown[x].min()) + float(shown[x].max()))
+            for _, p in pts.iterrows():  # toward the middle: no name past the frame
                 text = ", ".join(f"{c.split('.')[-1]} {_short(p[c])}" for c in shown_cols)
-                ax.annotate(text, (p[x], p[y]), xytext=(6, -3), textcoords="offset points",
-                            fontsize=7, color="0.25")
+                left = float(p[x]) > middle
+                ax.annotate(text, (p[x], p[y]), xytext=(-6, 3) if left else (6, -3),
+                            textcoords="offset points", fontsize=7, color="0.25",
+                            ha="right" if left else "left", va="bottom" if left else "top")
     failed = int((~frame["error"].isna()).sum())
     ax.set_xlabel(f"{x} ({'more' if maximize[0] else 'less'} is better)")
     ax.set_ylabel(f"{y} ({'more' if maximize[1] else 'less'} is better)")

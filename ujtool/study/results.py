@@ -18,10 +18,11 @@ if TYPE_CHECKING:
 
     from .spec import SweepSpec
 
-#: The Pareto plot's default measures, the first pair a sweep has.
-DEFAULT_PARETO = (("workspace.reach_mm", "workspace.lateral_reach_mm"),
-                  ("helix.turns", "-helix.lead_mm"),
-                  ("workspace.lateral_reach_mm", "-workspace.on_stop_fraction"))
+#: The Pareto plot's default measures, the first pair a sweep has: each a trade-off (a
+#: larger workspace hull comes with joints on their stops more of the time; more helix turns
+#: with a longer pull). Reach against lateral reach is none: the reach is the length.
+DEFAULT_PARETO = (("helix.turns", "-helix.lead_mm"),
+                  ("workspace.volume_mm3", "-workspace.on_stop_fraction"))
 
 
 @dataclass(frozen=True)

@@ -339,8 +339,10 @@ def local_client(workers: int) -> Any:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                # the scheduler's HTTP server (no dashboard without
                                # bokeh) on a free port of this machine only: two sweeps
-                               # side by side do not contend for 8787
-                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
+                               # side by side do not contend for 8787; the workers' logs
+                               # off (a design's failure is its row's error, and a worker
+                               # losing its scheduler as a stopped sweep closes is no news)
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL,
                                local_directory=scratch)
     return Client(cluster)
 
