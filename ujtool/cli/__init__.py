@@ -10,7 +10,6 @@ from typing import Any
 
 from .signals import exit_interrupted, install_signal_handlers
 
-
 #: The module(s) that register each command: a run of one command loads only its own (and
 #: what they import), so `ujtool estimate` does not load pandas or Dask first.
 MODULES = {"actuate": ("actuate",), "calibrate": ("calibrate",), "dataset": ("dataset",),

@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 from .base import TENDON_COLOURS, save
 
 if TYPE_CHECKING:
-    from ..instruments.build import BuiltDataset
+    from ..instruments.build import BuiltDataset, Hold
 
 # One line style per tendon in plot_plan, solid and widest first, so tendons that share a
 # trajectory show through each other: (dash pattern, width).
@@ -55,10 +55,10 @@ def plan_figure(time_s: np.ndarray, displacement_mm: np.ndarray, tendons: Sequen
     ax.grid(alpha=0.3)
     legend = ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9,
                        frameon=False, handlelength=3.5)
-    if far:  # limits far off the plan: said under the legend instead of drawn
-        legend.set_title("servo limits (off the scale):\n" + "\n".join(far),
-                         prop={"size": 8})
-        legend._legend_box.align = "left"
+    if far:  # limits far off the plan: said over the legend instead of drawn
+        legend.set_title("servo limits (off the scale):\n" + "\n".join(far))
+        legend.get_title().set_fontsize(8)
+        legend.get_title().set_horizontalalignment("left")
     fig.tight_layout()
     return fig
 
@@ -92,18 +92,18 @@ def plot_alignment(path: str | Path, built: BuiltDataset) -> Path:
     ax0.set_ylabel("command, mm")
     ax0.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
 
-    def shade(hold: object) -> str:
-        index = getattr(hold, "index")
+    def shade(hold: Hold) -> str:
+        index = hold.index
         return ("tab:red" if index in built.dropped else
                 "tab:orange" if index in built.unsettled else "tab:green")
 
     windows = [(min(h.start_s + built.settle_s, h.end_s), h.end_s, shade(h))
                for h in built.holds]
-    for a, b, colour in windows:
+    for a, b, mark in windows:
         level = built.run_command[np.searchsorted(built.run_time, 0.5 * (a + b)).clip(
             0, len(built.run_time) - 1)]
         for value in np.unique(np.round(level, 6)):
-            ax0.plot([a, b], [value, value], color=colour, lw=5, alpha=0.45,
+            ax0.plot([a, b], [value, value], color=mark, lw=5, alpha=0.45,
                      solid_capstyle="butt")
     titles = {"fbgs": "FBGS shape", "mocap": "motion-capture tip"}
     for row, (name, (tau, motion)) in enumerate(built.traces.items(), start=1):
@@ -112,11 +112,11 @@ def plot_alignment(path: str | Path, built: BuiltDataset) -> Path:
         first = motion[ok][0] if ok.any() else np.zeros(3)
         moved = np.linalg.norm(motion[ok] - first, axis=1)
         ax.plot(tau[ok], moved, color="0.15", lw=0.7)
-        for a, b, colour in windows:
+        for a, b, mark in windows:
             inside = (tau[ok] >= a) & (tau[ok] <= b)
             if inside.any():
                 value = float(np.median(moved[inside]))
-                ax.plot([a, b], [value, value], color=colour, lw=5, alpha=0.45,
+                ax.plot([a, b], [value, value], color=mark, lw=5, alpha=0.45,
                         solid_capstyle="butt")
         align = next(a for a in built.alignments if a.instrument == name)
         ax.set_ylabel("moved, mm")

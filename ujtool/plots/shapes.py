@@ -250,14 +250,17 @@ def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarr
     end.set_aspect("equal")
     end.set_title("along the helix axis (grey: robot sections)", fontsize=9)
     end.set_xlabel("mm")
-    end.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8, frameon=False)  # below each panel: off the data
+    # each panel's legend below it: off the data
+    end.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8,
+               frameon=False)
     side.plot(bb[:, 2], bb[:, 0], "o-", color="0.15", lw=1.6, ms=3.5, label="estimated backbone")
     side.plot(hx[:, 2], hx[:, 0], "-", color="tab:blue", lw=1.0, label="fitted helix")
     side.set_xlabel("along the helix axis (mm)")
     side.set_ylabel("across (mm)")
     side.set_title("from the side (axes not to scale)", fontsize=9)
     side.grid(alpha=0.3)
-    side.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8, frameon=False)
+    side.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8,
+                frameon=False)
     wall.plot(arc_mm, radial_mm + robot_radius, "o-", color="0.15", ms=3,
               label="robot's outer surface")
     wall.axhline(tube_radius, color="crimson", lw=1.4, label="tube bore")
@@ -267,7 +270,8 @@ def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarr
     wall.set_ylim(min(low - 0.5, tube_radius - 1.0), tube_radius + 0.5)
     wall.set_title("envelope against the bore", fontsize=9)
     wall.grid(alpha=0.3)
-    wall.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8, frameon=False)
+    wall.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=8,
+                frameon=False)
     fig.suptitle(title)
     fig.tight_layout()
     return save(fig, path)
