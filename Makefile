@@ -13,7 +13,7 @@ $(BIN)/ujtool: pyproject.toml $(LOCK)
 	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 
-.PHONY: setup demo test test-fast lint bench lock
+.PHONY: setup demo test test-fast lint bench pictures lock
 setup: $(BIN)/ujtool
 
 demo: setup
@@ -34,6 +34,10 @@ lint: setup
 # Every benchmark, written into docs/performance.md (machine, versions, date, commit).
 bench: setup
 	$(BIN)/python benchmarks/report.py
+
+# The README's and docs' pictures, made again by the commands they show (tools/pictures.sh).
+pictures: setup
+	sh tools/pictures.sh
 
 # Resolve pyproject.toml's ranges (runtime, the test extra and the build backend) to exact
 # versions for this Python, keeping the present pins where they still fit; `make lock

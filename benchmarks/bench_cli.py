@@ -65,12 +65,26 @@ def main() -> None:
         pass
     inproc = (time.perf_counter() - t0) / args.samples
     per_sample = (batch - single) / args.samples
+    model = wall([sys.executable, "-c", "import ujtool.shapes.forward"], args.repeat)
+    ratio = per_sample / inproc
     print(f"`ujtool --version` (start-up floor):           {version:6.3f} s")
-    print(f"`ujtool estimate` one shape (target < 0.6 s):   {single:6.3f} s")
+    print(f"loading the model (numpy, scipy, numba):        {model:6.3f} s")
+    print(f"`ujtool estimate` one shape (target < 0.6 s):   {single:6.3f} s  "
+          f"{verdict(single < 0.6)}")
     print(f"`estimate --input` {args.samples} random samples:    {batch:6.3f} s")
     print(f"  per sample through the CLI:                   {1e3 * per_sample:6.3f} ms")
     print(f"  per sample in-process (Estimator):            {1e3 * inproc:6.3f} ms")
-    print(f"  ratio (target <= 2):                          {per_sample / inproc:6.2f}")
+    print(f"  ratio (target <= 2):                          {ratio:6.2f}  {verdict(ratio <= 2)}")
+    if single >= 0.6:
+        print(f"one shape: {model:.2f} s of its {single:.2f} s is loading the model's "
+              "libraries and its compiled kernels' cache, before any estimate")
+    if ratio > 2:
+        print("--input: the CLI's per-sample cost includes reading the file and writing "
+              "every backbone point as CSV, which the in-process loop does not")
+
+
+def verdict(met: bool) -> str:
+    return "met" if met else "MISSED"
 
 
 if __name__ == "__main__":

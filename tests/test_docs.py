@@ -46,6 +46,7 @@ class Command:
     section: str
     line: str
     hardware: bool = False
+    inline: bool = False              # in the prose: a command of its own, on bundled files
     error: str | None = None          # the error line a console block shows after it
     shown: list[str] = field(default_factory=list)   # the output a console block shows
 
@@ -97,7 +98,7 @@ def read_page(path: Path) -> list[Section]:
                     line, hardware = _strip_comment(span)
                     if _is_command(line) and any(f"{b}/" in line for b in BUNDLED):
                         sections[-1].commands.append(Command(path.name, sections[-1].title,
-                                                             line, hardware))
+                                                             line, hardware, inline=True))
         pos = match.end()
         lang, body = match.group(1), match.group(2)
         if lang not in ("", "console", "sh", "bash", "shell"):
@@ -210,7 +211,47 @@ def shown_but_not_printed(command: Command, printed: str) -> list[str]:
             if _normal(x) and not VARIES.search(x) and _normal(x) not in got]
 
 
-def _run_section(section: Section, folder: Path, port: str) -> tuple[list[str], str]:
+class _Once:
+    """Each command run once, whichever page prints it: a command already run after the
+    same commands before it (or, in prose, on the bundled files alone) is not run again;
+    the files it wrote are copied into the folder and its output reused."""
+
+    def __init__(self) -> None:
+        import threading
+
+        self._lock = threading.Lock()
+        self._runs: dict[tuple[str, ...], tuple[threading.Event, dict]] = {}
+
+    def run(self, key: tuple[str, ...], folder: Path, argv: list[str],
+            env: dict[str, str]) -> subprocess.CompletedProcess:
+        import threading
+
+        with self._lock:
+            first = key not in self._runs
+            if first:
+                self._runs[key] = (threading.Event(), {})
+            done, record = self._runs[key]
+        if not first:
+            done.wait()
+            for rel, source in record["files"]:
+                (folder / rel).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(source, folder / rel)
+            return record["proc"]
+        before = {p: p.stat().st_mtime_ns for p in folder.rglob("*") if p.is_file()}
+        try:
+            record["proc"] = subprocess.run(argv, cwd=folder, env=env, capture_output=True,
+                                            text=True, timeout=600)
+            record["files"] = [(p.relative_to(folder), p) for p in folder.rglob("*")
+                               if p.is_file() and before.get(p) != p.stat().st_mtime_ns]
+        finally:
+            record.setdefault("proc", subprocess.CompletedProcess(argv, -1, "", "not run"))
+            record.setdefault("files", [])
+            done.set()
+        return record["proc"]
+
+
+def _run_section(section: Section, folder: Path, port: str, once: _Once
+                 ) -> tuple[list[str], str]:
     """Run the section's commands in order: the failures, as text, and all they printed."""
     folder.mkdir(parents=True)
     for name in BUNDLED:
@@ -219,6 +260,7 @@ def _run_section(section: Section, folder: Path, port: str) -> tuple[list[str], 
     env = {**os.environ, "CI": "1"}
     failures: list[str] = []
     printed: list[str] = []
+    before: list[str] = []
     for command in section.commands:
         if command.synopsis:
             continue
@@ -227,9 +269,11 @@ def _run_section(section: Section, folder: Path, port: str) -> tuple[list[str], 
         where = f"{command.page} ({section.title}): {command.line}"
         if any(x.startswith("^C") for x in command.shown):  # shown interrupted: so it is
             failures += _interrupted(command, argv, folder, env, where)
+            before.append(command.line)
             continue
-        proc = subprocess.run(argv, cwd=folder, env=env, capture_output=True, text=True,
-                              timeout=600)
+        key = (command.line,) if command.inline else (*before, command.line)
+        proc = once.run(key, folder, argv, env)
+        before.append(command.line)
         printed += [proc.stdout, proc.stderr]
         for written in folder.glob("**/*.json"):  # a report's figures count as printed
             if written.stat().st_mtime >= started:
@@ -281,10 +325,11 @@ def test_every_command_in_the_docs_runs_as_printed(tmp_path):
     from tests.support.emulator import Emulator
 
     sections = all_sections()
+    once = _Once()
     with Emulator([1, 2, 3], taut_at=0.0, stiffness=0.5) as emu:
         with ThreadPoolExecutor(3) as pool:
             results = list(pool.map(
-                lambda pair: _run_section(pair[1], tmp_path / f"s{pair[0]}", emu.port),
+                lambda pair: _run_section(pair[1], tmp_path / f"s{pair[0]}", emu.port, once),
                 enumerate(sections)))
     failures = [f for r, _ in results for f in r]
     printed = {(s.page, s.title): text for s, (_, text) in zip(sections, results, strict=True)}

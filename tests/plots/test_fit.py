@@ -72,9 +72,9 @@ def test_the_screening_legend_hides_no_bar():
     renderer = fig.canvas.get_renderer()
     (ax,) = fig.axes
     legend = ax.get_legend().get_window_extent(renderer)
-    bars = [patch for patch in ax.patches if patch.get_height() > 0]
+    bars = [patch for patch in ax.patches if patch.get_width() > 0]
     assert len(bars) == 6 + 3      # a bar only for a candidate screened, with its score
-    assert sorted(b.get_height() for b in bars) == sorted(
+    assert sorted(b.get_width() for b in bars) == sorted(
         v for step in _report().steps for v in step.screened.values() if v > 0)
     words = sorted(t.get_text() for t in ax.texts)   # the others say why they have none
     assert words == ["in model"] + ["not tried"] * 4  # dead_band added; 4 never screened

@@ -124,33 +124,35 @@ def break_at_gaps(samples: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, 
 
 def screening_figure(steps: Sequence[Step]) -> Figure:
     """screening.png of plot_diagnose (not saved): every candidate's screening score per
-    round, the legend outside the axes (right) so no bar is hidden."""
-    fig, ax = plt.subplots(figsize=(10, 3.8))
-    width = 0.8 / max(len(steps), 1)
+    round as horizontal bars (the names read level), log scale; a candidate not screened
+    in a round gets no bar but a word (already in the model, or not tried); the legend
+    outside the axes (right) so no bar is hidden."""
     names = sorted({k for s in steps for k in s.screened})
+    fig, ax = plt.subplots(figsize=(10, 1.2 + 0.45 * len(names) * max(len(steps), 1) ** 0.5))
+    height = 0.8 / max(len(steps), 1)
     scores = [v for s in steps for v in s.screened.values() if v > 0]
     floor = min(scores, default=1.0) / 3
     for j, step in enumerate(steps):
-        xs = np.arange(len(names)) + j * width
+        ys = np.arange(len(names)) + j * height
         label = f"round {j + 1}" + (f": {step.accepted.name} added" if step.accepted else
                                     ": nothing passes")
-        tried = [(x, step.screened[k]) for x, k in zip(xs, names, strict=True)
+        tried = [(y, step.screened[k]) for y, k in zip(ys, names, strict=True)
                  if step.screened.get(k, 0.0) > 0]
-        bars = ax.bar([x for x, _ in tried], [v for _, v in tried], width, label=label)
+        bars = ax.barh([y for y, _ in tried], [v for _, v in tried], height, label=label)
         colour = bars.patches[0].get_facecolor() if bars.patches else "0.4"
-        for x, k in zip(xs, names, strict=True):  # a candidate not screened: no bar, a word
+        for y, k in zip(ys, names, strict=True):  # a candidate not screened: no bar, a word
             if step.screened.get(k, 0.0) <= 0:
                 earlier = any(s.accepted is not None and s.accepted.name == k
                               for s in steps[:j])
-                ax.text(x, floor * 1.15, "in model" if earlier else "not tried", rotation=90,
-                        ha="center",
-                        va="bottom", fontsize=7, color=colour)
-    ax.set_xticks(np.arange(len(names)) + width * (len(steps) - 1) / 2)
-    ax.set_xticklabels(names, rotation=20)
-    ax.set_yscale("log")
-    ax.set_ylim(bottom=floor)
-    ax.set_ylabel("screening score")
-    ax.grid(alpha=0.3, axis="y")
+                ax.text(floor * 1.15, y, "in model" if earlier else "not tried",
+                        ha="left", va="center", fontsize=7, color=colour)
+    ax.set_yticks(np.arange(len(names)) + height * (len(steps) - 1) / 2)
+    ax.set_yticklabels(names)
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    ax.set_xlim(left=floor)
+    ax.set_xlabel("screening score")
+    ax.grid(alpha=0.3, axis="x")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
     fig.tight_layout()
     return fig

@@ -75,6 +75,11 @@ def plot_plan(path: str | Path, time_s: np.ndarray, displacement_mm: np.ndarray,
 
 
 def plot_alignment(path: str | Path, built: BuiltDataset) -> Path:
+    """The alignment picture (``alignment_figure``), saved."""
+    return save(alignment_figure(built), path)
+
+
+def alignment_figure(built: BuiltDataset) -> Figure:
     """The run's commands over time and each instrument's measured motion on the run's
     clock once aligned. Every hold's settled part (where its median is taken) is a thick
     bar over the traces, at the command and at the median motion there: green when used,
@@ -129,6 +134,6 @@ def plot_alignment(path: str | Path, built: BuiltDataset) -> Path:
                  f"settled part of each, after {built.settle_s:g} s, at its median; green "
                  "used, orange still moving, red dropped)", fontsize=9)
     fig.tight_layout()
-    return save(fig, path)
+    return fig
 
 

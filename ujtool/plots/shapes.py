@@ -125,8 +125,8 @@ def _frame_views(ax: Axes3D, views: list[Axes], points: np.ndarray, least: float
     4 mm wider still, so no marker at its edge is cut), labels."""
     lo, hi = box_around(points, least)
     equal_box_3d(ax, lo - 4.0, hi + 4.0, fill=0.95)
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
+    ax.set_xlabel("x (mm)", labelpad=8)  # clear of the tick labels
+    ax.set_ylabel("y (mm)", labelpad=8)
     ax.set_zlabel("z (mm)", labelpad=8)
     for view, (name, a, b) in zip(views, SHAPE_VIEWS, strict=True):
         view_span(view, points, a, b, least)
@@ -220,10 +220,10 @@ def plot_workspace(path: str | Path, ws: Workspace, *, title: str = "") -> Path:
     return save(workspace_figure(ws, title=title), path)
 
 
-def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarray, *,
+def helix_fit_figure(backbone_mm: np.ndarray, helix_mm: np.ndarray, *,
                    axis: np.ndarray, centre: np.ndarray, tube_radius: float,
                    robot_radius: float, arc_mm: np.ndarray, radial_mm: np.ndarray,
-                   title: str = "") -> Path:
+                   title: str = "") -> Figure:
     """The estimated backbone (N, 3) and the helix fitted to it (M, 3), in the helix's frame:
     seen along its axis with the bore and the robot's cross-sections (left), from the side
     (middle); each vertex's distance from the axis plus the robot's radius against the
@@ -274,6 +274,12 @@ def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarr
                 frameon=False)
     fig.suptitle(title)
     fig.tight_layout()
-    return save(fig, path)
+    return fig
+
+
+def plot_helix_fit(path: str | Path, backbone_mm: np.ndarray, helix_mm: np.ndarray,
+                   **kw: Any) -> Path:
+    """The helix picture of ``design routing`` (``helix_fit_figure``), saved."""
+    return save(helix_fit_figure(backbone_mm, helix_mm, **kw), path)
 
 

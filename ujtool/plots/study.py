@@ -37,13 +37,9 @@ def pareto_figure(frame: Any, x: str, y: str, front: np.ndarray, *,
                 + (", buildable" if "buildable.ok" in frame else "") + ")")
         shown_cols = [c for c in label_columns if c in frame][:3]
         if shown_cols and len(front) <= 25:  # each front design named by its varied values
-            middle = 0.5 * (float(shown[x].min()) + float(shown[x].max()))
-            for _, p in pts.iterrows():  # toward the middle: no name past the frame
-                text = ", ".join(f"{c.split('.')[-1]} {_short(p[c])}" for c in shown_cols)
-                left = float(p[x]) > middle
-                ax.annotate(text, (p[x], p[y]), xytext=(-6, 3) if left else (6, -3),
-                            textcoords="offset points", fontsize=7, color="0.25",
-                            ha="right" if left else "left", va="bottom" if left else "top")
+            _name_points(fig, ax, [(float(p[x]), float(p[y]), ", ".join(
+                f"{c.split('.')[-1]} {_short(p[c])}" for c in shown_cols))
+                for _, p in pts.iterrows()], float(shown[x].min()), float(shown[x].max()))
     failed = int((~frame["error"].isna()).sum())
     ax.set_xlabel(f"{x} ({'more' if maximize[0] else 'less'} is better)")
     ax.set_ylabel(f"{y} ({'more' if maximize[1] else 'less'} is better)")
@@ -52,6 +48,32 @@ def pareto_figure(frame: Any, x: str, y: str, front: np.ndarray, *,
     ax.legend(loc="best", fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def _name_points(fig: Figure, ax: Any, points: list[tuple[float, float, str]], lo: float,
+                 hi: float) -> None:
+    """Each point's name beside it, toward the middle (none past the frame), moved to the
+    next free place around the point where it would cover a name already placed."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    frame = ax.get_window_extent(renderer)
+    placed: list[Any] = []
+    middle = 0.5 * (lo + hi)
+    for px, py, text in points:
+        side = -1 if px > middle else 1
+        places = [(6 * side, -3, "top"), (6 * side, 4, "bottom"), (6 * side, -12, "top"),
+                  (6 * side, 13, "bottom"), (6 * side, -21, "top")]
+        for dx, dy, va in places:
+            note = ax.annotate(text, (px, py), xytext=(dx, dy), textcoords="offset points",
+                               fontsize=7, color="0.25", ha="right" if side < 0 else "left",
+                               va=va)
+            box = note.get_window_extent(renderer)
+            clear = not any(box.overlaps(other) for other in placed) and (
+                frame.x0 <= box.x0 and box.x1 <= frame.x1)
+            if clear or (dx, dy, va) == places[-1]:
+                placed.append(box)
+                break
+            note.remove()
 
 
 def _short(value: Any) -> str:
