@@ -38,9 +38,18 @@ def _commit() -> str:
         return "unknown"
 
 
+def _sections(text: str) -> dict[str, str]:
+    """A page's sections by their heading line, each with its text up to the next one."""
+    parts = text.split("\n## ")
+    return {"## " + part.split("\n", 1)[0]: "## " + part for part in parts[1:]}
+
+
 def main() -> None:
+    """Every benchmark, the page written whole; ``report.py bench_x.py ...``: those only,
+    their sections replaced in the page as it is (each says when it was measured)."""
     only = sys.argv[1:] or BENCHES
     sections = []
+    stamp = f"{dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}, commit `{_commit()}`"
     for name in only:
         path = ROOT / "benchmarks" / name
         print(f"running {name} ...", file=sys.stderr, flush=True)
@@ -51,8 +60,21 @@ def main() -> None:
         if run.returncode != 0:
             sys.exit(f"{name} failed:\n{run.stderr}")
         doc = _docstring(path).split("\n\n")
+        when = f", measured {stamp}" if sys.argv[1:] else ""
         sections += [f"## {doc[0].strip()}", "", *[p.strip() for p in doc[1:]], "",
-                     "```", run.stdout.rstrip(), "```", f"*({took:.0f} s)*", ""]
+                     "```", run.stdout.rstrip(), "```", f"*({took:.0f} s{when})*", ""]
+    if sys.argv[1:] and OUT.exists():  # a few benchmarks again: their sections replaced
+        page = OUT.read_text()
+        new = _sections("\n" + "\n".join(sections))
+        old = _sections(page)
+        for heading, text in new.items():
+            if heading in old:
+                page = page.replace(old[heading].rstrip("\n"), text.rstrip("\n"))
+            else:
+                page = page.rstrip("\n") + "\n\n" + text
+        OUT.write_text(page.rstrip("\n") + "\n")
+        print(f"wrote {OUT} ({', '.join(only)} again)", file=sys.stderr)
+        return
     head = [
         "# Performance",
         "",
@@ -60,8 +82,7 @@ def main() -> None:
         "again. Times are wall-clock medians on the machine below; the `paper` solver's "
         "times swing with machine load, the `fast` warm median is the steady figure.",
         "",
-        f"- measured: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}, commit "
-        f"`{_commit()}`",
+        f"- measured: {stamp}",
         f"- machine: {platform.machine()}, {os.cpu_count()} cores, {platform.system()} "
         f"{platform.release()}",
         f"- Python {platform.python_version()}; "

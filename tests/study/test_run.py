@@ -434,9 +434,26 @@ def test_a_full_disk_stops_with_one_line_and_keeps_the_finished_designs(tmp_path
 
 
 def test_the_command_starts_a_local_cluster(tmp_path):
+    """The command in this process (as a host program would run it): its local cluster's
+    processes end with it, the host's own child process does not."""
+    import psutil
+
+    from ujtool.study.run import _STARTED
+
     path = write(tmp_path, {"vary": {"links.count": [8, 10, 12]}, "measure": "tip_spread",
                             "tip_spread": {"commands": [{"p0": 2.0}]}})
-    result = run("sweep", path, "--out", tmp_path / "r.parquet", "--workers", "2", "--json")
+    host = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
+    try:
+        before = {p.pid for p in psutil.Process().children(recursive=True)}
+        result = run("sweep", path, "--out", tmp_path / "r.parquet", "--workers", "2",
+                     "--json")
+        assert host.poll() is None, "the sweep ended a process it did not start"
+        after = {p.pid for p in psutil.Process().children(recursive=True)
+                 if p.status() != psutil.STATUS_ZOMBIE}
+        assert after <= before and not _STARTED   # the cluster's processes all ended
+    finally:
+        host.kill()
+        host.wait()
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     assert report["ran_on"] == "local cluster, 2 workers" and report["computed"] == 3

@@ -314,9 +314,12 @@ def _frame(rows: list[dict[str, Any]], spec: SweepSpec) -> pd.DataFrame:
     return frame.sort_values("design").reset_index(drop=True)
 
 
-#: The scratch folders of the local clusters this process started (``end_children``
-#: removes them).
+#: The scratch folders of the local clusters this process started, and the processes each
+#: start added (its nannies, workers, the resource tracker): ``end_children`` ends those,
+#: with whatever they started, and removes the folders; a host program's own children are
+#: not the sweep's and are left alone.
 _SCRATCH: list[str] = []
+_STARTED: set[int] = set()
 
 
 def local_client(workers: int) -> Any:
@@ -328,35 +331,46 @@ def local_client(workers: int) -> Any:
     import tempfile
 
     import dask
+    import psutil
     from dask.distributed import Client, LocalCluster
 
+    before = {p.pid for p in psutil.Process().children(recursive=True)}
     scratch = tempfile.mkdtemp(prefix="ujtool-dask-")
     _SCRATCH.append(scratch)
     # the workers' statistical profiler samples every thread each 10 ms: for numpy-bound
     # tasks that is time taken from the model, and nobody reads it without a dashboard
-    with dask.config.set({"distributed.worker.profile.enabled": False,
-                          "temporary-directory": scratch}):
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               # the scheduler's HTTP server (no dashboard without
-                               # bokeh) on a free port of this machine only: two sweeps
-                               # side by side do not contend for 8787; the workers' logs
-                               # off (a design's failure is its row's error, and a worker
-                               # losing its scheduler as a stopped sweep closes is no news)
-                               dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL,
-                               local_directory=scratch)
-    return Client(cluster)
+    try:  # the processes it starts recorded even when a signal stops it part way
+        with dask.config.set({"distributed.worker.profile.enabled": False,
+                              "temporary-directory": scratch}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   # the scheduler's HTTP server (no dashboard without
+                                   # bokeh) on a free port of this machine only: two
+                                   # sweeps side by side do not contend for 8787; the
+                                   # workers' logs off (a design's failure is its row's
+                                   # error, and a worker losing its scheduler as a
+                                   # stopped sweep closes is no news)
+                                   dashboard_address="127.0.0.1:0",
+                                   silence_logs=logging.CRITICAL, local_directory=scratch)
+        return Client(cluster)
+    finally:
+        _STARTED.update(p.pid for p in psutil.Process().children(recursive=True)
+                        if p.pid not in before)
 
 
 def end_children(timeout_s: float = 10.0) -> None:
-    """End every process this one started and reap it: a local cluster's workers and
-    nannies, and Python's multiprocessing resource tracker (which would otherwise outlive
-    this process for a moment, re-parented to init). Asked to stop first (SIGTERM), killed
-    after ``timeout_s``. Then the local clusters' scratch folders are removed."""
+    """End every process the local clusters of this one started, and reap it: their
+    workers and nannies, and Python's multiprocessing resource tracker (which
+    would otherwise outlive this process for a moment, re-parented to init); processes
+    started before (a host program's own) are left alone. Asked to stop first (SIGTERM),
+    killed after ``timeout_s``. Then the local clusters' scratch folders are removed."""
     import shutil
 
     import psutil
 
-    children = psutil.Process().children(recursive=True)
+    children = []
+    for child in psutil.Process().children(recursive=True):
+        if child.pid in _STARTED or any(a.pid in _STARTED for a in _parents(child)):
+            children.append(child)
     for child in children:
         with contextlib.suppress(psutil.Error):
             child.terminate()
@@ -365,5 +379,15 @@ def end_children(timeout_s: float = 10.0) -> None:
         with contextlib.suppress(psutil.Error):
             child.kill()
     psutil.wait_procs(alive, timeout=timeout_s)
+    _STARTED.clear()
     while _SCRATCH:
         shutil.rmtree(_SCRATCH.pop(), ignore_errors=True)
+
+
+def _parents(proc: Any) -> list[Any]:
+    import psutil
+
+    try:
+        return list(proc.parents())
+    except psutil.Error:
+        return []
