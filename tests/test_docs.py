@@ -31,6 +31,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.support.processes import like_a_terminal
+
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 BUNDLED = ("designs", "calibration", "studies", "examples")
@@ -305,7 +307,7 @@ def _interrupted(command: Command, argv: list[str], folder: Path, env: dict[str,
     out = Path(folder, argv[argv.index("--out") + 1]) if "--out" in argv else None
     parts = out.with_name(out.name + ".parts") if out is not None else None
     proc = subprocess.Popen(argv, cwd=folder, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=like_a_terminal)
     deadline = time.monotonic() + 20
     while proc.poll() is None and time.monotonic() < deadline:
         if parts is not None and parts.is_dir() and any(parts.glob("part-*")):

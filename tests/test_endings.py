@@ -21,6 +21,8 @@ import psutil
 import pytest
 import yaml
 
+from tests.support.processes import like_a_terminal
+
 ROOT = Path(__file__).resolve().parents[1]
 PROTOTYPE = ROOT / "designs" / "ujtdcr-170.yaml"
 FAB = ROOT / "designs" / "ujtdcr-170-fab.yaml"
@@ -34,7 +36,8 @@ def _popen(args: list[str], cwd: Path, python: tuple[str, ...] | list[str] = ()
     (cwd / "tmp").mkdir(parents=True, exist_ok=True)
     return subprocess.Popen([UJTOOL[0], *python, *UJTOOL[1:], *args], cwd=cwd, env=env,
                             stdout=subprocess.DEVNULL if python else subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=like_a_terminal)
 
 
 def _one_line(stderr: str) -> str:

@@ -24,6 +24,7 @@ import yaml
 from typer.testing import CliRunner
 
 import ujtool
+from tests.support.processes import like_a_terminal
 from ujtool.cli import app
 from ujtool.study import SweepError, SweepSpec, summarize
 from ujtool.study.measures import pareto_front
@@ -289,7 +290,7 @@ def test_ctrl_c_on_the_command_keeps_the_finished_designs(tmp_path):
                              "sweep", str(path), "--out",
                              str(out), "--workers", "0", "--batch", "1"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "CI": "1"})
+                            env={**os.environ, "CI": "1"}, preexec_fn=like_a_terminal)
     parts = out.with_name(out.name + ".parts")
     deadline = time.monotonic() + 300
     while len(list(parts.glob("part-*.parquet"))) < 2:

@@ -12,6 +12,7 @@ from pathlib import Path
 import yaml
 from typer.testing import CliRunner
 
+from tests.support.processes import like_a_terminal
 from ujtool.cli import app
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -66,7 +67,8 @@ CLI = [sys.executable, "-c",
 def start_ujtool(*args: object, cwd: Path) -> subprocess.Popen[str]:
     """``ujtool ARGS...`` as a separate process (stdout, stderr piped)."""
     return subprocess.Popen([*CLI, *(str(a) for a in args)], cwd=cwd, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=like_a_terminal)
 
 
 def wait_until(done: Callable[[], bool], proc: subprocess.Popen[str], what: str,

@@ -23,7 +23,7 @@ from ..io.files import (
     check_output_file,
     output_folder,
 )
-from .signals import exit_code, signal_name
+from .signals import REPORTED, exit_code, signal_name
 
 # markup=False: paths, tendon names and messages are printed as they are (a file called
 # "[bold].yaml" or a hint "[gx, gy, gz]" must not be read as rich markup).
@@ -136,6 +136,7 @@ def handles_errors(fn: F) -> F:
                 print_error(user_message(exc))
                 raise typer.Exit(exc.exit_code) from None
             except KeyboardInterrupt as exc:
+                REPORTED.append(True)
                 print_error(f"interrupted ({signal_name(exc)}); files not finished were "
                             "removed, finished ones kept")
                 raise typer.Exit(exit_code(exc)) from None

@@ -20,14 +20,38 @@ class Interrupted(KeyboardInterrupt):
         self.signal_name = signal.Signals(signum).name
 
 
+#: The stop signals received, in order, and whether the one line about them was printed:
+#: a signal that lands in typer's own code (while it parses) comes back as a bare exit code
+#: 130, and ``main`` then says what it was.
+RECEIVED: list[int] = []
+REPORTED: list[bool] = []
+
+
 def _raise_interrupted(signum: int, frame: Any) -> None:
+    RECEIVED.append(signum)
     raise Interrupted(signum)
 
 
+def _raise_ctrl_c(signum: int, frame: Any) -> None:
+    RECEIVED.append(signum)
+    raise KeyboardInterrupt
+
+
 def install_signal_handlers() -> None:
-    """SIGTERM and SIGHUP end a command like Ctrl-C (see ``Interrupted``)."""
+    """SIGTERM and SIGHUP end a command like Ctrl-C (see ``Interrupted``); Ctrl-C is noted
+    too (unless it is ignored, as in a script's background job: it stays ignored)."""
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _raise_interrupted)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _raise_ctrl_c)
+
+
+def last_interrupt() -> KeyboardInterrupt | None:
+    """The last stop signal received and not yet reported, as the exception it raised."""
+    if not RECEIVED or REPORTED:
+        return None
+    signum = RECEIVED[-1]
+    return KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
 
 
 def exit_code(exc: KeyboardInterrupt) -> int:
@@ -42,6 +66,7 @@ def signal_name(exc: KeyboardInterrupt) -> str:
 def exit_interrupted(exc: KeyboardInterrupt, done: str = "nothing was written") -> None:
     """End the process on a signal that came outside a command (while the modules load):
     one line on stderr, the signal's exit code."""
+    REPORTED.append(True)
     sys.stderr.write(f"error: interrupted ({signal_name(exc)}); {done}\n")
     sys.stderr.flush()
     sys.exit(exit_code(exc))

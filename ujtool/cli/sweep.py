@@ -73,7 +73,12 @@ def sweep(
         if not local:
             raise
         # A local cluster stopped part way (even while it starts): close it and end its
-        # processes here; distributed's own exit handlers would trip on a half-started one.
+        # processes here; distributed's own exit handlers would trip on a half-started one,
+        # and the start's abandoned tasks would be logged as "never retrieved" tracebacks.
+        import logging
+
+        for name in ("asyncio", "distributed", "tornado"):
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
         _close(client, True, quietly=True)
         end_children()
         print_error(f"interrupted ({signal_name(exc)}); files not finished were removed, "
