@@ -27,14 +27,29 @@ RECEIVED: list[int] = []
 REPORTED: list[bool] = []
 
 
-def _raise_interrupted(signum: int, frame: Any) -> None:
+def _swallowed_here(frame: Any) -> bool:
+    """Whether an exception raised in ``frame`` would be lost: Python's import machinery runs
+    weak-reference callbacks (its module locks'), and an exception from one of those is
+    printed as "Exception ignored" and the program goes on."""
+    return frame is not None and frame.f_code.co_filename.startswith("<frozen importlib")
+
+
+def _raise(signum: int, frame: Any, exc: KeyboardInterrupt) -> None:
+    if _swallowed_here(frame):  # come back as soon as the import machinery is left
+        import _thread
+
+        _thread.interrupt_main(signal.Signals(signum))
+        return
     RECEIVED.append(signum)
-    raise Interrupted(signum)
+    raise exc
+
+
+def _raise_interrupted(signum: int, frame: Any) -> None:
+    _raise(signum, frame, Interrupted(signum))
 
 
 def _raise_ctrl_c(signum: int, frame: Any) -> None:
-    RECEIVED.append(signum)
-    raise KeyboardInterrupt
+    _raise(signum, frame, KeyboardInterrupt())
 
 
 def install_signal_handlers() -> None:
