@@ -42,6 +42,18 @@ def _angle(sx: float, sy: float, sz: float, vx: float, vy: float, vz: float
 
 
 @njit(cache=True)
+def _crossing(ca: float, sa: float, cb: float, sb: float, Q: Array, P: Array
+              ) -> tuple[float, float, float, float, float, float, float, float, float,
+                         float]:
+    """A crossing at its joint's angles: its distal point turned (r), the segment s = r - P,
+    the slope axis of s in beta (ab) and the length |s|."""
+    rx, ry, rz = _rotate(ca, sa, cb, sb, Q[0], Q[1], Q[2])
+    sx, sy, sz = rx - P[0], ry - P[1], rz - P[2]
+    abx, aby, abz = ca * rz - sa * ry, sa * rx, -ca * rx
+    return rx, ry, rz, sx, sy, sz, abx, aby, abz, math.sqrt(sx * sx + sy * sy + sz * sz)
+
+
+@njit(cache=True)
 def tendon_values(P: Array, Q: Array, v_prev: Array, v_next: Array, cross: Array,
                   psi_mask: Array, rest: Array, q: Array, mu: float, gamma: Array
                   ) -> tuple[Array, Array, Array, Array, Array]:
@@ -63,10 +75,8 @@ def tendon_values(P: Array, Q: Array, v_prev: Array, v_next: Array, cross: Array
                 continue
             ca, sa = cosines[2 * k], sines[2 * k]
             cb, sb = cosines[2 * k + 1], sines[2 * k + 1]
-            rx, ry, rz = _rotate(ca, sa, cb, sb, Q[i, k, 0], Q[i, k, 1], Q[i, k, 2])
-            sx, sy, sz = rx - P[i, k, 0], ry - P[i, k, 1], rz - P[i, k, 2]
-            abx, aby, abz = ca * rz - sa * ry, sa * rx, -ca * rx
-            length = math.sqrt(sx * sx + sy * sy + sz * sz)
+            rx, ry, rz, sx, sy, sz, abx, aby, abz, length = _crossing(
+                ca, sa, cb, sb, Q[i, k], P[i, k])
             ga = (sy * -rz + sz * ry) / length
             gb = (sx * abx + sy * aby + sz * abz) / length
             displacement[i] += rest[i, k] - length
@@ -112,11 +122,9 @@ def tendon_derivatives(P: Array, Q: Array, v_prev: Array, v_next: Array, cross: 
                 continue
             ca, sa = cosines[2 * k], sines[2 * k]
             cb, sb = cosines[2 * k + 1], sines[2 * k + 1]
-            rx, ry, rz = _rotate(ca, sa, cb, sb, Q[i, k, 0], Q[i, k, 1], Q[i, k, 2])
-            sx, sy, sz = rx - P[i, k, 0], ry - P[i, k, 1], rz - P[i, k, 2]
+            rx, ry, rz, sx, sy, sz, abx, aby, abz, length = _crossing(
+                ca, sa, cb, sb, Q[i, k], P[i, k])
             aay, aaz = -rz, ry
-            abx, aby, abz = ca * rz - sa * ry, sa * rx, -ca * rx
-            length = math.sqrt(sx * sx + sy * sy + sz * sz)
             inv = 1.0 / length
             ga = (sy * aay + sz * aaz) * inv
             gb = (sx * abx + sy * aby + sz * abz) * inv
