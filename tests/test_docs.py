@@ -302,7 +302,6 @@ def _interrupted(command: Command, argv: list[str], folder: Path, env: dict[str,
     first result is written (a sweep's first part) or after 20 s; exit 130 and the line
     shown."""
     import signal
-    import time
 
     out = Path(folder, argv[argv.index("--out") + 1]) if "--out" in argv else None
     parts = out.with_name(out.name + ".parts") if out is not None else None
