@@ -245,6 +245,17 @@ class Servo(_Strict):
     zero: Annotated[Int, _in(-2**31, 2**31 - 1, unit=" ticks")] = 0
     current_limit: Annotated[Num, _in(0, 10_000, lo_open=True, unit=" mA")] = 600.0
     max_displacement: Length = 20.0
+    # The servo's stall torque and the current it draws there (datasheet; default the
+    # XC330-T288-T at its recommended 11.1 V: 0.92 N m at 0.80 A). Torque is taken as
+    # proportional to current (stall_torque / stall_current per mA): the tendon tension a
+    # servo can hold is min(stall_torque, current_limit * that) / spool_radius.
+    stall_torque: Annotated[Num, _in(0, 100, lo_open=True, unit=" N m")] = 0.92
+    stall_current: Annotated[Num, _in(0, 100_000, lo_open=True, unit=" mA")] = 800.0
+
+    @property
+    def torque_limit_nm(self) -> float:
+        """Largest torque (N m) the servo applies: its stall torque or its current limit's."""
+        return min(self.stall_torque, self.current_limit * self.stall_torque / self.stall_current)
 
 
 class Actuators(_Strict):
@@ -270,6 +281,26 @@ class Actuators(_Strict):
     servos: Annotated[list[Servo], Field(max_length=MAX_TENDONS)] = Field(default_factory=list)
 
 
+class Physics(_Strict):
+    """Project extension (docs/description.md): the physical numbers behind the model's
+    dimensionless stiffness, for `export` and `locomote` and tensions in newtons.
+
+    ``joint_stiffness``: bending stiffness of each joint axis (N mm/rad); when absent it is
+    a central elastic backbone's ``E I / l`` over the mean link length l, of a rod of
+    ``backbone_diameter`` (mm) and ``backbone_modulus`` (GPa; default superelastic NiTi's
+    austenite, 75 GPa, a 1 mm rod). ``joint_damping``: N mm s/rad per axis (default the
+    stiffness times 0.1 s). ``tendon_stiffness``: N/mm of a tendon with its servo, used when
+    ``model.stretch`` is 0 (20 N/mm: a braided line about half a metre from spool to
+    anchor, with its servo).
+    """
+
+    joint_stiffness: Annotated[Num, _in(0, 1e6, lo_open=True, unit=" N mm/rad")] | None = None
+    backbone_diameter: Annotated[Num, _in(0, 100, lo_open=True, unit=" mm")] = 1.0
+    backbone_modulus: Annotated[Num, _in(0, 1000, lo_open=True, unit=" GPa")] = 75.0
+    joint_damping: Annotated[Num, _in(0, 1e6, unit=" N mm s/rad")] | None = None
+    tendon_stiffness: Annotated[Num, _in(0, 1e7, lo_open=True, unit=" N/mm")] = 20.0
+
+
 class Robot(_Strict):
     """A whole robot description (SPEC section 1)."""
 
@@ -282,6 +313,7 @@ class Robot(_Strict):
     sensor: Sensor = Field(default_factory=Sensor)
     manufacturing: Manufacturing = Field(default_factory=Manufacturing)
     actuators: Actuators | None = None
+    physics: Physics = Field(default_factory=Physics)
 
     # -- derived views -------------------------------------------------------------------
     @property
@@ -303,6 +335,22 @@ class Robot(_Strict):
     def outer_diameter(self) -> float:
         """Widest diameter of the straight robot (mm): the links' or the tube's."""
         return max(self.tube.outer_diameter, self.manufacturing.link_outer_diameter or 0.0)
+
+    @property
+    def joint_stiffness_nmm(self) -> float:
+        """Bending stiffness of each joint axis (N mm/rad): ``physics.joint_stiffness``, or
+        its backbone's ``E I / l`` (docs/description.md)."""
+        p = self.physics
+        if p.joint_stiffness is not None:
+            return float(p.joint_stiffness)
+        inertia = math.pi * p.backbone_diameter ** 4 / 64.0          # mm^4
+        return p.backbone_modulus * 1e3 * inertia / float(self.link_lengths.mean())
+
+    @property
+    def joint_damping_nmms(self) -> float:
+        """Damping of each joint axis (N mm s/rad)."""
+        p = self.physics
+        return 0.1 * self.joint_stiffness_nmm if p.joint_damping is None else p.joint_damping
 
     @property
     def length_mm(self) -> float:

@@ -1,0 +1,44 @@
+"""A description made physical: its parts built (and checked, as `design parts` checks
+them), their bodies, the joints' realized bend limit and the physical numbers of the
+``physics`` section, ready for the MJCF and URDF writers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..design.parts import Design, build_design
+from ..io.description import Robot
+from .bodies import Bodies, bodies_of
+from .mjcf import EXACT, Numerics, Physical, Tube, build_mjcf, physical
+
+
+@dataclass(frozen=True)
+class PhysicalRobot:
+    """The robot's parts, bodies and physical numbers."""
+
+    robot: Robot
+    design: Design
+    bodies: Bodies
+    physical: Physical
+    contact_centres: list[float]  # per body (base, links): contact sphere height, mm
+
+    @property
+    def contact_radius_mm(self) -> float:
+        return self.robot.outer_diameter / 2
+
+    def mjcf(self, *, tube: Tube | None = None, gravity: bool = True,
+             numerics: Numerics = EXACT, pointing: int = 1) -> str:
+        return build_mjcf(self.robot, self.bodies, self.physical, tube=tube, gravity=gravity,
+                          contact_centres=self.contact_centres, numerics=numerics,
+                          pointing=pointing)
+
+
+def physical_robot(robot: Robot, source: str = "<description>",
+                   check: bool = True) -> PhysicalRobot:
+    """Build the parts (refusing, with `design parts`' one-line errors, a design it refuses,
+    unless ``check`` is False) and the bodies of ``robot``."""
+    design = build_design(robot, source, check=check)
+    box = design.base.solid.bounding_box()
+    centres = [float(box[2] + box[5]) / 2] + [float(v) / 2 for v in robot.link_lengths]
+    return PhysicalRobot(robot, design, bodies_of(design),
+                         physical(robot, design.findings.bend_limit), centres)
