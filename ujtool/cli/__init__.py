@@ -15,10 +15,11 @@ from .signals import exit_interrupted, install_signal_handlers, last_interrupt
 MODULES = {"actuate": ("actuate",), "calibrate": ("calibrate",), "dataset": ("dataset",),
            "design": ("design", "design_routing"), "diagnose": ("diagnose",),
            "estimate": ("estimate",), "inverse": ("inverse",), "workspace": ("inverse",),
-           "simulate": ("simulate",), "sweep": ("sweep",)}
+           "simulate": ("simulate",), "sweep": ("sweep",), "export": ("export",),
+           "locomote": ("locomote",)}
 #: The order commands are listed in ``ujtool --help``.
-ORDER = ("actuate", "calibrate", "dataset", "estimate", "diagnose", "inverse", "simulate",
-         "sweep", "design")
+ORDER = ("actuate", "calibrate", "dataset", "estimate", "diagnose", "inverse", "locomote",
+         "simulate", "sweep", "design", "export")
 
 
 def _commands(argv: list[str] | None = None) -> Any:

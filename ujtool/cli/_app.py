@@ -118,7 +118,7 @@ FLAGS = {"read_fbgs.rate_hz": "--fbgs-rate", "read_fbgs.utc_offset_h": "--fbgs-u
          "frequency_hz": "--frequency", "amplitude_mm": "--amplitude", "offset_mm": "--offset",
          "take_up_ma": "--take-up-slack", "tendons": "--tendon-count",
          "displacements": "--tendon", "releasing": "--release", "hold_s": "--hold",
-         "peak_mm": "--peak"}
+         "peak_mm": "--peak", "slope_deg": "--slope"}
 
 
 def handles_errors(fn: F) -> F:

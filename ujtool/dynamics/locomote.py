@@ -272,6 +272,9 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
     period = 1.0 / gait.frequency_hz
     ramp = 0.5 * period
     steady = (ramp + (0.5 * period if gait.cycles >= 2 else 0.0), ramp + gait.cycles * period)
+    in_steady = np.flatnonzero((plan.time >= steady[0]) & (plan.time <= steady[1]))
+    fits = set(in_steady[np.linspace(0, len(in_steady) - 1, 8).round().astype(int)].tolist()
+               if len(in_steady) else [])
     pick = set(np.linspace(0, n - 1, snapshots).round().astype(int).tolist() if snapshots else [])
     shots: list[tuple[float, Array]] = []
     force6 = np.zeros(6)
@@ -316,7 +319,7 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
         normal[j] = total
         contacts[j] = data.ncon
         t = plan.time[j]
-        if steady[0] <= t <= steady[1] and j % 10 == 0:
+        if j in fits:  # the helix in the tube, eight times over the steady cycles
             pitch[j] = _pitch(data, link_ids, model)
         if j in pick:
             backbone = np.vstack([data.xpos[base_id]] + [data.xpos[i] for i in link_ids]
@@ -360,17 +363,48 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
         mujoco_version=mujoco.__version__, scene_xml=xml)
 
 
+def trajectory_table(run: Locomotion) -> Any:
+    """trajectory.csv's table (pandas): time, commanded displacements (mm), tendon tensions
+    (N), the centre of mass along the axis (mm), the base's roll (deg), the tip (mm, world)."""
+    import pandas as pd
+
+    cols: dict[str, Array] = {"time_s": run.time_s}
+    for i, t in enumerate(run.tendons):
+        cols[f"{t}_mm"] = run.commanded_mm[:, i]
+    for i, t in enumerate(run.tendons):
+        cols[f"{t}_tension_n"] = run.tension_n[:, i]
+    cols["axial_mm"] = run.axial_mm
+    cols["roll_deg"] = run.roll_deg
+    for i, axis in enumerate("xyz"):
+        cols[f"tip_{axis}_mm"] = run.tip_mm[:, i]
+    return pd.DataFrame(cols)
+
+
+def write_run(run: Locomotion, folder: Any) -> None:
+    """trajectory.csv, scene.xml and locomotion.json into ``folder`` (staged by the
+    caller: all of them appear together or none)."""
+    import json
+    from pathlib import Path
+
+    folder = Path(folder)
+    trajectory_table(run).to_csv(folder / "trajectory.csv", index=False, float_format="%.6g")
+    (folder / "scene.xml").write_text(run.scene_xml)
+    (folder / "locomotion.json").write_text(json.dumps(run.to_json(), indent=2) + "\n")
+
+
 def max_slope(phys: PhysicalRobot, inner_diameter: float, wall_friction: float,
               gait: GaitRequest, numerics: Numerics | None = None,
               say: Callable[[str], None] | None = None) -> float:
     """The steepest slope (deg, to ``SLOPE_STEP_DEG``) at which the gait still advances up
-    the tube: bisection between a slope where it climbs and one where it does not, 90 deg
-    (vertical) when it climbs even there, 0 when it does not advance level."""
+    the tube over its steady cycles (while the ramp curls it, a straight robot on a steep
+    slope first slides: ``advance_mm`` counts that, this does not). Bisection between a
+    slope where it climbs and one where it does not; 90 deg (vertical) when it climbs even
+    there, 0 when it does not advance level."""
 
     def climbs(slope: float) -> bool:
         tube = tube_for(phys.robot, inner_diameter, slope, wall_friction, gait)
         run = locomote(phys, tube, gait, numerics, snapshots=0)
-        ok = run.stable and run.advance_per_cycle_mm > 0 and run.advance_mm > 0
+        ok = run.stable and run.advance_per_cycle_mm > 0
         if say is not None:
             say(f"slope {slope:g} deg: {run.advance_per_cycle_mm:+.2f} mm per cycle"
                 + ("" if run.stable else " (unstable)"))

@@ -56,7 +56,7 @@ class Numerics:
 
     timestep: float = 5e-4
     contact_timeconst: float = 2e-3
-    inertia_scale: float = 10.0
+    inertia_scale: float = 100.0
     impratio: float = 10.0
     noslip_iterations: int = 5
 
@@ -282,10 +282,12 @@ def _tube(world: ET.Element, tube: Tube, timeconst: float) -> None:
     of a gram would sink into the wall."""
     s = math.radians(tube.slope_deg)
     q = (math.cos((math.pi / 2 - s) / 2), 0.0, math.sin((math.pi / 2 - s) / 2), 0.0)
-    body = ET.SubElement(world, "body", name="tube", pos="0 0 0", quat=_f(q))
     rc = tube.capsule_radius_mm
     centre_r = tube.inner_diameter / 2 + rc
     for j in range(tube.segments):
+        # each capsule a static body of its own: the broad phase then tests a link only
+        # against the few capsules beside it
+        body = ET.SubElement(world, "body", name=f"wall{j}", pos="0 0 0", quat=_f(q))
         phi = 2 * math.pi * j / tube.segments
         x, y = centre_r * math.cos(phi), centre_r * math.sin(phi)
         ET.SubElement(body, "geom", name=f"wall{j}", type="capsule", size=f"{rc * MM:.10g}",

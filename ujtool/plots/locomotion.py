@@ -1,0 +1,70 @@
+"""`ujtool locomote --plot`: the robot in the cut-away tube at several instants, and its
+advance and roll over time beside the no-slip line (drawn from a ``Locomotion``)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .base import plt, save
+
+if TYPE_CHECKING:
+    from ..dynamics.locomote import Locomotion
+
+
+def plot_locomotion(run: Locomotion, path: str | Path) -> Path:
+    tube = run.tube
+    axis = tube.axis
+    across = np.array([-axis[2], 0.0, axis[0]])  # in the vertical plane through the axis
+    radius = tube.inner_diameter / 2
+    fig = plt.figure(figsize=(11, 8.2), layout="constrained")
+    grid = fig.add_gridspec(2, 2, height_ratios=[1.25, 1.0])
+    ax = fig.add_subplot(grid[0, :])
+    shots = run.snapshots
+    gap = 2.6 * radius
+    for row, (t, backbone) in enumerate(shots):
+        along = backbone @ axis
+        up = backbone @ across - row * gap
+        base = -row * gap
+        ax.fill_between([along.min() - 25, along.max() + 25], base - radius - 1.5,
+                        base - radius, color="0.55", lw=0)
+        ax.fill_between([along.min() - 25, along.max() + 25], base + radius,
+                        base + radius + 1.5, color="0.55", lw=0)
+        ax.plot(along, up, "-", color="tab:blue", lw=1.6)
+        ax.plot(along[1:-1], up[1:-1], "o", color="tab:blue", ms=3)
+        ax.text(along.min() - 24, base + radius + 2.5, f"t = {t:.1f} s", fontsize=9)
+    ax.set_aspect("equal")
+    ax.set_xlabel("along the tube axis (mm, up the slope)")
+    ax.set_ylabel("across it (mm)")
+    ax.set_yticks([])
+    ax.set_title(f"{run.robot} in the {tube.inner_diameter:g} mm tube (cut away, grey: the "
+                 f"wall) at {tube.slope_deg:g}\N{DEGREE SIGN}, friction "
+                 f"{tube.wall_friction:g}: backbone at {len(shots)} instants", fontsize=10)
+    period = 1.0 / run.gait.frequency_hz
+    adv = fig.add_subplot(grid[1, 0])
+    adv.plot(run.time_s, run.axial_mm, color="tab:blue", label="simulated")
+    t0, t1 = run.steady
+    i0 = int(np.searchsorted(run.time_s, t0))
+    if i0 < len(run.time_s) and math.isfinite(run.no_slip_advance_per_cycle_mm):
+        ts = np.array([t0, t1])
+        adv.plot(ts, run.axial_mm[i0] + (ts - t0) / period * run.no_slip_advance_per_cycle_mm,
+                 "--", color="tab:orange", label="no slip")
+    adv.axvspan(t0, t1, color="0.93", zorder=0, label="steady cycles")
+    adv.set_xlabel("time (s)")
+    adv.set_ylabel("advance of the centre of mass (mm)")
+    adv.set_title(f"{run.advance_per_cycle_mm:+.2f} mm per cycle (no slip "
+                  f"{run.no_slip_advance_per_cycle_mm:.2f})", fontsize=10)
+    adv.legend(fontsize=8, loc="best")
+    roll = fig.add_subplot(grid[1, 1])
+    roll.plot(run.time_s, run.roll_deg, color="tab:green")
+    roll.axvspan(t0, t1, color="0.93", zorder=0)
+    roll.set_xlabel("time (s)")
+    roll.set_ylabel("roll of the base about the axis (deg)")
+    roll.set_title(f"{run.roll_deg_per_cycle:+.0f}\N{DEGREE SIGN} per cycle", fontsize=10)
+    fig.suptitle(f"helical-roll gait, {run.gait.frequency_hz:g} Hz, amplitude "
+                 f"{run.gait.amplitude_mm:g} mm" + (", reversed" if run.gait.reverse else ""),
+                 fontsize=11)
+    return save(fig, path)
