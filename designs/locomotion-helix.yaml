@@ -49,8 +49,10 @@ actuators:
   port: /dev/ttyUSB0
   baudrate: 57600
   servos:                   # the 6.5 mm moment arm takes up ~23 mm at a 75 deg helix (a
-                            # 70 deg one ~40 mm); 7 mm spools keep up with the 0.33 Hz
-                            # helical roll (49 mm/s peak) and 45 mm is one turn of them
-    - {tendon: t0, id: 1, spool_radius: 7.0, direction: 1, max_displacement: 45.0}
-    - {tendon: t1, id: 2, spool_radius: 7.0, direction: 1, max_displacement: 45.0}
-    - {tendon: t2, id: 3, spool_radius: 7.0, direction: 1, max_displacement: 45.0}
+                            # 70 deg one ~40 mm); 8.5 mm spools keep up with the 0.33 Hz
+                            # helical roll at the 30 mm that presses the helix on the wall
+                            # (62 mm/s peak of 65; `ujtool locomote`, docs/locomote.md) and
+                            # still hold 81 N; 45 mm is 0.84 turn of them
+    - {tendon: t0, id: 1, spool_radius: 8.5, direction: 1, max_displacement: 45.0}
+    - {tendon: t1, id: 2, spool_radius: 8.5, direction: 1, max_displacement: 45.0}
+    - {tendon: t2, id: 3, spool_radius: 8.5, direction: 1, max_displacement: 45.0}

@@ -103,8 +103,8 @@ def locomote(
 
 
 def _print(r: dict, out_dir: Path | None, plot: Path | None) -> None:
-    def fmt(v: object, unit: str = "") -> str:
-        return "n/a" if v is None else f"{v}{unit}"
+    def f(v: float | None, digits: int = 1) -> str:
+        return "n/a" if v is None else f"{v:.{digits}f}"
 
     t = r["tube"]
     out.print(f"{r['robot']} in a {t['inner_diameter_mm']:g} mm tube at {t['slope_deg']:g} deg, "
@@ -112,25 +112,27 @@ def _print(r: dict, out_dir: Path | None, plot: Path | None) -> None:
               f"{r['gait']['frequency_hz']:g} Hz, amplitude {r['gait']['amplitude_mm']:g} mm"
               + (", reversed" if r["gait"]["reverse"] else ""))
     if not r["stable"]:
-        out.print(f"UNSTABLE simulation (wall penetration {r['max_penetration_mm']} mm): no "
-                  "result")
+        out.print(f"UNSTABLE simulation (a link {f(r['max_penetration_mm'], 2)} mm into the "
+                  "wall, or not finite): no result")
         return
-    out.print(f"advance {r['advance_mm']} mm in all, {r['advance_per_cycle_mm']} mm per cycle "
-              f"({r['speed_mm_s']} mm/s); no-slip {r['no_slip_advance_per_cycle_mm']} mm per "
-              f"cycle, slip ratio {fmt(r['slip_ratio'])}")
-    out.print(f"base roll {r['roll_deg_per_cycle']} deg per cycle; helix pitch in the tube "
-              f"{r['helix_pitch_deg']} deg; wall normal force {r['wall_normal_force_n']} N "
-              f"(weight {r['weight_n']} N), grip margin {fmt(r['grip_margin'])}")
+    out.print(f"advance {f(r['advance_mm'])} mm in all, {f(r['advance_per_cycle_mm'])} mm per "
+              f"cycle ({f(r['speed_mm_s'], 2)} mm/s); no slip "
+              f"{f(r['no_slip_advance_per_cycle_mm'])} mm per cycle: slip ratio "
+              f"{f(r['slip_ratio'], 2)}")
+    out.print(f"the base turns {f(r['roll_deg_per_cycle'], 0)} deg per cycle; helix pitch in "
+              f"the tube {f(r['helix_pitch_deg'])} deg; wall normal force "
+              f"{f(r['wall_normal_force_n'])} N for a weight of {f(r['weight_n'], 2)} N; grip "
+              f"margin {f(r['grip_margin'])}")
     feasible = "yes" if r["servo_feasible"] else "NO"
-    out.print(f"tendon tension up to {r['max_tendon_tension_n']} N; servo torque up to "
-              f"{r['max_servo_torque_nm']} N m of {r['servo_torque_limit_nm']} N m; servos can "
-              f"do it: {feasible}" + (f" ({r['servo_note']})" if r["servo_note"] else ""))
+    out.print(f"tendon tension up to {f(r['max_tendon_tension_n'])} N, servo torque up to "
+              f"{f(r['max_servo_torque_nm'], 2)} of {f(r['servo_torque_limit_nm'], 2)} N m: "
+              f"the servos can do it: {feasible}"
+              + (f" ({r['servo_note']})" if r["servo_note"] else ""))
     if r["max_slope_deg"] is not None:
         out.print(f"steepest slope it climbs: {r['max_slope_deg']:g} deg")
-    out.print(f"{r['contacts_mean']} contacts on average; {r['realtime_factor']}x real time "
-              f"(MuJoCo {r['mujoco_version']})")
+    out.print(f"{f(r['contacts_mean'])} contacts on average; about {f(r['realtime_factor'])}x "
+              f"real time (MuJoCo {r['mujoco_version']})")
     if out_dir is not None:
         out.print(f"wrote {out_dir}/trajectory.csv, scene.xml, locomotion.json")
     if plot is not None:
         out.print(f"wrote {plot}")
-

@@ -92,6 +92,7 @@ class Locomotion:
     contacts_mean: float
     realtime_factor: float
     mujoco_version: str
+    contact_radius_mm: float
     scene_xml: str = field(repr=False)
     max_slope_deg: float | None = None
 
@@ -360,7 +361,8 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
         max_penetration_mm=float(penetration[:n].max(initial=0.0)),
         finite=finite, contacts_mean=float(contacts[:n].mean()) if n else 0.0,
         realtime_factor=float(t_all[-1] / wall) if n and wall > 0 else math.nan,
-        mujoco_version=mujoco.__version__, scene_xml=xml)
+        mujoco_version=mujoco.__version__, contact_radius_mm=phys.contact_radius_mm,
+        scene_xml=xml)
 
 
 def trajectory_table(run: Locomotion) -> Any:

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from matplotlib.patches import Circle
 
 from .base import plt, save
 
@@ -24,25 +25,32 @@ def plot_locomotion(run: Locomotion, path: str | Path) -> Path:
     grid = fig.add_gridspec(2, 2, height_ratios=[1.25, 1.0])
     ax = fig.add_subplot(grid[0, :])
     shots = run.snapshots
-    gap = 2.6 * radius
+    gap = 2 * radius + 8.0
+    r_link = run.contact_radius_mm
+    alongs = np.concatenate([b @ axis for _, b in shots]) if shots else np.zeros(1)
+    x0, x1 = float(alongs.min()) - 12.0, float(alongs.max()) + 12.0
     for row, (t, backbone) in enumerate(shots):
         along = backbone @ axis
-        up = backbone @ across - row * gap
         base = -row * gap
-        ax.fill_between([along.min() - 25, along.max() + 25], base - radius - 1.5,
-                        base - radius, color="0.55", lw=0)
-        ax.fill_between([along.min() - 25, along.max() + 25], base + radius,
-                        base + radius + 1.5, color="0.55", lw=0)
+        up = backbone @ across + base
+        for side in (-1, 1):  # the wall, cut along the vertical plane through the axis
+            ax.fill_between([x0, x1], base + side * radius, base + side * (radius + 1.6),
+                            color="0.6", lw=0)
+        mid_x, mid_y = (along[1:] + along[:-1]) / 2, (up[1:] + up[:-1]) / 2
+        for cx, cy in zip(mid_x, mid_y, strict=True):
+            ax.add_patch(Circle((cx, cy), r_link, color="tab:blue", alpha=0.12, lw=0))
         ax.plot(along, up, "-", color="tab:blue", lw=1.6)
-        ax.plot(along[1:-1], up[1:-1], "o", color="tab:blue", ms=3)
-        ax.text(along.min() - 24, base + radius + 2.5, f"t = {t:.1f} s", fontsize=9)
+        ax.plot(along[1:-1], up[1:-1], "o", color="tab:blue", ms=2.5)
+        ax.text(x0 - 2, base, f"t = {t:.1f} s", fontsize=9, ha="right", va="center")
+    ax.set_xlim(x0 - 28, x1)
     ax.set_aspect("equal")
     ax.set_xlabel("along the tube axis (mm, up the slope)")
     ax.set_ylabel("across it (mm)")
     ax.set_yticks([])
     ax.set_title(f"{run.robot} in the {tube.inner_diameter:g} mm tube (cut away, grey: the "
                  f"wall) at {tube.slope_deg:g}\N{DEGREE SIGN}, friction "
-                 f"{tube.wall_friction:g}: backbone at {len(shots)} instants", fontsize=10)
+                 f"{tube.wall_friction:g}: backbone and links (discs of their radius) at "
+                 f"{len(shots)} instants", fontsize=10)
     period = 1.0 / run.gait.frequency_hz
     adv = fig.add_subplot(grid[1, 0])
     adv.plot(run.time_s, run.axial_mm, color="tab:blue", label="simulated")
