@@ -100,7 +100,9 @@ def actuate(
         if amplitude_from is not None:
             if amplitude is not None:
                 raise InputError("give --amplitude or --amplitude-from, not both")
-            amplitude = _routing_amplitude(amplitude_from)
+            from ..design.routing_output import gait_amplitude_of
+
+            amplitude = gait_amplitude_of(amplitude_from)
         if amplitude is None:
             raise InputError("--gait needs --amplitude MM (or --amplitude-from routing.json)")
         plan = gait_plan(desc, gait, frequency_hz=frequency, amplitude_mm=amplitude,
@@ -226,17 +228,3 @@ def _print_plan(plan: Plan, report: PlanCheck, desc, zeros: dict[str, int]) -> N
               f"{actuators_of(desc).max_axes_at_stop})"
               + ("" if plan.tip_error_mm is None else
                  f"; tip path: largest model tip error {plan.tip_error_mm:.4f} mm"))
-
-
-def _routing_amplitude(path: Path) -> float:
-    import json
-
-    try:
-        data = json.loads(path.read_text())
-        value = float(data["gait_amplitude_mm"])
-    except OSError:
-        raise InputError(f"{path}: cannot read file") from None
-    except (ValueError, KeyError, TypeError):
-        raise InputError(f"{path}: expected a `ujtool design routing` result with "
-                         "gait_amplitude_mm") from None
-    return value

@@ -12,7 +12,6 @@ from ..errors import InputError
 from ..io.description import load
 from ..io.files import check_output_dir, output_folder
 from ._app import Status, check_picture, command, out, print_json
-from .actuate import _routing_amplitude
 
 
 @command()
@@ -63,7 +62,9 @@ def locomote(
     if amplitude_from is not None:
         if amplitude is not None:
             raise InputError("give --amplitude or --amplitude-from, not both")
-        amplitude = _routing_amplitude(amplitude_from)
+        from ..design.routing_output import gait_amplitude_of
+
+        amplitude = gait_amplitude_of(amplitude_from)
     if amplitude is None:
         raise InputError("--gait helical-roll needs --amplitude MM (or --amplitude-from "
                          "routing.json)")

@@ -17,6 +17,21 @@ from .routing import RoutingDesign, friction_sensitivity, passage_summary
 NOT_A_HELIX_MM = 2.0  # fit rms (mm) beyond which a pitch says nothing about the shape
 
 
+def gait_amplitude_of(path: Path) -> float:
+    """The helical-roll gait amplitude (mm) of a `design routing` result (routing.json)."""
+    from ..errors import InputError
+
+    try:
+        data = json.loads(Path(path).read_text())
+        value = float(data["gait_amplitude_mm"])
+    except OSError:
+        raise InputError(f"{path}: cannot read file") from None
+    except (ValueError, KeyError, TypeError):
+        raise InputError(f"{path}: expected a `ujtool design routing` result with "
+                         "gait_amplitude_mm") from None
+    return value
+
+
 def _routing_row(t: HelicalTendon | WaypointTendon) -> str:
     """A row of the report's routing table."""
     assert isinstance(t, HelicalTendon)  # design routing routes every tendon as a helix
