@@ -169,7 +169,7 @@ def test_every_option_a_synopsis_names_exists():
             if not command.synopsis:
                 continue
             words = command.line.split()
-            sub = words[1:3] if words[1] == "design" else words[1:2]
+            sub = words[1:3] if words[1] in ("design", "export") else words[1:2]
             options = set(re.findall(r"(--[a-z][a-z-]*)", _help(sub)))
             for option in re.findall(r"(?<![\w-])(--[a-z][a-z-]*)", command.line):
                 assert option in options, (command.page, command.line, option)

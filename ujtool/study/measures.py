@@ -8,6 +8,10 @@
   the helical-roll gait's lead tendon pulled until the outermost vertex (routing's smooth
   upper bound of it) is 0.05 mm inside the bore, then the helix fitted to the backbone
   there (``design.helix.fit_helix``).
+- ``locomotion``: ``ujtool locomote``'s simulation of the helical-roll gait in the tube
+  (MuJoCo), at ``amplitude_scale`` times the ``helix`` measure's pull (the one whose helix
+  just touches the bore: 1.28 presses it on the wall as docs/locomote.md's example does);
+  with ``max_slope`` also the steepest slope it climbs.
 - ``tip_spread``: the tip for each of a fixed list of commands, and its distance from the
   nominal design's (the grid point with every drawn key at its centre); the spread over
   the samples of a grid point is ``summarize``'s.
@@ -33,6 +37,11 @@ COLUMNS: dict[str, dict[str, str]] = {
     "buildable": {"ok": "bool", "check": "str", "first_failure": "str"},
     "helix": {"fits": "bool", "pitch_deg": "float", "radius_mm": "float",
               "envelope_mm": "float", "lead_mm": "float", "turns": "float", "note": "str"},
+    "locomotion": {"amplitude_mm": "float", "advance_per_cycle_mm": "float",
+                   "slip_ratio": "float", "roll_deg_per_cycle": "float",
+                   "wall_normal_force_n": "float", "max_tendon_tension_n": "float",
+                   "servo_feasible": "bool", "stable": "bool", "max_slope_deg": "float",
+                   "note": "str"},
 }
 TIP_COLUMNS = {"x_mm": "float", "y_mm": "float", "z_mm": "float", "deviation_mm": "float",
                "nominal_x_mm": "float", "nominal_y_mm": "float", "nominal_z_mm": "float"}
@@ -59,6 +68,8 @@ def measure(name: str, robot: Robot, settings: Mapping[str, Any],
         return _buildable(robot)
     if name == "helix":
         return _helix(robot, float(settings["tube"]))
+    if name == "locomotion":
+        return _locomotion(robot, settings)
     if name == "tip_spread":
         return _tip_spread(robot, settings, nominal, cache if cache is not None else {}, key)
     raise ValueError(f"unknown measure {name!r}")
@@ -135,6 +146,47 @@ def _helix(robot: Robot, tube_mm: float) -> dict[str, Any]:
     return {"helix.fits": True, "helix.pitch_deg": float(fit.pitch_deg),
             "helix.radius_mm": float(fit.radius_mm), "helix.envelope_mm": envelope,
             "helix.lead_mm": lead, "helix.turns": float(turns), "helix.note": None}
+
+
+def _locomotion(robot: Robot, settings: Mapping[str, Any]) -> dict[str, Any]:
+    from ..dynamics.locomote import GaitRequest, check_tube, locomote, max_slope, tube_for
+    from ..dynamics.robot import physical_robot
+
+    tube_mm = float(settings["tube"])
+    names = ("amplitude_mm", "advance_per_cycle_mm", "slip_ratio", "roll_deg_per_cycle",
+             "wall_normal_force_n", "max_tendon_tension_n", "servo_feasible", "stable",
+             "max_slope_deg", "note")
+
+    def row(note: str | None, **values: Any) -> dict[str, Any]:
+        out = {f"locomotion.{n}": values.get(n, math.nan) for n in names}
+        out["locomotion.servo_feasible"] = values.get("servo_feasible", False)
+        out["locomotion.stable"] = values.get("stable", False)
+        out["locomotion.note"] = note
+        return out
+
+    helix = _helix(robot, tube_mm)
+    if not helix["helix.fits"]:
+        return row(helix["helix.note"])
+    amplitude = float(settings["amplitude_scale"]) * helix["helix.lead_mm"]
+    try:
+        check_tube(robot, tube_mm, float(settings["slope"]), float(settings["wall_friction"]))
+        phys = physical_robot(robot, "<design>")
+        gait = GaitRequest(float(settings["frequency"]), amplitude, float(settings["cycles"]))
+        tube = tube_for(robot, tube_mm, float(settings["slope"]),
+                        float(settings["wall_friction"]), gait)
+        run = locomote(phys, tube, gait, snapshots=0)
+        steepest = (max_slope(phys, tube_mm, float(settings["wall_friction"]), gait)
+                    if settings["max_slope"] else math.nan)
+    except UjtoolError as exc:
+        return row(str(exc), amplitude_mm=amplitude)
+    return row(None if run.stable else "unstable simulation", amplitude_mm=amplitude,
+               advance_per_cycle_mm=run.advance_per_cycle_mm,
+               slip_ratio=run.slip_ratio if run.slip_ratio is not None else math.nan,
+               roll_deg_per_cycle=run.roll_deg_per_cycle,
+               wall_normal_force_n=run.wall_normal_force_n,
+               max_tendon_tension_n=run.max_tendon_tension_n,
+               servo_feasible=bool(run.servo_feasible), stable=run.stable,
+               max_slope_deg=float(steepest))
 
 
 def _tip_spread(robot: Robot, settings: Mapping[str, Any], nominal: Robot | None,

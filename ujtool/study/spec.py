@@ -37,7 +37,7 @@ from ..io.yamlio import parse_yaml, read_text
 from ..shapes.workspace import MAX_SAMPLES as WORKSPACE_SAMPLES
 
 #: What a sweep can measure, in the order of the result's columns.
-MEASURES = ("workspace", "buildable", "helix", "tip_spread")
+MEASURES = ("workspace", "buildable", "helix", "tip_spread", "locomotion")
 DISTRIBUTIONS = {"normal": ("mean", "std"), "uniform": ("low", "high")}
 TOP_KEYS = ("base", "vary", "samples", "seed", "measure", *MEASURES)
 #: Settings of each measure, with their defaults.
@@ -46,6 +46,8 @@ MEASURE_SETTINGS: dict[str, dict[str, Any]] = {
     "buildable": {},
     "helix": {"tube": None},
     "tip_spread": {"commands": None, "quantile": 0.95},
+    "locomotion": {"tube": None, "slope": 0.0, "wall_friction": 0.8, "frequency": 0.33,
+                   "amplitude_scale": 1.28, "cycles": 2.0, "max_slope": False},
 }
 #: Designs a sweep runs unless asked for more (``max_designs``): about a day of the light
 #: measures on one core; beyond, a study is a mistyped range more often than a plan.
@@ -233,6 +235,9 @@ class SweepSpec:
         if "helix" in self.measures and self.settings["helix"]["tube"] is None:
             raise SweepError(source, "helix.tube", "needed: the inner diameter (mm) of the "
                              "tube the helix is measured in")
+        if "locomotion" in self.measures and self.settings["locomotion"]["tube"] is None:
+            raise SweepError(source, "locomotion.tube", "needed: the inner diameter (mm) of "
+                             "the tube the robot rolls in")
 
     def _check_commands(self, source: str) -> None:
         commands = self.settings["tip_spread"]["commands"]
@@ -394,12 +399,35 @@ def _settings(value: Any, measure: str, source: str) -> dict[str, Any]:
             if isinstance(v, bool) or not isinstance(v, int) or not low <= v <= top:
                 raise SweepError(source, f"workspace.{k}", f"expected a whole number "
                                  f"{low}..{top:,}, got {show(v)}")
+    if measure == "locomotion":
+        _locomotion_settings(out, source)
     if measure == "helix" and out["tube"] is not None:
         v = out["tube"]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
             raise SweepError(source, "helix.tube", f"expected a diameter in mm, got {show(v)}")
         out["tube"] = float(v)
     return out
+
+
+def _locomotion_settings(out: dict[str, Any], source: str) -> None:
+    """Check (in place) the locomotion measure's settings: numbers in their ranges."""
+    ranges = {"tube": (0.0, 1e4, True), "slope": (-90.0, 90.0, False),
+              "wall_friction": (0.0, 100.0, False), "frequency": (0.0, 10.0, True),
+              "amplitude_scale": (0.0, 10.0, True), "cycles": (0.0, 100.0, True)}
+    for k, (low, high, open_low) in ranges.items():
+        v = out[k]
+        if v is None and k == "tube":
+            continue
+        ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+              and (v > low if open_low else v >= low) and v <= high)
+        if not ok:
+            bound = f"{'>' if open_low else '>='} {low:g} and <= {high:g}"
+            raise SweepError(source, f"locomotion.{k}", f"expected a number {bound}, got "
+                             f"{show(v)}")
+        out[k] = float(v)
+    if not isinstance(out["max_slope"], bool):
+        raise SweepError(source, "locomotion.max_slope", f"expected true or false, got "
+                         f"{show(out['max_slope'])}")
 
 
 def _too_many(total: int, max_designs: int) -> str:

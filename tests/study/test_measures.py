@@ -1,0 +1,61 @@
+"""The sweep's locomotion measure: the settings it accepts, and that it is `locomote`'s
+result for the same design and pull."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+import ujtool
+from ujtool.dynamics.locomote import GaitRequest, locomote, tube_for
+from ujtool.dynamics.robot import physical_robot
+from ujtool.study.measures import COLUMNS, measure
+from ujtool.study.spec import SweepError, SweepSpec
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOT = ROOT / "designs" / "locomotion-helix.yaml"
+
+
+def _sweep(locomotion: dict) -> SweepSpec:
+    return SweepSpec.from_mapping({"base": str(ROBOT), "vary": {"links.count": [20]},
+                               "measure": ["locomotion"], "locomotion": locomotion},
+                                  source="s.yaml", folder=ROOT)
+
+
+@pytest.mark.parametrize(("settings", "key"), [
+    ({}, "locomotion.tube"),
+    ({"tube": 21, "slope": 120}, "locomotion.slope"),
+    ({"tube": 21, "wall_friction": -1}, "locomotion.wall_friction"),
+    ({"tube": 21, "frequency": 0}, "locomotion.frequency"),
+    ({"tube": 21, "max_slope": "yes"}, "locomotion.max_slope"),
+    ({"tube": 21, "speed": 1}, "locomotion.speed"),
+])
+def test_bad_settings_name_their_key(settings, key):
+    with pytest.raises(SweepError) as info:
+        _sweep(settings)
+    assert info.value.key == key
+
+
+@pytest.mark.slow
+def test_the_measure_is_locomotes_result():
+    robot = ujtool.load(ROBOT).with_updates({"tendons.*.twist": 39.4784})
+    settings = {**_sweep({"tube": 21, "cycles": 1}).settings["locomotion"]}
+    row = measure("locomotion", robot, settings)
+    assert set(row) == {f"locomotion.{c}" for c in COLUMNS["locomotion"]}
+    assert row["locomotion.note"] is None and row["locomotion.stable"]
+    assert math.isnan(row["locomotion.max_slope_deg"])
+    gait = GaitRequest(0.33, row["locomotion.amplitude_mm"], 1.0)
+    run = locomote(physical_robot(robot), tube_for(robot, 21.0, 0.0, 0.8, gait), gait)
+    assert row["locomotion.advance_per_cycle_mm"] == run.advance_per_cycle_mm
+    assert row["locomotion.amplitude_mm"] == pytest.approx(1.28 * 23.39, rel=0.02)
+
+
+def test_a_helix_that_does_not_fit_is_a_note():
+    row = measure("locomotion", ujtool.load(ROBOT), {"tube": 14.0, "slope": 0.0,
+                                                    "wall_friction": 0.8, "frequency": 0.33,
+                                                    "amplitude_scale": 1.28, "cycles": 1.0,
+                                                    "max_slope": False})
+    assert "wider than the tube" in row["locomotion.note"]
+    assert math.isnan(row["locomotion.advance_per_cycle_mm"])
