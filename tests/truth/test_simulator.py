@@ -95,7 +95,10 @@ def test_written_dataset_follows_the_spec(prototype, tmp_path):
     sim = simulate(prototype, table, Truth(seed=4))
     folder = write_dataset(sim, tmp_path / "ds", "designs/ujtdcr-170.yaml")
     act = pd.read_csv(folder / "actuation.csv")
-    assert list(act.columns) == ["sample", "time", "p0", "h1", "h2"]
+    # the commands, then what each tendon's servo reads (SPEC's optional <tendon>.current)
+    assert list(act.columns) == ["sample", "time", "p0", "h1", "h2", "p0.current",
+                                 "h1.current", "h2.current"]
+    assert (act[["p0.current", "h1.current", "h2.current"]] >= 12).all().all()
     assert list(pd.read_csv(folder / "fbg.csv").columns) == ["sample", "s", "x", "y", "z"]
     data = read_dataset(folder, prototype.tendon_names)
     assert len(data.samples) == len(table) and data.meta["robot"] == "designs/ujtdcr-170.yaml"

@@ -57,6 +57,11 @@ def print_tables(result: CalibrationResult) -> None:
 
     for table in calibration_tables(result):
         out.print(table.rich())
+    k = result.stiffness
+    if k is not None:
+        out.print(f"joint stiffness from the servos' currents: {k.joint_stiffness_nmm:.1f} ± "
+                  f"{k.std_nmm:.1f} N mm/rad ({k.samples} taut tendon samples of "
+                  f"{', '.join(k.tendons)}), written as physics.joint_stiffness")
 
 
 def write_report(folder: Path, result: CalibrationResult, robot: Path, dataset: Path) -> None:

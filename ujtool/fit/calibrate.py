@@ -36,6 +36,7 @@ from .problem import (
     CalibrationProblem,
     Scores,
 )
+from .stiffness import StiffnessFit, stiffness_from_currents
 
 if TYPE_CHECKING:
     from ..io.dataset import Dataset
@@ -401,6 +402,7 @@ class CalibrationResult:
     notes: tuple[str, ...]
     settling: dict[str, object] | None
     shapes: tuple[ShapeComparison, ...]
+    stiffness: StiffnessFit | None = None  # from the servos' currents, when logged
 
     def to_json(self) -> dict[str, object]:
         length = self.length_mm
@@ -422,6 +424,7 @@ class CalibrationResult:
                       "test_samples": [int(s) for s in self.after["test"].samples]},
             "convergence": self.convergence,
             "settling": self.settling,
+            "joint_stiffness": None if self.stiffness is None else self.stiffness.to_json(),
             "warnings": list(self.notes),
         }
 
@@ -500,12 +503,34 @@ def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, see
             "frictionless baseline")).fit(robot, dataset, split.train, start=start)
         base_params = flat.params_
         base_scores = {k: flat.score(getattr(split, k)) for k in ("train", "test")}
+    updates = _updates(problem, cal.params_)
+    # with the servos' currents logged: the joint stiffness in N mm/rad (fit.stiffness)
+    stiffness = stiffness_from_currents(robot.with_updates(updates), _training(dataset,
+                                                                              split.train))
+    if stiffness is not None:
+        updates["physics.joint_stiffness"] = round(stiffness.joint_stiffness_nmm, 3)
     return CalibrationResult(
         robot.name, dataset.samples, split, problem.names, problem.initial, cal.params_,
         cal.std_, cal.free_, cal.corr_, problem.fibre_end is not None, problem.tip_only,
         problem.length, before, after, base_scores, base_params,
-        _updates(problem, cal.params_), dict(cal.convergence_), tuple(notes), settling,
-        _comparisons(problem, cal.params_, split.test))
+        updates, dict(cal.convergence_), tuple(notes), settling,
+        _comparisons(problem, cal.params_, split.test), stiffness)
+
+
+def _training(dataset: Dataset, train: Array) -> Dataset:
+    """The dataset's actuation table (commands and currents) in sample order: the model's
+    friction direction follows the sequence, so the whole table is estimated and only the
+    training samples' currents are kept (the others NaN)."""
+    import dataclasses
+
+    extras = dataset.actuation.extras.copy()
+    held = np.ones(len(extras), dtype=bool)
+    held[np.asarray(train, dtype=int)] = False
+    for col in extras.columns:
+        if col.endswith(".current"):
+            extras.loc[held, col] = np.nan
+    return dataclasses.replace(dataset, actuation=dataclasses.replace(dataset.actuation,
+                                                                       extras=extras))
 
 
 def check_identified(cal: Calibrator, dataset: Dataset, force: bool) -> None:

@@ -42,6 +42,7 @@ from .simulator import (
     actuator_output,
     direction_of_motion,
     estimator_equivalent,
+    servo_currents,
     truth_record,
 )
 
@@ -122,7 +123,7 @@ def simulate_run(robot: Robot, poses: Array, truth: Truth,
     jitter = rng.normal(0.0, 3e-4, len(t))
     run_time = t + np.abs(jitter)
     run = _record(robot, run_time, command, position, truth, cfg, rng, cfg.start_utc)
-    currents = 12.0 + 60.0 * run.pop("tension_n")
+    currents = servo_currents(robot, run.pop("tension_n"), cfg.spool_radius_mm)
     wall = cfg.start_utc + run_time + rng.normal(0.0, 2e-5, len(t))
     names = list(robot.tendon_names)
     log = pd.DataFrame({"sample": np.arange(len(t)), "time": run_time, "wallclock": wall})
@@ -131,7 +132,7 @@ def simulate_run(robot: Robot, poses: Array, truth: Truth,
     for j, name in enumerate(names):
         log[f"{name}.position"] = logged_position[:, j]
     for j, name in enumerate(names):
-        log[f"{name}.current"] = np.round(currents[:, j]).astype(int)
+        log[f"{name}.current"] = currents[:, j].astype(int)
     return SimulatedRun(log, poses, truth=truth, settings=cfg, **run)
 
 

@@ -460,6 +460,11 @@ def simulate(robot: Robot, commanded: Array, truth: Truth, *, time_step: float =
     actuation = pd.DataFrame(commanded, columns=names)
     actuation.insert(0, "time", np.arange(len(commanded)) * time_step)
     actuation.insert(0, "sample", np.arange(len(commanded)))
+    servo = {s.tendon for s in (robot.actuators.servos if robot.actuators else [])}
+    currents = servo_currents(robot, np.array(tensions))
+    for j, name in enumerate(names):  # what the servos read, as an actuate log has it
+        if name in servo:
+            actuation[f"{name}.current"] = currents[:, j].astype(int)
     fbg = tip = None
     if truth.tip_only:
         tip = pd.DataFrame(np.array(tip_rows).reshape(-1, 4), columns=["sample", "x", "y", "z"])
@@ -469,6 +474,25 @@ def simulate(robot: Robot, commanded: Array, truth: Truth, *, time_step: float =
         fbg["sample"] = fbg["sample"].astype(int)
     return Simulation(actuation, fbg, np.array(angles), np.array(tensions), truth, tip,
                       estimator_equivalent(truth, sim))
+
+
+#: A servo's current with its tendon slack (mA).
+IDLE_MA = 12.0
+
+
+def servo_currents(robot: Robot, tension_n: Array, spool_radius_mm: float = 5.0) -> Array:
+    """What each tendon's servo reads (mA, whole) at base tensions (N, m) of the tendons:
+    its idle draw plus a torque proportional to current, ``stall_torque / stall_current``
+    (the description's servo, or the XC330-T288-T's), over its spool (the servo's, else
+    ``spool_radius_mm``)."""
+    from ..io.description import Servo
+
+    servos = {s.tendon: s for s in (robot.actuators.servos if robot.actuators else [])}
+    per_n = []
+    for name in robot.tendon_names:
+        s = servos.get(name) or Servo(tendon=name, id=0, spool_radius=spool_radius_mm)
+        per_n.append(s.spool_radius * 1e-3 * s.stall_current / s.stall_torque)
+    return np.round(IDLE_MA + np.asarray(tension_n, dtype=float) * np.array(per_n))
 
 
 def estimator_equivalent(t: Truth, sim: TruthRobot | None = None) -> dict[str, Any]:
