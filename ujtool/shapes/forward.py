@@ -40,6 +40,16 @@ class Shape:
     equilibrium: Equilibrium
     names: tuple[str, ...]
     sample: int | None = None
+    stiffness_nmm: float | None = None  # the description's joint stiffness (N mm/rad)
+
+    @property
+    def tension_n(self) -> dict[str, float] | None:
+        """Each tendon's tension at its base (N): the tension scale times the joint
+        stiffness (``physics`` in the description); None for a bare chain."""
+        if self.stiffness_nmm is None:
+            return None
+        return {n: float(v) * self.stiffness_nmm
+                for n, v in zip(self.names, self.equilibrium.tension_scale, strict=True)}
 
     @property
     def joint_angles_deg(self) -> Array:
@@ -102,6 +112,8 @@ class Shape:
             "slack": self.slack,
             "tension_scale": {n: float(v) for n, v in zip(self.names, eq.tension_scale,
                                                            strict=True)},
+            "tension_n": (None if self.tension_n is None else
+                          {k: round(v, 6) for k, v in self.tension_n.items()}),
             "feasible": self.feasible,
             "converged": eq.converged,
             "solver": eq.solver,
@@ -121,8 +133,10 @@ class Estimator:
                  names: Iterable[str] | None = None) -> None:
         if solver not in SOLVERS:
             raise ArgumentError("solver", f"expected 'fast' or 'paper', got {solver!r}")
+        self.stiffness_nmm: float | None = None
         if isinstance(robot, Robot):
             self.chain, self.commands = robot.model_and_commands()
+            self.stiffness_nmm = robot.joint_stiffness_nmm
         else:
             self.chain = robot
             self.commands = CommandEffects.none(robot.n_tendons)
@@ -174,7 +188,7 @@ class Estimator:
         if not eq.converged and kwargs:  # a poor warm start: retry cold
             eq = solve(self.chain, d, g, solver=self.solver)
         self._last = eq
-        return Shape(eq, self.names, sample)
+        return Shape(eq, self.names, sample, self.stiffness_nmm)
 
     def estimate_sequence(self, displacements: ArrayLike, samples: ArrayLike | None = None,
                           progress: Any = None) -> Iterator[Shape]:
