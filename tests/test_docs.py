@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 BUNDLED = ("designs", "calibration", "studies", "examples")
 COMMANDS = ("estimate", "inverse", "workspace", "design", "simulate", "dataset", "calibrate",
-            "diagnose", "sweep", "actuate", "export", "locomote")
+            "diagnose", "sweep", "actuate", "export", "locomote", "evaluate")
 PLACEHOLDER = re.compile(r"\[|\]|\b[A-Z][A-Z_]{1,}\b|\.\.\.|<[a-z]")
 EMULATOR_PORT = "/dev/pts/0"
 

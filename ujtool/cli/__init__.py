@@ -16,10 +16,10 @@ MODULES = {"actuate": ("actuate",), "calibrate": ("calibrate",), "dataset": ("da
            "design": ("design", "design_routing"), "diagnose": ("diagnose",),
            "estimate": ("estimate",), "inverse": ("inverse",), "workspace": ("inverse",),
            "simulate": ("simulate",), "sweep": ("sweep",), "export": ("export",),
-           "locomote": ("locomote",)}
+           "evaluate": ("evaluate",), "locomote": ("locomote",)}
 #: The order commands are listed in ``ujtool --help``.
-ORDER = ("actuate", "calibrate", "dataset", "estimate", "diagnose", "inverse", "locomote",
-         "simulate", "sweep", "design", "export")
+ORDER = ("actuate", "calibrate", "dataset", "estimate", "evaluate", "diagnose", "inverse",
+         "locomote", "simulate", "sweep", "design", "export")
 
 
 def _commands(argv: list[str] | None = None) -> Any:

@@ -141,12 +141,38 @@ class Scores:
     shape_rms_mm: float
     arc_mm: Array = field(default_factory=lambda: np.zeros(0))
     arc_error_mm: Array = field(default_factory=lambda: np.zeros(0))
+    tip_vec_mm: Array = field(default_factory=lambda: np.zeros((0, 3)))  # measured - model
+
+    @property
+    def tip_rmse_mm(self) -> float:
+        """Root mean square tip error (mm)."""
+        return float(np.sqrt(np.mean(self.tip_mm ** 2))) if len(self.tip_mm) else math.nan
+
+    @property
+    def mean_offset_mm(self) -> Array:
+        """The mean tip error vector (3,), base frame (mm)."""
+        return (self.tip_vec_mm.mean(axis=0) if len(self.tip_vec_mm)
+                else np.full(3, math.nan))
+
+    @property
+    def tip_rmse_centred_mm(self) -> float:
+        """Tip RMSE with the mean offset removed (mm): as labs report a model against
+        motion capture whose origin is not registered to the robot's base."""
+        if not len(self.tip_vec_mm):
+            return math.nan
+        centred = self.tip_vec_mm - self.mean_offset_mm
+        return float(np.sqrt(np.mean((centred ** 2).sum(axis=1))))
 
     def summary(self, length: float) -> dict[str, object]:
         return {"tip_error_mm": {"mean": float(self.tip_mm.mean()), "std": float(self.tip_mm.std()),
                                  "max": float(self.tip_mm.max())},
                 "tip_error_pct": {"mean": float(100 * self.tip_mm.mean() / length),
                                   "std": float(100 * self.tip_mm.std() / length)},
+                "tip_rmse_mm": self.tip_rmse_mm,
+                "tip_rmse_pct": 100 * self.tip_rmse_mm / length,
+                "tip_rmse_offset_removed_mm": self.tip_rmse_centred_mm,
+                "tip_rmse_offset_removed_pct": 100 * self.tip_rmse_centred_mm / length,
+                "mean_offset_mm": [float(v) for v in self.mean_offset_mm],
                 "shape_rms_mm": self.shape_rms_mm, "samples": int(len(self.samples))}
 
 
@@ -481,7 +507,7 @@ class CalibrationProblem:
         chain = model.chain
         rot = euler_xyz(np.radians(theta[ROTATION]))
         pos, arc_off = theta[POSITION], theta[ARC_OFFSET]
-        tips, sq, count = [], 0.0, 0
+        tips, vecs, sq, count = [], [], 0.0, 0
         bins = np.linspace(0, self.length, 11)
         bin_sum, bin_n = np.zeros(10), np.zeros(10)
         previous = None
@@ -509,11 +535,13 @@ class CalibrationProblem:
                 np.add.at(bin_sum, which, err)
                 np.add.at(bin_n, which, 1)
             tips.append(np.linalg.norm(meas_tip - tip))
+            vecs.append(meas_tip - tip)
         centres = 0.5 * (bins[1:] + bins[:-1])
         with np.errstate(invalid="ignore", divide="ignore"):
             along = bin_sum / bin_n
         return Scores(self.dataset.samples[idx], np.array(tips),
-                      math.sqrt(sq / count) if count else float("nan"), centres, along)
+                      math.sqrt(sq / count) if count else float("nan"), centres, along,
+                      np.array(vecs).reshape(-1, 3))
 
 
 def _euler_derivatives(angles: Array) -> list[Array]:

@@ -71,7 +71,20 @@ def calibration_tables(result: CalibrationResult) -> list[Table]:
                             f"{100 * te.tip_mm.std() / length:.2f}",
                             f"{te.shape_rms_mm:.2f}" if math.isfinite(te.shape_rms_mm)
                             else "- (tip only)"])
-    return [params, errors]
+    return [params, errors, rmse_table(rows, length)]
+
+
+def rmse_table(rows: list[tuple[str, dict[str, Any]]], length: float) -> Table:
+    """Tip RMSE raw and with the mean offset removed, mm and % of length, per split: the
+    two figures published comparisons use."""
+    table = Table("tip RMSE, raw and with the mean offset removed (mm, % of length)",
+                  ["model", "samples", "RMSE", "RMSE %", "offset removed", "offset removed %"])
+    for name, sc in rows:
+        for part, scores in sc.items():
+            r, c = scores.tip_rmse_mm, scores.tip_rmse_centred_mm
+            table.rows.append([f"{name} ({part})", str(len(scores.samples)), f"{r:.2f}",
+                               f"{100 * r / length:.2f}", f"{c:.2f}", f"{100 * c / length:.2f}"])
+    return table
 
 
 def calibration_markdown(result: CalibrationResult, robot: Path | str, dataset: Path | str,
