@@ -61,3 +61,6 @@ def test_calibrate_writes_the_stiffness_it_fits(tmp_path):
     result = calibrate(robot, read_dataset(folder, robot.tendon_names), baseline=False)
     assert result.updates["physics.joint_stiffness"] == pytest.approx(400.0, rel=0.05)
     assert result.to_json()["joint_stiffness"]["samples"] < len(sim.actuation) * 3
+    # and the dataset's repeatability floor beside it (fit.repeatability)
+    rep = result.to_json()["repeatability"]
+    assert rep["pairs"] > 0 and rep["tolerance_mm"] == 0.3 and rep["floor_rmse_mm"] > 0

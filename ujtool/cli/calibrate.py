@@ -57,6 +57,10 @@ def print_tables(result: CalibrationResult) -> None:
 
     for table in calibration_tables(result):
         out.print(table.rich())
+    if result.repeatability is not None:
+        from ..fit.tables import repeatability_line
+
+        out.print(repeatability_line(result.repeatability))
     k = result.stiffness
     if k is not None:
         out.print(f"joint stiffness from the servos' currents: {k.joint_stiffness_nmm:.1f} ± "

@@ -36,6 +36,7 @@ from .problem import (
     CalibrationProblem,
     Scores,
 )
+from .repeatability import Repeatability, repeatability
 from .stiffness import StiffnessFit, stiffness_from_currents
 
 if TYPE_CHECKING:
@@ -403,6 +404,7 @@ class CalibrationResult:
     settling: dict[str, object] | None
     shapes: tuple[ShapeComparison, ...]
     stiffness: StiffnessFit | None = None  # from the servos' currents, when logged
+    repeatability: Repeatability | None = None  # the floor of a model without history
 
     def to_json(self) -> dict[str, object]:
         length = self.length_mm
@@ -425,6 +427,8 @@ class CalibrationResult:
             "convergence": self.convergence,
             "settling": self.settling,
             "joint_stiffness": None if self.stiffness is None else self.stiffness.to_json(),
+            "repeatability": (None if self.repeatability is None
+                              else self.repeatability.to_json()),
             "warnings": list(self.notes),
         }
 
@@ -514,7 +518,7 @@ def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, see
         cal.std_, cal.free_, cal.corr_, problem.fibre_end is not None, problem.tip_only,
         problem.length, before, after, base_scores, base_params,
         updates, dict(cal.convergence_), tuple(notes), settling,
-        _comparisons(problem, cal.params_, split.test), stiffness)
+        _comparisons(problem, cal.params_, split.test), stiffness, repeatability(dataset))
 
 
 def _training(dataset: Dataset, train: Array) -> Dataset:

@@ -41,6 +41,7 @@ from .calibrate import (
     settling_summary,
 )
 from .problem import BASE_GROUPS, CalibrationProblem, Scores
+from .repeatability import Repeatability, repeatability
 from .residuals import noise_floor, per_sample_ss, residual_summary, where_it_sits
 
 if TYPE_CHECKING:
@@ -124,6 +125,7 @@ class DiagnoseResult:
     settling: dict[str, object] | None
     model_effects: dict[str, dict[str, float]]
     updates: dict[str, object]
+    repeatability: Repeatability | None = None  # the floor of a model without history
 
     @property
     def test_before(self) -> float:
@@ -148,6 +150,8 @@ class DiagnoseResult:
             "named": list(self.named),
             "test_tip_error_mm": {"before": self.test_before, "after": self.test_after},
             "noise_floor_tip_mm": self.noise_floor_mm,
+            "repeatability": (None if self.repeatability is None
+                              else self.repeatability.to_json()),
             "unexplained": self.unexplained,
             "settling": self.settling,
             "steps": [{"effect": s.accepted.name, "evidence": evidence(s)}
@@ -455,7 +459,8 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
     updates = cal.problem_.view(cal.params_).updates()
     updates["model.effects"] = {k: v for k, v in found.items() if k not in BASE_GROUPS}
     return DiagnoseResult(robot.name, dataset.samples, split, tuple(named), tuple(steps), floor,
-                          _unexplained(steps, floor), settling_summary(dataset), found, updates)
+                          _unexplained(steps, floor), settling_summary(dataset), found, updates,
+                          repeatability(dataset))
 
 
 def _unexplained(steps: list[Step], floor: float) -> dict[str, object] | None:

@@ -165,6 +165,22 @@ def trade_off_lines(candidate: Any) -> list[str]:
             for p in candidate.trades_off]
 
 
+def repeatability_line(rep: Any) -> str:
+    """One sentence on the dataset's repeatability floor (``fit.repeatability``)."""
+    if rep.all.pairs == 0:
+        return (f"repeatability: no two samples have commands within {rep.tolerance_mm:g} mm; "
+                "the floor of a model without history is unknown")
+    ways = (f"; reached the same way {rep.same_way.rms_mm:.2f} mm RMS apart "
+            f"({rep.same_way.pairs} pairs), the other way {rep.different_way.rms_mm:.2f} "
+            f"({rep.different_way.pairs})" if rep.same_way.pairs and rep.different_way.pairs
+            else "")
+    return (f"repeatability: {rep.all.pairs} pairs of samples with commands within "
+            f"{rep.tolerance_mm:g} mm have tips {rep.all.median_mm:.2f} mm apart at the median"
+            f"{ways}; a model that maps a command to one shape cannot go below about "
+            f"{rep.floor_mm:.2f} mm RMS at the tip (ujtool's friction follows each tendon's "
+            "direction of motion, so it can)")
+
+
 def diagnose_summary(result: DiagnoseResult) -> list[str]:
     named = ", ".join(result.named) or ("nothing" if result.unexplained else
                                         "nothing missing")
@@ -180,6 +196,8 @@ def diagnose_summary(result: DiagnoseResult) -> list[str]:
                      f"{s['max_lag_mm']:.2f} mm)")
     lines += [f"  model.effects.{name}: {params}"
               for name, params in result.model_effects.items()]
+    if result.repeatability is not None:
+        lines.append(repeatability_line(result.repeatability))
     return lines
 
 
