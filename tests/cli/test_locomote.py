@@ -22,7 +22,7 @@ def test_json_and_the_files_it_writes(tmp_path):
     out = tmp_path / "run"
     result = runner.invoke(app, ["locomote", ROBOT, "--tube-inner-diameter", "21", *GAIT,
                                  "--out", str(out), "--plot", str(tmp_path / "p.png"),
-                                 "--json"])
+                                 "--animation", str(tmp_path / "a.gif"), "--json"])
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     for key in ("advance_mm", "advance_per_cycle_mm", "speed_mm_s", "roll_deg_per_cycle",
@@ -43,6 +43,10 @@ def test_json_and_the_files_it_writes(tmp_path):
     assert (table[["t0_tension_n", "t1_tension_n", "t2_tension_n"]] >= 0).all().all()
     mujoco.MjModel.from_xml_path(str(out / "scene.xml"))  # the scene that ran, as MuJoCo reads it
     assert (tmp_path / "p.png").stat().st_size > 10_000
+    from PIL import Image
+
+    with Image.open(tmp_path / "a.gif") as gif:  # as an image viewer reads it
+        assert gif.format == "GIF" and gif.n_frames == 80
 
 
 @pytest.mark.parametrize(("args", "says"), [

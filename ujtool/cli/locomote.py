@@ -38,6 +38,8 @@ def locomote(
     plot: Annotated[Path | None, typer.Option(
         help="Draw the robot in the cut-away tube and its advance and roll to this PNG.")
     ] = None,
+    animation: Annotated[Path | None, typer.Option(
+        help="Write a short animation of the run to this GIF.")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Simulate the helical rolling gait in a tube (MuJoCo) and report the advance, slip,
@@ -59,6 +61,10 @@ def locomote(
     if out_dir is not None:
         check_output_dir(out_dir, "--out", inputs, force=True)
     check_picture(plot, "--plot", inputs)
+    if animation is not None:
+        from ..io.files import check_output_file
+
+        check_output_file(animation, "--animation", inputs, suffixes=(".gif",))
     if amplitude_from is not None:
         if amplitude is not None:
             raise InputError("give --amplitude or --amplitude-from, not both")
@@ -80,7 +86,8 @@ def locomote(
         def progress(done: float, total: float) -> None:
             status.count(round(done, 1), round(total, 1), "s simulated", stage="simulating")
 
-        run = locomote(phys, tube, request, progress=progress)
+        run = locomote(phys, tube, request, progress=progress,
+                       frames=80 if animation is not None else 0)
         steepest = None
         if max_slope:
             steepest = find_slope(phys, tube_inner_diameter, wall_friction, request,
@@ -97,13 +104,18 @@ def locomote(
         from ..plots.locomotion import plot_locomotion
 
         plot_locomotion(run, plot)
+    if animation is not None:
+        from ..plots.locomotion import animate_locomotion
+
+        animate_locomotion(run, animation)
     if json_out:
         print_json(report)
         return
-    _print(report, out_dir, plot)
+    _print(report, out_dir, plot, animation)
 
 
-def _print(r: dict, out_dir: Path | None, plot: Path | None) -> None:
+def _print(r: dict, out_dir: Path | None, plot: Path | None,
+           animation: Path | None = None) -> None:
     def f(v: float | None, digits: int = 1) -> str:
         return "n/a" if v is None else f"{v:.{digits}f}"
 
@@ -137,3 +149,5 @@ def _print(r: dict, out_dir: Path | None, plot: Path | None) -> None:
         out.print(f"wrote {out_dir}/trajectory.csv, scene.xml, locomotion.json")
     if plot is not None:
         out.print(f"wrote {plot}")
+    if animation is not None:
+        out.print(f"wrote {animation}")

@@ -94,6 +94,7 @@ class Locomotion:
     mujoco_version: str
     contact_radius_mm: float
     scene_xml: str = field(repr=False)
+    frames: list[tuple[float, Array, float]] = field(default_factory=list, repr=False)
     max_slope_deg: float | None = None
 
     @property
@@ -227,9 +228,10 @@ def tube_for(robot: Robot, inner_diameter: float, slope_deg: float, wall_frictio
 # -- the run --------------------------------------------------------------------------------
 
 def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
-             numerics: Numerics | None = None, *, snapshots: int = 5,
+             numerics: Numerics | None = None, *, snapshots: int = 5, frames: int = 0,
              progress: Callable[[float, float], None] | None = None) -> Locomotion:
-    """Simulate the gait in the tube; ``progress(done_s, total_s)`` of simulated time."""
+    """Simulate the gait in the tube; ``snapshots`` backbones for the picture, ``frames``
+    more for an animation; ``progress(done_s, total_s)`` of simulated time."""
     import mujoco
 
     numerics = numerics or Numerics()
@@ -277,6 +279,8 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
     fits = set(in_steady[np.linspace(0, len(in_steady) - 1, 8).round().astype(int)].tolist()
                if len(in_steady) else [])
     pick = set(np.linspace(0, n - 1, snapshots).round().astype(int).tolist() if snapshots else [])
+    movie = set(np.linspace(0, n - 1, frames).round().astype(int).tolist() if frames else [])
+    film: list[tuple[float, Array, float]] = []
     shots: list[tuple[float, Array]] = []
     force6 = np.zeros(6)
     com0 = None
@@ -322,10 +326,13 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
         t = plan.time[j]
         if j in fits:  # the helix in the tube, eight times over the steady cycles
             pitch[j] = _pitch(data, link_ids, model)
-        if j in pick:
+        if j in pick or j in movie:
             backbone = np.vstack([data.xpos[base_id]] + [data.xpos[i] for i in link_ids]
                                  + [data.site("tip").xpos]) / MM
-            shots.append((float(t), backbone))
+            if j in pick:
+                shots.append((float(t), backbone))
+            if j in movie:
+                film.append((float(t), backbone, float(axial[j])))
         if progress is not None and j % 25 == 0:
             progress(float(t), float(plan.time[-1]))
     wall = time.perf_counter() - started
@@ -362,7 +369,7 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
         finite=finite, contacts_mean=float(contacts[:n].mean()) if n else 0.0,
         realtime_factor=float(t_all[-1] / wall) if n and wall > 0 else math.nan,
         mujoco_version=mujoco.__version__, contact_radius_mm=phys.contact_radius_mm,
-        scene_xml=xml)
+        scene_xml=xml, frames=film)
 
 
 def trajectory_table(run: Locomotion) -> Any:

@@ -76,3 +76,54 @@ def plot_locomotion(run: Locomotion, path: str | Path) -> Path:
                  f"{run.gait.amplitude_mm:g} mm" + (", reversed" if run.gait.reverse else ""),
                  fontsize=11)
     return save(fig, path)
+
+
+def animate_locomotion(run: Locomotion, path: str | Path, fps: int = 12) -> Path:
+    """A GIF of the run: the robot in the cut-away tube, frame by frame (``run.frames``),
+    with the time and the advance so far."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    from ..io.files import atomic_path
+
+    path = Path(path)
+    tube = run.tube
+    axis = tube.axis
+    across = np.array([-axis[2], 0.0, axis[0]])
+    radius = tube.inner_diameter / 2
+    along_all = np.concatenate([b @ axis for _, b, _ in run.frames])
+    x0, x1 = float(along_all.min()) - 10, float(along_all.max()) + 10
+    fig, ax = plt.subplots(figsize=(8, 2.6), layout="constrained")
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(-radius - 3, radius + 3)
+    ax.set_aspect("equal")
+    for side in (-1, 1):
+        ax.fill_between([x0, x1], side * radius, side * (radius + 1.6), color="0.6", lw=0)
+    ax.set_xlabel("along the tube axis (mm, up the slope)")
+    ax.set_yticks([])
+    line, = ax.plot([], [], "-o", color="tab:blue", lw=1.6, ms=2.5)
+    discs = [Circle((0, 0), run.contact_radius_mm, color="tab:blue", alpha=0.12, lw=0)
+             for _ in range(len(run.frames[0][1]) - 1)]
+    for d in discs:
+        ax.add_patch(d)
+    title = ax.set_title("", fontsize=10)
+
+    def draw(k: int) -> list:
+        t, backbone, advance = run.frames[k]
+        along, up = backbone @ axis, backbone @ across
+        line.set_data(along, up)
+        for d, cx, cy in zip(discs, (along[1:] + along[:-1]) / 2, (up[1:] + up[:-1]) / 2,
+                             strict=True):
+            d.center = (cx, cy)
+        title.set_text(f"{run.robot}, helical roll {run.gait.frequency_hz:g} Hz in the "
+                       f"{tube.inner_diameter:g} mm tube: t = {t:4.1f} s, advance "
+                       f"{advance:+5.1f} mm")
+        return [line, title, *discs]
+
+    anim = FuncAnimation(fig, draw, frames=len(run.frames), blit=False)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with atomic_path(path) as tmp:
+            anim.save(str(tmp), writer=PillowWriter(fps=fps), dpi=90)
+    finally:
+        plt.close(fig)
+    return path
