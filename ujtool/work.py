@@ -39,10 +39,17 @@ def refuse_beyond(estimate_s: float, max_minutes: float, what: str,
                             f"{need}")
 
 
+#: The longest ``max_minutes`` (a week): a fit's default, which refuses nothing a user would
+#: wait for. A fit's bound assumes every evaluation as costly as the first at the starting
+#: parameters and all of them used; on a real robot that overstated a 37 s calibration as
+#: 81 min, so a fit is refused only beyond a limit the user sets.
+NO_LIMIT_MINUTES = 7 * 24 * 60
+
+
 def check_minutes(max_minutes: float) -> float:
     if not (isinstance(max_minutes, int | float) and not isinstance(max_minutes, bool)
-            and 0 < max_minutes <= 7 * 24 * 60):
-        raise ArgumentError("max_minutes", f"expected minutes, 0 < m <= {7 * 24 * 60}, got "
+            and 0 < max_minutes <= NO_LIMIT_MINUTES):
+        raise ArgumentError("max_minutes", f"expected minutes, 0 < m <= {NO_LIMIT_MINUTES}, got "
                             f"{max_minutes!r}")
     return float(max_minutes)
 

@@ -8,6 +8,7 @@ import typer
 
 from ..fit.calibrate import FIT_EVALUATIONS, LOSSES, CalibrationResult, calibrate
 from ..io.description import load
+from ..work import NO_LIMIT_MINUTES
 from ._app import Status, check_outcome, command, out, print_json, write_outcome
 
 
@@ -24,9 +25,10 @@ def calibrate_cmd(
     baseline: bool = typer.Option(True, help="Also fit the frictionless baseline."),
     force: bool = typer.Option(False, "--force", help="Write the description even when the "
                                "data cannot identify some parameters (a warning then)."),
-    max_minutes: float = typer.Option(60.0, "--max-minutes", metavar="MIN",
+    max_minutes: float = typer.Option(NO_LIMIT_MINUTES, "--max-minutes", metavar="MIN",
                                       help="Refuse a calibration that could take longer, "
-                                           "before it starts."),
+                                           "before it starts (default: no limit; the "
+                                           "most it could take is said as it starts)."),
     json_out: bool = typer.Option(False, "--json",
                                    help="Print one JSON object on stdout (docs/cli.md)."),
 ) -> None:

@@ -9,6 +9,7 @@ import typer
 from ..errors import InputError
 from ..fit.diagnose import LEFT_OUT, DiagnoseResult, diagnose
 from ..io.description import load
+from ..work import NO_LIMIT_MINUTES
 from ._app import Status, check_outcome, command, out, print_json, write_outcome
 
 
@@ -24,9 +25,10 @@ def diagnose_cmd(
     without: list[str] = typer.Option([], help="Base parameters to leave out of the base "
                                       "calibration (friction, stretch, sensor_pose, "
                                       "tip_marker): they become candidates."),
-    max_minutes: float = typer.Option(120.0, "--max-minutes", metavar="MIN",
+    max_minutes: float = typer.Option(NO_LIMIT_MINUTES, "--max-minutes", metavar="MIN",
                                       help="Refuse a diagnosis that could take longer, "
-                                           "before it starts."),
+                                           "before it starts (default: no limit; the "
+                                           "most it could take is said as it starts)."),
     json_out: bool = typer.Option(False, "--json",
                                    help="Print one JSON object on stdout (docs/cli.md)."),
 ) -> None:

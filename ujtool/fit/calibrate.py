@@ -25,7 +25,7 @@ from ..errors import ArgumentError, InputError, UjtoolWarning, argument, check_s
 from ..io.description import Robot
 from ..model.effects import EffectSpec
 from ..model.kinematics import euler_xyz
-from ..work import check_minutes, duration, refuse_beyond
+from ..work import NO_LIMIT_MINUTES, check_minutes, duration, refuse_beyond
 from .problem import (
     ARC_OFFSET,
     FRICTION,
@@ -439,8 +439,22 @@ def has_reversals(gamma: Array, commanded: Array, idx: Array) -> bool:
     return bool(np.any((g < 0) & np.isfinite(d) & (d > 0.05)))
 
 
-#: Samples a fit's time is measured on (evenly spread; a residual costs the same per sample).
+#: Samples a fit's time is measured on: runs of consecutive samples, as the fit solves
+#: them (each shape continues from the one before it, which is what makes a step fast; a
+#: probe of scattered samples, each solved from far away, overstated a real robot's fit
+#: tenfold).
 PROBE_SAMPLES = 100
+PROBE_RUNS = 4
+
+
+def _probe(samples: Array) -> Array:
+    """Up to ``PROBE_SAMPLES`` of ``samples`` in ``PROBE_RUNS`` runs of consecutive ones,
+    spread over them."""
+    if len(samples) <= PROBE_SAMPLES:
+        return samples
+    run = PROBE_SAMPLES // PROBE_RUNS
+    starts = np.linspace(0, len(samples) - run, PROBE_RUNS).astype(int)
+    return samples[np.concatenate([np.arange(a, a + run) for a in starts])]
 
 
 def project_fit(robot: Robot, dataset: Dataset, samples: Array, evaluations: int,
@@ -453,8 +467,7 @@ def project_fit(robot: Robot, dataset: Dataset, samples: Array, evaluations: int
 
     check_minutes(max_minutes)
     samples = np.asarray(samples)
-    probe = samples[np.unique(np.linspace(0, len(samples) - 1, min(len(samples),
-                                                                    PROBE_SAMPLES)).astype(int))]
+    probe = _probe(samples)
     problem = CalibrationProblem(robot, dataset)
     masks = problem.measured_points(probe, problem.initial[ARC_OFFSET])
     took = math.inf
@@ -471,7 +484,7 @@ def project_fit(robot: Robot, dataset: Dataset, samples: Array, evaluations: int
 
 def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
               loss: str = "soft_l1", baseline: bool = True, force: bool = False,
-              max_minutes: float = 60.0,
+              max_minutes: float = NO_LIMIT_MINUTES,
               progress: Callable[[str, int, float], None] | None = None,
               say: Callable[[str], None] | None = None) -> CalibrationResult:
     """Fit on training blocks, report on held-out blocks, beside the frictionless baseline.

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from ..errors import ArgumentError, UjtoolError
 from ..io.description import Robot
 from ..model.effects import REGISTRY, EffectSpec, fit_spec, library
-from ..work import duration
+from ..work import NO_LIMIT_MINUTES, duration
 from .calibrate import (
     CALIBRATION_EVALUATIONS,
     Calibrator,
@@ -418,7 +418,7 @@ def model_effects(cal: Calibrator) -> dict[str, dict[str, float]]:
 
 def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
              loss: str = "soft_l1", without: tuple[str, ...] = (), max_effects: int = 5,
-             max_minutes: float = 120.0,
+             max_minutes: float = NO_LIMIT_MINUTES,
              progress: Callable[[str], None] | None = None) -> DiagnoseResult:
     """Run the workflow; ``without``: base groups (friction, stretch, sensor_pose, and on
     tip-only data tip_marker) to leave out of the base calibration (they then become
