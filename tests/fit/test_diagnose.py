@@ -95,6 +95,22 @@ def test_an_effect_outside_the_library_is_reported_as_unexplained(confusion):
     assert u["where"], u   # it says where: direction of motion, tendon, segment or bend
 
 
+def test_the_repeatability_floor_is_set_against_the_result(confusion):
+    """Every diagnosis reports the dataset's repeatability floor and where the augmented
+    description's held-out RMSE sits against it (the floor itself is checked against known
+    noise and history in tests/fit/test_repeatability.py)."""
+    for name in ("seg:none", "seg:outside"):
+        res = confusion[name]
+        assert res["repeatability"]["pairs"] > 0, res
+        v = res["floor_verdict"]
+        assert v["floor_rmse_mm"] == pytest.approx(res["repeatability"]["floor_rmse_mm"],
+                                                   abs=1e-3)
+        rmse, floor = v["test_tip_rmse_mm"], v["floor_rmse_mm"]
+        expected = ("below the floor" if rmse < floor / 1.2 else
+                    "at the floor" if rmse <= 1.2 * floor else "above the floor")
+        assert v["verdict"] == expected, v
+
+
 def test_gravity_and_payload_look_alike_from_one_orientation(confusion):
     """A tip load and the links' weight bend the robot the same way from one base
     orientation; the report says so instead of silently picking one."""

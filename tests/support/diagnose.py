@@ -98,5 +98,7 @@ def case(args: tuple) -> dict:
     report = diagnose(robot, read_dataset(path, robot.tendon_names), without=without)
     return {"named": list(report.named), "before": report.test_before, "after": report.test_after,
             "effects": report.model_effects, "floor": report.noise_floor_mm,
-            "unexplained": report.unexplained,
+            "unexplained": report.unexplained, "floor_verdict": report.floor_verdict,
+            "repeatability": None if report.repeatability is None
+            else report.repeatability.to_json(),
             "alike": [a for s in report.steps for a in s.alike]}

@@ -61,6 +61,7 @@ COLLINEAR = 1e-6           # share of a candidate's column left after projection
 ALIKE = 0.10               # refits within 10 % of the best held-out error look alike
 TRADE_OFF = 0.9            # |correlation| at which two fitted parameters trade off
 UNEXPLAINED = 2.0          # held-out tip error this many noise floors up is structured
+AT_FLOOR = 1.2             # a held-out tip RMSE within this of the repeatability floor
 REFIT_EVALUATIONS = 30     # least-squares evaluations of a candidate's refit, at most ...
 REFIT_TOLERANCE = 1e-6     # ... to this relative change (a verdict needs no tighter fit)
 #: What can be left out of the base calibration to become a candidate.
@@ -126,6 +127,7 @@ class DiagnoseResult:
     model_effects: dict[str, dict[str, float]]
     updates: dict[str, object]
     repeatability: Repeatability | None = None  # the floor of a model without history
+    final_scores_length: float = 0.0  # the robot's length (mm), for the % figures
 
     @property
     def test_before(self) -> float:
@@ -133,8 +135,28 @@ class DiagnoseResult:
 
     @property
     def test_after(self) -> float:
+        return float(self.final_scores.tip_mm.mean())
+
+    @property
+    def final_scores(self) -> Scores:
+        """The held-out scores of the augmented description."""
         last = [s.after for s in self.steps if s.after is not None]
-        return float((last[-1] if last else self.steps[0].before).tip_mm.mean())
+        return last[-1] if last else self.steps[0].before
+
+    @property
+    def floor_verdict(self) -> dict[str, object] | None:
+        """The augmented description's held-out tip RMSE against the repeatability floor of
+        a model without history: ``below the floor`` (the model's own history, friction by
+        each tendon's direction of motion, explains what the pairs' scatter holds),
+        ``at the floor`` (within ``AT_FLOOR`` of it: explained as far as this data allows
+        for a model without history) or ``above the floor``; None without pairs."""
+        rep = self.repeatability
+        if rep is None or rep.all.pairs == 0 or not math.isfinite(rep.floor_mm):
+            return None
+        rmse = self.final_scores.tip_rmse_mm
+        verdict = ("below the floor" if rmse < rep.floor_mm / AT_FLOOR else
+                   "at the floor" if rmse <= AT_FLOOR * rep.floor_mm else "above the floor")
+        return {"test_tip_rmse_mm": rmse, "floor_rmse_mm": rep.floor_mm, "verdict": verdict}
 
     def to_json(self) -> dict[str, object]:
         """SPEC section 6: ``steps`` holds one entry per named effect, in order; the last
@@ -153,6 +175,10 @@ class DiagnoseResult:
             "repeatability": (None if self.repeatability is None
                               else self.repeatability.to_json()),
             "unexplained": self.unexplained,
+            "floor_verdict": self.floor_verdict,
+            "test_tip_rmse": {k: v for k, v in self.final_scores.summary(
+                self.final_scores_length).items() if k.startswith("tip_rmse") or k ==
+                "mean_offset_mm"} if self.final_scores_length else None,
             "settling": self.settling,
             "steps": [{"effect": s.accepted.name, "evidence": evidence(s)}
                       for s in self.steps if s.accepted is not None],
@@ -460,7 +486,7 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
     updates["model.effects"] = {k: v for k, v in found.items() if k not in BASE_GROUPS}
     return DiagnoseResult(robot.name, dataset.samples, split, tuple(named), tuple(steps), floor,
                           _unexplained(steps, floor), settling_summary(dataset), found, updates,
-                          repeatability(dataset))
+                          repeatability(dataset), cal.problem_.length)
 
 
 def _unexplained(steps: list[Step], floor: float) -> dict[str, object] | None:

@@ -196,8 +196,23 @@ def diagnose_summary(result: DiagnoseResult) -> list[str]:
                      f"{s['max_lag_mm']:.2f} mm)")
     lines += [f"  model.effects.{name}: {params}"
               for name, params in result.model_effects.items()]
+    if result.final_scores_length:
+        sc, length = result.final_scores, result.final_scores_length
+        raw, centred = sc.tip_rmse_mm, sc.tip_rmse_centred_mm
+        lines.append(f"held-out tip RMSE {raw:.2f} mm ({100 * raw / length:.2f} % of length); "
+                     f"with the mean offset removed {centred:.2f} mm "
+                     f"({100 * centred / length:.2f} %)")
     if result.repeatability is not None:
         lines.append(repeatability_line(result.repeatability))
+    v = result.floor_verdict
+    if v is not None:
+        lines.append({"below the floor": "  below that floor: the model's own history "
+                                         "(friction by each tendon's direction) explains "
+                                         "part of the pairs' scatter",
+                      "at the floor": "  at that floor: explained as far as this data allows "
+                                      "without history",
+                      "above the floor": "  above that floor: a model without history could "
+                                         "still do better"}[str(v["verdict"])])
     return lines
 
 
