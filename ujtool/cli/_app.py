@@ -129,6 +129,9 @@ def handles_errors(fn: F) -> F:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         with warnings.catch_warnings():
             warnings.simplefilter("always")
+            # Python's own default: a file an interrupted import left open (a signal in
+            # importlib reading a .pyc) is not the user's to hear about
+            warnings.simplefilter("ignore", ResourceWarning)
             warnings.showwarning = _show_warning
             try:
                 return fn(*args, **kwargs)
