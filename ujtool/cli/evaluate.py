@@ -18,6 +18,8 @@ def evaluate(
 ) -> None:
     """Score a description against a dataset's measurements, its sensor pose applied: the
     tip RMSE raw and with the mean offset removed, in mm and % of length."""
+    import numpy as np
+
     from ..fit.problem import CalibrationProblem
     from ..io.dataset import read_dataset
     from ..io.description import load
@@ -25,8 +27,6 @@ def evaluate(
     desc = load(robot)
     data = read_dataset(dataset, desc.tendon_names)
     problem = CalibrationProblem(desc, data)
-    import numpy as np
-
     scores = problem.score(problem.initial, np.arange(len(data.samples)))
     report = {"robot": desc.name, "dataset": str(dataset),
               "measured": "tip" if problem.tip_only else "fbg",

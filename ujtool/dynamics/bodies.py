@@ -36,6 +36,13 @@ class MassProperties:
     def scaled(self, share: float) -> MassProperties:
         return MassProperties(self.mass_g * share, self.com_mm, self.inertia_gmm2 * share)
 
+    def si(self, scale: float = 1.0) -> tuple[float, Array, tuple[float, ...]]:
+        """Mass (kg), centre of mass (m) and the inertia's six entries (kg m^2: xx, yy, zz,
+        xy, xz, yz), mass and inertia times ``scale``."""
+        i = self.inertia_gmm2 * 1e-9 * scale  # g mm^2 -> kg m^2
+        return (self.mass_g * 1e-3 * scale, self.com_mm * 1e-3,
+                (i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]))
+
 
 def combine(items: list[MassProperties]) -> MassProperties:
     """One body of several solids: masses add, the centre is the mass-weighted mean and the

@@ -244,11 +244,10 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
     except UjtoolError as exc:  # the servos cannot send it: simulated still, said so
         servo_note = str(exc)
     names = plan.tendons
-    sense = spin_sense(robot, names) * (-1 if gait.reverse else 1)
     hand, free_pitch = helix_of(robot, gait.amplitude_mm, names)
-    forward = -hand * sense  # +1: the no-slip advance runs toward the tip
-    # laid so that the unreversed gait's forward sense points up the tube
-    pointing = forward * (-1 if gait.reverse else 1)
+    # laid so that the unreversed gait's forward sense (its no-slip advance, -h s along
+    # the robot) points up the tube; the reversed gait then runs down it
+    pointing = -hand * spin_sense(robot, names)
     xml = phys.mjcf(tube=tube, numerics=numerics, pointing=pointing)
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
@@ -325,7 +324,7 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
         contacts[j] = data.ncon
         t = plan.time[j]
         if j in fits:  # the helix in the tube, eight times over the steady cycles
-            pitch[j] = _pitch(data, link_ids, model)
+            pitch[j] = _pitch(data, link_ids)
         if j in pick or j in movie:
             backbone = np.vstack([data.xpos[base_id]] + [data.xpos[i] for i in link_ids]
                                  + [data.site("tip").xpos]) / MM
@@ -348,7 +347,7 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
     sim_pitch = float(np.nanmean(pitch[:n])) if np.isfinite(pitch[:n]).any() else free_pitch
     no_slip = no_slip_per_cycle(phys.contact_radius_mm, sim_pitch)
     limits, torques = [], []
-    servos = {s.tendon: s for s in (robot.actuators.servos if robot.actuators else [])}
+    servos = {s.tendon: s for s in actuators_of(robot).servos}
     for i, name in enumerate(names):
         s = servos[name]
         limits.append(s.torque_limit_nm)
@@ -443,7 +442,7 @@ def _level(axis: Array) -> Array:
     return ref / np.linalg.norm(ref)
 
 
-def _pitch(data: Any, link_ids: list[int], model: Any) -> float:
+def _pitch(data: Any, link_ids: list[int]) -> float:
     from ..design.helix import fit_helix
 
     pts = np.vstack([data.xpos[i] for i in link_ids]) / MM

@@ -32,12 +32,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..io.description import Robot, tendon_way_points
+from ..model.kinematics import world_way_points
 from .bodies import Bodies, MassProperties
 
 Array = NDArray[np.float64]
 
 MM = 1e-3
-GRAM = 1e-3
 #: Armature (kg m^2) on every joint axis, the base's free joint included: a numerical
 #: inertia that keeps the stiff tendon modes of gram-sized links resolvable at the time step
 #: (docs/locomote.md: it changes a 0.33 Hz gait's joint torques by about 1e-4 of the
@@ -141,11 +141,12 @@ def physical(robot: Robot, bend_limit_rad: float | None = None) -> Physical:
     stretch = robot.model.stretch
     kp = (robot.joint_stiffness_nmm / stretch if stretch > 0
           else robot.physics.tendon_stiffness) * 1e3  # N/mm -> N/m
-    wp = tendon_way_points(robot)
+    straight = world_way_points(np.zeros(2 * robot.n_joints), robot.link_lengths,
+                                tendon_way_points(robot))
     rest = {}
-    for name, points in zip(robot.tendon_names, wp, strict=True):
-        world = straight_world_points(points, robot.link_lengths)
-        rest[name] = float(np.linalg.norm(np.diff(world, axis=0), axis=1).sum()) * MM
+    for name, points in zip(robot.tendon_names, straight, strict=True):
+        points = points[~np.isnan(points).any(axis=1)]  # none past the tendon's end
+        rest[name] = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum()) * MM
     tension = {}
     if robot.actuators is not None:
         for s in robot.actuators.servos:
@@ -154,26 +155,15 @@ def physical(robot: Robot, bend_limit_rad: float | None = None) -> Physical:
     return Physical(k * relative, robot.joint_damping_nmms * MM, kp, tension, rest, limit)
 
 
-def straight_world_points(points: Array, link_lengths: Array) -> Array:
-    """A tendon's way points (2n+1, 3; NaN past its end) in the straight robot's base frame,
-    the NaN ones dropped (mm)."""
-    out = [points[0]]
-    z = np.concatenate([[0.0], np.cumsum(link_lengths)])
-    for k in range(len(link_lengths)):
-        for p in (points[2 * k + 1], points[2 * k + 2]):
-            if not np.isnan(p).any():
-                out.append(p + np.array([0.0, 0.0, z[k]]))
-    return np.asarray(out, dtype=float)
-
-
-def _f(values: Array | list[float] | tuple[float, ...], scale: float = 1.0) -> str:
+def numbers(values: Array | list[float] | tuple[float, ...], scale: float = 1.0) -> str:
+    """Numbers as an XML attribute: space-separated, each times ``scale``, 10 digits."""
     return " ".join(f"{float(v) * scale:.10g}" for v in values)
 
 
 def _inertial(parent: ET.Element, p: MassProperties, scale: float) -> None:
-    i = p.inertia_gmm2 * GRAM * MM * MM * scale
-    ET.SubElement(parent, "inertial", pos=_f(p.com_mm, MM), mass=f"{p.mass_g * GRAM * scale:.10g}",
-                  fullinertia=_f([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]))
+    mass, com, inertia = p.si(scale)
+    ET.SubElement(parent, "inertial", pos=numbers(com), mass=f"{mass:.10g}",
+                  fullinertia=numbers(inertia))
 
 
 def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *, tube: Tube | None = None,
@@ -196,7 +186,7 @@ def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *, tube: Tube | Non
     for name, value in phys.rest_length.items():
         ET.SubElement(custom, "numeric", name=f"rest_length_{name}", data=f"{value:.12g}")
     ET.SubElement(custom, "numeric", name="joint_stiffness_nm_per_rad",
-                  data=_f(phys.stiffness))
+                  data=numbers(phys.stiffness))
     ET.SubElement(custom, "numeric", name="inertia_scale", data=f"{num.inertia_scale:g}")
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "joint", armature=f"{ARMATURE:g}")
@@ -214,15 +204,11 @@ def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *, tube: Tube | Non
     wp = tendon_way_points(robot)
     if tube is not None:
         _tube(world, tube, num.contact_timeconst)
-        s = math.radians(tube.slope_deg)
-        # ujtool's base z along the tube's axis (or against it), its y level: Ry(theta)
-        # takes z to (sin theta, 0, cos theta)
-        theta = math.pi / 2 - s if pointing > 0 else -(math.pi / 2 + s)
-        q = (math.cos(theta / 2), 0.0, math.sin(theta / 2), 0.0)
+        q = along_axis(tube.slope_deg, pointing)
         # the robot in the middle of the tube
         middle = (tube.length - pointing * robot.length_mm) / 2
         start = tube.axis * middle * MM
-        base = ET.SubElement(world, "body", name="base", pos=_f(start), quat=_f(q))
+        base = ET.SubElement(world, "body", name="base", pos=numbers(start), quat=numbers(q))
         ET.SubElement(base, "joint", name="base", type="free")
     else:
         base = ET.SubElement(world, "body", name="base", pos="0 0 0")
@@ -230,11 +216,11 @@ def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *, tube: Tube | Non
     centres = contact_centres or [-5.0] + [float(v) / 2 for v in lengths]
     _sphere(base, "base", radius, centres[0])
     for i in range(len(wp)):
-        ET.SubElement(base, "site", name=f"{robot.tendon_names[i]}_0", pos=_f(wp[i, 0], MM))
+        ET.SubElement(base, "site", name=f"{robot.tendon_names[i]}_0", pos=numbers(wp[i, 0], MM))
     parent = base
     for k in range(n):
         pos = (0.0, 0.0, 0.0) if k == 0 else (0.0, 0.0, float(lengths[k - 1]))
-        body = ET.SubElement(parent, "body", name=f"link{k + 1}", pos=_f(pos, MM))
+        body = ET.SubElement(parent, "body", name=f"link{k + 1}", pos=numbers(pos, MM))
         for axis, label in (("1 0 0", "alpha"), ("0 1 0", "beta")):
             ET.SubElement(body, "joint", {"class": "hinge"}, name=f"{label}{k + 1}", axis=axis,
                           stiffness=f"{phys.stiffness[k]:.10g}", springref="0")
@@ -244,9 +230,9 @@ def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *, tube: Tube | Non
             for j, p in ((2 * k + 1, wp[i, 2 * k + 1]), (2 * k + 2, wp[i, 2 * k + 2])):
                 if not np.isnan(p).any():
                     ET.SubElement(body, "site", name=f"{robot.tendon_names[i]}_{j}",
-                                  pos=_f(p, MM))
+                                  pos=numbers(p, MM))
         if k == n - 1:
-            ET.SubElement(body, "site", name="tip", pos=_f((0.0, 0.0, lengths[k]), MM))
+            ET.SubElement(body, "site", name="tip", pos=numbers((0.0, 0.0, lengths[k]), MM))
         parent = body
     tendons = ET.SubElement(root, "tendon")
     for i, name in enumerate(robot.tendon_names):
@@ -270,9 +256,17 @@ def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *, tube: Tube | Non
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
+def along_axis(slope_deg: float, pointing: int = 1) -> tuple[float, float, float, float]:
+    """The quaternion that turns a frame's z along the tube's axis (``pointing`` -1:
+    against it), its y level: Ry(theta) takes z to (sin theta, 0, cos theta)."""
+    s = math.radians(slope_deg)
+    theta = math.pi / 2 - s if pointing > 0 else -(math.pi / 2 + s)
+    return (math.cos(theta / 2), 0.0, math.sin(theta / 2), 0.0)
+
+
 def _sphere(body: ET.Element, name: str, radius: float, z_mm: float) -> None:
     ET.SubElement(body, "geom", name=name, type="sphere", size=f"{radius:.10g}",
-                  pos=_f((0.0, 0.0, z_mm), MM), mass="0")
+                  pos=numbers((0.0, 0.0, z_mm), MM), mass="0")
 
 
 def _tube(world: ET.Element, tube: Tube, timeconst: float) -> None:
@@ -280,18 +274,17 @@ def _tube(world: ET.Element, tube: Tube, timeconst: float) -> None:
     tangent to the bore. Its contacts' time constant is ``Numerics.contact_timeconst``:
     MuJoCo's soft contacts scale with the bodies' mass, and with the default (20 ms) links
     of a gram would sink into the wall."""
-    s = math.radians(tube.slope_deg)
-    q = (math.cos((math.pi / 2 - s) / 2), 0.0, math.sin((math.pi / 2 - s) / 2), 0.0)
+    q = along_axis(tube.slope_deg)
     rc = tube.capsule_radius_mm
     centre_r = tube.inner_diameter / 2 + rc
     for j in range(tube.segments):
         # each capsule a static body of its own: the broad phase then tests a link only
         # against the few capsules beside it
-        body = ET.SubElement(world, "body", name=f"wall{j}", pos="0 0 0", quat=_f(q))
+        body = ET.SubElement(world, "body", name=f"wall{j}", pos="0 0 0", quat=numbers(q))
         phi = 2 * math.pi * j / tube.segments
         x, y = centre_r * math.cos(phi), centre_r * math.sin(phi)
         ET.SubElement(body, "geom", name=f"wall{j}", type="capsule", size=f"{rc * MM:.10g}",
-                      fromto=_f((x, y, 0.0, x, y, tube.length), MM),
+                      fromto=numbers((x, y, 0.0, x, y, tube.length), MM),
                       friction=f"{tube.wall_friction:.6g} 0.005 0.0001",
                       solref=f"{timeconst:g} 1", solimp="0.95 0.99 0.0001", priority="1",
                       rgba="0.4 0.5 0.7 0.25", group="1",

@@ -17,7 +17,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from ..design.export import export_stl
-from .mjcf import GRAM, MM
+from .mjcf import MM, numbers
 from .robot import PhysicalRobot
 
 #: Mass (kg) and inertia (kg m^2) of the light link between a universal joint's two axes.
@@ -25,14 +25,10 @@ CROSS_MASS = 1e-6
 CROSS_INERTIA = 1e-12
 
 
-def _f(values: tuple[float, ...] | list[float], scale: float = 1.0) -> str:
-    return " ".join(f"{float(v) * scale:.10g}" for v in values)
-
-
 def _inertial(link: ET.Element, mass_kg: float, com_m: tuple[float, ...],
               inertia: tuple[float, ...]) -> None:
     el = ET.SubElement(link, "inertial")
-    ET.SubElement(el, "origin", xyz=_f(com_m), rpy="0 0 0")
+    ET.SubElement(el, "origin", xyz=numbers(com_m), rpy="0 0 0")
     ET.SubElement(el, "mass", value=f"{mass_kg:.10g}")
     ixx, iyy, izz, ixy, ixz, iyz = inertia
     ET.SubElement(el, "inertia", ixx=f"{ixx:.10g}", ixy=f"{ixy:.10g}", ixz=f"{ixz:.10g}",
@@ -66,9 +62,8 @@ def build_urdf(phys: PhysicalRobot, mesh_dir: str = "meshes") -> str:
                       (CROSS_INERTIA, CROSS_INERTIA, CROSS_INERTIA, 0.0, 0.0, 0.0))
         else:
             p = phys.bodies.properties[index]
-            i = p.inertia_gmm2 * GRAM * MM * MM
-            _inertial(el, p.mass_g * GRAM, tuple(float(v) * MM for v in p.com_mm),
-                      (i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]))
+            mass, com, inertia = p.si()
+            _inertial(el, mass, tuple(float(v) for v in com), inertia)
         if mesh is not None:
             _mesh(el, f"{mesh_dir}/{mesh}.stl")
 
@@ -77,7 +72,7 @@ def build_urdf(phys: PhysicalRobot, mesh_dir: str = "meshes") -> str:
         el = ET.SubElement(root, "joint", name=name, type="revolute")
         ET.SubElement(el, "parent", link=parent)
         ET.SubElement(el, "child", link=child)
-        ET.SubElement(el, "origin", xyz=_f(origin_mm, MM), rpy="0 0 0")
+        ET.SubElement(el, "origin", xyz=numbers(origin_mm, MM), rpy="0 0 0")
         ET.SubElement(el, "axis", xyz=axis)
         ET.SubElement(el, "limit", lower=f"{-limit:.12g}", upper=f"{limit:.12g}",
                       effort=f"{stiffness * limit:.10g}", velocity="10")
@@ -98,7 +93,7 @@ def build_urdf(phys: PhysicalRobot, mesh_dir: str = "meshes") -> str:
     el = ET.SubElement(root, "joint", name="tip", type="fixed")
     ET.SubElement(el, "parent", link=parent)
     ET.SubElement(el, "child", link="tip")
-    ET.SubElement(el, "origin", xyz=_f((0.0, 0.0, float(lengths[-1])), MM), rpy="0 0 0")
+    ET.SubElement(el, "origin", xyz=numbers((0.0, 0.0, float(lengths[-1])), MM), rpy="0 0 0")
     ET.indent(root)
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 

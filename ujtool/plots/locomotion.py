@@ -16,29 +16,51 @@ if TYPE_CHECKING:
     from ..dynamics.locomote import Locomotion
 
 
+WALL = 1.6  # drawn thickness of the wall (mm)
+
+
+def _cut(run: Locomotion, backbone: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A backbone (k, 3) cut along the vertical plane through the tube's axis: along it,
+    and across it."""
+    axis = run.tube.axis
+    across = np.array([-axis[2], 0.0, axis[0]])
+    return backbone @ axis, backbone @ across
+
+
+def _wall(ax, x0: float, x1: float, centre: float, radius: float) -> None:
+    """Both sides of the tube's wall about ``centre``, cut along that plane."""
+    for side in (-1, 1):
+        ax.fill_between([x0, x1], centre + side * radius, centre + side * (radius + WALL),
+                        color="0.6", lw=0)
+
+
+def _discs(ax, run: Locomotion, along: np.ndarray, up: np.ndarray) -> list[Circle]:
+    """A disc of the links' radius at each link's middle."""
+    discs = [Circle((cx, cy), run.contact_radius_mm, color="tab:blue", alpha=0.12, lw=0)
+             for cx, cy in zip((along[1:] + along[:-1]) / 2, (up[1:] + up[:-1]) / 2,
+                               strict=True)]
+    for d in discs:
+        ax.add_patch(d)
+    return discs
+
+
 def plot_locomotion(run: Locomotion, path: str | Path) -> Path:
     tube = run.tube
     axis = tube.axis
-    across = np.array([-axis[2], 0.0, axis[0]])  # in the vertical plane through the axis
     radius = tube.inner_diameter / 2
     fig = plt.figure(figsize=(11, 8.2), layout="constrained")
     grid = fig.add_gridspec(2, 2, height_ratios=[1.25, 1.0])
     ax = fig.add_subplot(grid[0, :])
     shots = run.snapshots
     gap = 2 * radius + 8.0
-    r_link = run.contact_radius_mm
     alongs = np.concatenate([b @ axis for _, b in shots]) if shots else np.zeros(1)
     x0, x1 = float(alongs.min()) - 12.0, float(alongs.max()) + 12.0
     for row, (t, backbone) in enumerate(shots):
-        along = backbone @ axis
         base = -row * gap
-        up = backbone @ across + base
-        for side in (-1, 1):  # the wall, cut along the vertical plane through the axis
-            ax.fill_between([x0, x1], base + side * radius, base + side * (radius + 1.6),
-                            color="0.6", lw=0)
-        mid_x, mid_y = (along[1:] + along[:-1]) / 2, (up[1:] + up[:-1]) / 2
-        for cx, cy in zip(mid_x, mid_y, strict=True):
-            ax.add_patch(Circle((cx, cy), r_link, color="tab:blue", alpha=0.12, lw=0))
+        along, up = _cut(run, backbone)
+        up = up + base
+        _wall(ax, x0, x1, base, radius)
+        _discs(ax, run, along, up)
         ax.plot(along, up, "-", color="tab:blue", lw=1.6)
         ax.plot(along[1:-1], up[1:-1], "o", color="tab:blue", ms=2.5)
         ax.text(x0 - 2, base, f"t = {t:.1f} s", fontsize=9, ha="right", va="center")
@@ -87,29 +109,24 @@ def animate_locomotion(run: Locomotion, path: str | Path, fps: int = 12) -> Path
 
     path = Path(path)
     tube = run.tube
-    axis = tube.axis
-    across = np.array([-axis[2], 0.0, axis[0]])
     radius = tube.inner_diameter / 2
-    along_all = np.concatenate([b @ axis for _, b, _ in run.frames])
+    along_all = np.concatenate([b @ tube.axis for _, b, _ in run.frames])
     x0, x1 = float(along_all.min()) - 10, float(along_all.max()) + 10
     fig, ax = plt.subplots(figsize=(8, 2.6), layout="constrained")
     ax.set_xlim(x0, x1)
     ax.set_ylim(-radius - 3, radius + 3)
     ax.set_aspect("equal")
-    for side in (-1, 1):
-        ax.fill_between([x0, x1], side * radius, side * (radius + 1.6), color="0.6", lw=0)
+    _wall(ax, x0, x1, 0.0, radius)
     ax.set_xlabel("along the tube axis (mm, up the slope)")
     ax.set_yticks([])
     line, = ax.plot([], [], "-o", color="tab:blue", lw=1.6, ms=2.5)
-    discs = [Circle((0, 0), run.contact_radius_mm, color="tab:blue", alpha=0.12, lw=0)
-             for _ in range(len(run.frames[0][1]) - 1)]
-    for d in discs:
-        ax.add_patch(d)
+    first = _cut(run, run.frames[0][1])
+    discs = _discs(ax, run, *first)
     title = ax.set_title("", fontsize=10)
 
     def draw(k: int) -> list:
         t, backbone, advance = run.frames[k]
-        along, up = backbone @ axis, backbone @ across
+        along, up = _cut(run, backbone)
         line.set_data(along, up)
         for d, cx, cy in zip(discs, (along[1:] + along[:-1]) / 2, (up[1:] + up[:-1]) / 2,
                              strict=True):
