@@ -81,3 +81,26 @@ def test_the_table_says_both_figures(tip_data):
     assert result.exit_code == 0 and "with the mean offset removed" in result.stdout
     bad = runner.invoke(app, ["evaluate", str(path), str(folder / "missing")])
     assert bad.exit_code == 2 and bad.stderr.startswith("error:")
+
+
+def test_estimate_input_of_a_dataset_scores_it_like_evaluate(tip_data):
+    """`estimate --input` of a dataset's actuation.csv (tip.csv beside it) gives both
+    figures too, equal to `evaluate`'s; a bare actuation table gets none."""
+    data, robot, folder = tip_data
+    scored = _run(robot, data, folder, "true")
+    path = folder / "true.yaml"
+    result = runner.invoke(app, ["estimate", str(path), "--input",
+                                 str(data / "actuation.csv"), "--json"])
+    assert result.exit_code == 0, result.output
+    measured = json.loads(result.stdout)["measured"]
+    for key in ("tip_rmse_mm", "tip_rmse_offset_removed_mm", "tip_rmse_pct", "mean_offset_mm"):
+        assert measured[key] == pytest.approx(scored[key], abs=1e-9), key
+    text = runner.invoke(app, ["estimate", str(path), "--input", str(data / "actuation.csv"),
+                               "--out", str(folder / "shapes.csv")])
+    assert "with the mean offset removed" in text.stdout
+    bare = folder / "bare"
+    bare.mkdir()
+    (bare / "actuation.csv").write_text((data / "actuation.csv").read_text())
+    alone = runner.invoke(app, ["estimate", str(path), "--input", str(bare / "actuation.csv"),
+                                "--json"])
+    assert alone.exit_code == 0 and "measured" not in json.loads(alone.stdout)

@@ -188,3 +188,25 @@ def test_leaving_out_a_marker_the_data_does_not_have_is_refused(tmp_path):
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and "--without tip_marker" in lines[0] and "tip.csv" in lines[0]
     assert not out.exists()
+
+
+def test_an_error_at_the_repeatability_floor_is_no_unexplained_residual():
+    """Nothing passed and the held-out error is far above the noise floor: "unexplained
+    structured residual" only while the tip RMSE also stands above the repeatability floor
+    of a model without history; at that floor it is explained as far as the data allow."""
+    from ujtool.fit.diagnose import AT_FLOOR, Step, _unexplained
+    from ujtool.fit.problem import Scores
+    from ujtool.fit.repeatability import PairStats, Repeatability
+
+    tips = np.full(20, 3.0)  # mm, every held-out sample: RMSE 3 mm
+    before = Scores(np.arange(20), tips, 3.0, tip_vec_mm=np.tile([3.0, 0, 0], (20, 1)))
+    step = Step({}, (), None, (), {"by_direction": {}}, before, None)
+    pairs = PairStats(40, 4.0, 4.0)
+
+    def rep(floor: float) -> Repeatability:
+        return Repeatability(0.3, pairs, pairs, pairs, floor * np.sqrt(2.0))
+
+    assert _unexplained([step], 0.1, rep(3.0 / AT_FLOOR - 0.01)) is not None  # above it
+    assert _unexplained([step], 0.1, rep(3.0 / AT_FLOOR + 0.01)) is None      # at it
+    assert _unexplained([step], 0.1, None) is not None    # no pairs: the noise floor decides
+    assert _unexplained([step], 2.0, None) is None        # within twice the noise floor

@@ -41,7 +41,8 @@ def tracked(three, tmp_path_factory) -> CalibrationProblem:
         folder / "tip.csv", index=False)
     lib = library(tuple(three.tendon_names), False, 3, True)
     effects = [lib[k] for k in ("dead_band", "pretension", "segment_stretch",
-                                "segment_stiffness", "gravity", "payload")]
+                                "segment_stiffness", "rest_bend", "joint_friction", "gravity",
+                                "payload")]
     return CalibrationProblem(three, read_dataset(folder, three.tendon_names), effects=effects)
 
 
@@ -66,7 +67,8 @@ def test_the_marker_is_carried_by_the_last_link(tracked):
 @pytest.mark.slow
 def test_analytic_columns_match_finite_differences(tracked):
     """friction, stretch, the marker, dead band, pretension, segment stretch and stiffness,
-    gravity and a tip load (as vectors):
+    a rest bend, joint friction (its joints sticking carry the shape before's derivatives
+    along the sequence), gravity and a tip load (as vectors):
     implicit sensitivities (one linear solve per shape) against central differences of the
     re-solved residuals."""
     rng = np.random.default_rng(1)
@@ -89,3 +91,28 @@ def test_analytic_columns_match_finite_differences(tracked):
         fd = (tracked.residuals(up, idx, {})[0] - tracked.residuals(down, idx, {})[0]) / (2 * h)
         scale = max(float(np.abs(fd).max()), 1e-9)
         assert np.abs(fd - J[:, j]).max() <= 1e-3 * scale, name
+
+
+def test_the_description_own_effects_are_the_model_as_estimate_has_it(three, tracked):
+    """A description's own effects (a command-side pretension and dead band, a geometric
+    segment stiffness) are part of the problem's model exactly as ``estimate`` has them:
+    `evaluate` and a calibration starting from a diagnosed description see the described
+    robot, not the bare one."""
+    described = three.with_updates({"model.effects": {
+        "pretension": {"seg1": 0.4, "seg2": 0.6, "seg3": 0.3},
+        "dead_band": {three.tendon_names[0]: 0.5},
+        "segment_stiffness": {"seg2": -0.3, "seg3": 0.5}}})
+    problem = CalibrationProblem(described, tracked.dataset)
+    idx = np.arange(len(tracked.dataset.samples))
+    ours = np.array([e.tip for e in problem.shapes(problem.initial, idx)])
+    table = tracked.dataset.actuation.displacement
+    theirs = np.array([s.tip_mm for s in ujtool.Estimator(described).estimate_sequence(table)])
+    np.testing.assert_allclose(ours, theirs, atol=1e-6)
+    bare = CalibrationProblem(three, tracked.dataset)
+    bare_tips = np.array([e.tip for e in bare.shapes(bare.initial, idx)])
+    assert np.abs(bare_tips - ours).max() > 1.0  # the effects matter at these commands
+    # A fitted effect the description holds starts from the description's values.
+    lib = library(tuple(three.tendon_names), False, 3, True)
+    fitted = CalibrationProblem(described, tracked.dataset, effects=[lib["pretension"]])
+    np.testing.assert_allclose(fitted.effect_values(fitted.initial)["pretension"],
+                               [0.4, 0.6, 0.3])

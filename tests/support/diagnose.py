@@ -33,6 +33,10 @@ LIBRARY = {
     # 15 %: the fitted sensor pose hides part of a length error by sliding the fibre along
     # the robot, so a smaller one barely stands above the noise at the tip.
     "link_length": ("0.15", lambda fx: fx["e"], 0.15),
+    # a 4 deg set bend of the whole robot: 0.4 deg per joint of the ten
+    "rest_bend": ("4", lambda fx: 10 * np.hypot(fx["x"], fx["y"]), 4.0),
+    # 4 N mm of Coulomb friction in every joint: a 0.57 deg lag at 400 N mm/rad
+    "joint_friction": ("4", lambda fx: fx["lag"], float(np.degrees(4.0 / K))),
 }
 NEGATIVE_SEEDS = (7, 8, 9)
 

@@ -67,6 +67,66 @@ def test_gravity_and_payload_bend_the_robot_along_gravity(prototype):
     assert 1.8 < ratio < 2.2  # small deflections are linear in the load
 
 
+@pytest.mark.parametrize("direction", [90.0, 200.0])
+def test_a_rest_bend_is_where_the_slack_robot_rests(prototype, direction):
+    """Tendons let out: the robot rests in its set bend, a plane arc of links each turned
+    by the same share (the closed form: link k's axis at (k - 1/2 + 1/2) shares of the whole
+    bend); pulled, it bends from there."""
+    n, total = prototype.n_joints, 6.0
+    truth = truth_with({"rest_bend": f"{total},{direction}"}, IDEAL)
+    sim = simulate(prototype, np.full((1, 3), -5.0), truth)
+    share, phi = np.radians(total) / n, np.radians(direction)
+    theta = share * np.arange(1, n + 1)  # link k's axis after k joints
+    lengths = prototype.link_lengths
+    radial = float((lengths * np.sin(theta)).sum())
+    expected = np.array([radial * np.cos(phi), radial * np.sin(phi),
+                         float((lengths * np.cos(theta)).sum())])
+    np.testing.assert_allclose(_tips(sim, prototype)[0], expected, atol=1e-3 * radial)
+    # The estimator's equivalent (every joint's angle) puts the slack model there too.
+    from ujtool.truth.simulator import estimator_equivalent
+    fx = estimator_equivalent(truth, TruthRobot(prototype, truth))["model.effects"]
+    est = ujtool.Estimator(prototype.with_updates({"model.effects": fx}))
+    np.testing.assert_allclose(est.estimate(np.full(3, -5.0)).tip_mm, expected,
+                               atol=1e-3 * radial)
+
+
+@pytest.mark.slow
+def test_joint_friction_agrees_with_the_estimator_and_makes_hysteresis(prototype):
+    """Coulomb friction in the joints, two ways: the truth's regularized friction torque
+    against the motion from the last sample (world-frame forces, scipy root) and the
+    estimator's stick-or-slip joints (``mid(u - W, history, u + W)``, Newton) give the same
+    shapes; with no tendon friction at all, a pull and its return differ at equal
+    commands."""
+    table = trajectory_preset("mixed", prototype.tendon_names, 4.0, steps=5)
+    ideal = replace(IDEAL, friction=0.0)
+    truth = truth_with({"joint_friction": "2"}, ideal)
+    sim = simulate(prototype, table, truth)
+    from ujtool.truth.simulator import estimator_equivalent
+    eq = estimator_equivalent(truth, TruthRobot(prototype, truth))
+    assert eq["model.effects"]["joint_friction"]["lag"] == pytest.approx(
+        np.degrees(2.0 / truth.joint_stiffness_nmm_per_rad), rel=1e-5)
+    stretch = truth.joint_stiffness_nmm_per_rad * truth.stretch_mm_per_n
+    plain = prototype.with_updates({"model.stretch": stretch})
+    with_friction = plain.with_updates({"model.effects": eq["model.effects"]})
+    ours = np.array([s.tip_mm for s in ujtool.Estimator(with_friction).estimate_sequence(table)])
+    without = np.array([s.tip_mm for s in ujtool.Estimator(plain).estimate_sequence(table)])
+    truth_tips = _tips(sim, prototype)
+    assert np.linalg.norm(truth_tips - without, axis=1).max() > 2.0  # the friction matters
+    assert np.linalg.norm(truth_tips - ours, axis=1).max() < 0.05
+    # Up and back down one tendon: the same command, two shapes, the return more bent (it
+    # lags behind). The tendon's length holds the total bend, so the loop grows with its
+    # compliance: joints can stick only as far as the tendon gives.
+    ramp = np.zeros((9, 3))
+    ramp[:, 0] = [0, 1, 2, 3, 4, 3, 2, 1, 0]
+    loops = []
+    for compliance in (0.02, 0.05):
+        soft = replace(truth, stretch_mm_per_n=compliance)
+        tips = _tips(simulate(prototype, ramp, soft), prototype)
+        assert np.linalg.norm(tips[6, :2]) > np.linalg.norm(tips[2, :2])
+        loops.append(float(np.linalg.norm(tips[2] - tips[6])))
+    assert loops[1] > 0.3 and loops[1] > 2.0 * loops[0]
+
+
 def test_dead_band_and_backlash_act_at_the_actuator():
     cmd = np.array([[0.0], [1.0], [2.0], [1.5], [1.0], [2.0]])
     np.testing.assert_allclose(actuator_output(cmd, 0.5, 0.0)[:, 0], cmd[:, 0] - 0.5)
@@ -130,6 +190,7 @@ def test_the_fibre_ends_at_the_true_tip_as_meta_says(prototype, tmp_path, error)
     ({"tip_marker": "1,2"}, "tip_marker: expected 0 or 3 numbers"),
     ({"pretension": "1,-1"}, "pretension: expected numbers >= 0"),
     ({"bend_friction": "1,2"}, "bend_friction: expected one number"),
+    ({"rest_bend": "1,2,3"}, "rest_bend: expected 1 or 2 numbers"),
 ])
 def test_bad_effects_are_named(effect, words):
     with pytest.raises(InputError, match=words):

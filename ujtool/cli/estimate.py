@@ -11,7 +11,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemaining
 from rich.table import Table
 
 from ..errors import ConvergenceError, InfeasibleError, InputError
-from ..io.description import load
+from ..io.description import Robot, load
 from ..io.files import check_output_file
 from ..model.commands import MAX_DISPLACEMENT_MM
 from ..model.solve import SOLVERS
@@ -70,7 +70,7 @@ def estimate(
             raise InputError("--input takes displacements from the file; drop --tendon/--release")
         if out_csv is None and not json_out:
             raise InputError("--input needs --out shapes.csv (or --json)")
-        _estimate_file(est, input_csv, out_csv, json_out, plot)
+        _estimate_file(est, input_csv, out_csv, json_out, plot, desc)
         return
     if out_csv is not None:
         raise InputError("--out goes with --input actuation.csv")
@@ -136,8 +136,9 @@ def _print_shape(shape: Shape, length: float) -> None:
 
 
 def _estimate_file(est: Estimator, path: Path, out_csv: Path | None, json_out: bool,
-                   plot: Path | None) -> None:
+                   plot: Path | None, description: Robot | None = None) -> None:
     from ..io.dataset import read_actuation, write_backbones
+    from .evaluate import measured_beside, score_dataset
 
     table = read_actuation(path, est.names)
     shapes: list[Shape] = []
@@ -155,13 +156,20 @@ def _estimate_file(est: Estimator, path: Path, out_csv: Path | None, json_out: b
                   "backbone points")
     bad = [s.sample for s in shapes if not s.feasible]
     unconverged = [s.sample for s in shapes if not s.equilibrium.converged]
+    # An actuation.csv of a dataset (tip.csv or fbg.csv beside it): both published figures
+    # against what was measured, as `ujtool evaluate` gives them.
+    folder = measured_beside(path) if description is not None else None
+    scored = score_dataset(description, folder) if description and folder else None
     if json_out:
-        print_json({"samples": [s.to_json() for s in shapes]})
+        print_json({"samples": [s.to_json() for s in shapes],
+                    **({"measured": scored[0]} if scored else {})})
     else:
         tips = np.array([s.tip_mm for s in shapes])
         out.print(f"{len(shapes)} samples from {path}; tip range x [{tips[:, 0].min():.1f}, "
                   f"{tips[:, 0].max():.1f}] y [{tips[:, 1].min():.1f}, {tips[:, 1].max():.1f}] "
                   f"z [{tips[:, 2].min():.1f}, {tips[:, 2].max():.1f}] mm")
+        for line in scored[1] if scored else []:
+            out.print(line)
     if plot is not None:
         from ..plots import plot_shape
         pick = [shapes[i] for i in np.linspace(0, len(shapes) - 1, min(6, len(shapes))).astype(int)]

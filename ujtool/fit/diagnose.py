@@ -5,7 +5,8 @@ physical effect, add it to the model, recalibrate, and show the held-out error s
 2. Summarize where the residuals are: along the arc, pulling vs releasing, along gravity,
    per tendon, against tension (``ujtool.fit.residuals``).
 3. Screen every candidate effect of the registry cheaply: a score test on its residual
-   sensitivity, projected off what the calibrated parameters already explain.
+   sensitivity (for effects that are not linear near zero, the change their typical size
+   makes), projected off what the calibrated parameters already explain.
 4. Refit the promising ones, and accept one only when all tests agree: the held-out tip
    error drops by a clear share, the gain over the whole held-out measurement (every
    compared point of every sample, paired per sample) stands beyond its noise, BIC
@@ -13,14 +14,17 @@ physical effect, add it to the model, recalibrate, and show the held-out error s
 5. Repeat until nothing passes. Candidates that explain the data as well as the accepted
    one are reported as indistinguishable instead of being picked at random; parameters
    that trade off against the registration are named with what would separate them.
-6. When the held-out error stays well above the measurement's noise floor and nothing
+6. When the held-out error stays well above the measurement's noise floor and above the
+   repeatability floor of a model without history (pairs of equal commands) and nothing
    passes, the report says "unexplained structured residual" and where it sits (segment,
-   tendon, direction of motion, bend) rather than "nothing missing".
+   tendon, direction of motion, bend) rather than "nothing missing"; at the repeatability
+   floor it is explained as far as the data allow.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -55,7 +59,7 @@ MIN_PAIRED_T = 3.0         # ... and the per-sample improvement must be 3 standa
 MAX_DELTA_BIC = -10.0      # BIC must fall by at least 10
 MIN_SIGNATURE = 0.30       # correlation of the effect's change with the held-out residual
 MIN_SNR = 3.0              # fitted parameters at least 3 sigma from zero
-SCREEN_KEEP = 4            # candidates refitted per round (at most) ...
+SCREEN_KEEP = 5            # candidates refitted per round (at most) ...
 SCREEN_FLOOR = 0.01        # ... and only those scoring at least 1 % of the best
 COLLINEAR = 1e-6           # share of a candidate's column left after projection: new evidence
 ALIKE = 0.10               # refits within 10 % of the best held-out error look alike
@@ -211,7 +215,12 @@ def _screen(problem: CalibrationProblem, theta: Array, train: Array,
             trial = CalibrationProblem(problem.robot, problem.dataset,
                                        effects=[*problem.effects, spec], fixed=fixed)
             t = np.concatenate([theta, np.zeros(spec.size)])
-            cols = trial.effect_columns(t, train, masks, r, [spec], len(theta))
+            if REGISTRY[name].secant:  # the change its typical size makes
+                cols = np.stack([(trial.residuals(t + np.eye(len(t))[len(theta) + j] * size,
+                                                  train, masks)[0] - r) / size
+                                 for j, size in enumerate(spec.typical)], axis=1)
+            else:
+                cols = trial.effect_columns(t, train, masks, r, [spec], len(theta))
             one_sided = [lo == 0.0 for lo in spec.lower]
         coef = np.linalg.lstsq(Jf, cols, rcond=None)[0]
         perp = cols - Jf @ coef
@@ -383,16 +392,21 @@ def _alike(results: list[tuple[Candidate, Calibrator | None]], best: Candidate) 
 
 def _round(cal: Calibrator, split: Split, remaining: dict[str, EffectSpec],
            effects: list[EffectSpec], fixed: set[str], loss: str,
-           say: Callable[[str], None]) -> tuple[Step, Calibrator | None]:
+           say: Callable[[str], None], number: int = 1) -> tuple[Step, Calibrator | None]:
     """Screen the remaining candidates, refit the promising ones and pick the best that
     passes every test: the round and the calibrator with it (None when nothing passes)."""
     base = _baseline(cal, split)
     residuals = residual_summary(cal.problem_, cal.params_, split.test)
-    say(f"screening {len(remaining)} candidates")
+    say(f"round {number}: screening {len(remaining)} candidates")
     scores = _screen(cal.problem_, cal.params_, split.train, remaining, fixed)
     results = []
-    for name in _ranked(scores):
-        say(f"refitting with {name}")
+    ranked = _ranked(scores)
+    started = time.monotonic()
+    for i, name in enumerate(ranked):
+        # Refits cost about the same: the ones done tell how long the others take.
+        each = (time.monotonic() - started) / max(i, 1)
+        left = f"; about {duration(each * (len(ranked) - i))} left in this round" if i else ""
+        say(f"round {number}: refitting with {name} ({i + 1} of {len(ranked)}{left})")
         results.append(_refit(name, remaining[name], scores[name], base, split, effects, fixed,
                               loss))
     candidates = tuple(c for c, _ in results)
@@ -411,9 +425,11 @@ def _round(cal: Calibrator, split: Split, remaining: dict[str, EffectSpec],
 
 def _candidates(robot: Robot, dataset: Dataset, without: tuple[str, ...]
                 ) -> dict[str, EffectSpec]:
-    """The registry's candidates for this robot and data, and the base groups left out."""
-    lib = dict(library(tuple(robot.tendon_names), dataset.meta.get("gravity") is not None,
-                       len(robot.segments)))
+    """The registry's candidates for this robot and data, and the base groups left out;
+    an effect the description already holds is part of the model, no candidate."""
+    lib = {name: spec for name, spec in library(
+        tuple(robot.tendon_names), dataset.meta.get("gravity") is not None,
+        len(robot.segments)).items() if name not in robot.model.effects}
     for group in without:
         if group == "tip_marker":
             if dataset.fbg is not None:
@@ -470,7 +486,7 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
                      and not set(REGISTRY[k].excludes) & set(named)}
         if not remaining:
             break
-        step, best = _round(cal, split, remaining, effects, fixed, loss, say)
+        step, best = _round(cal, split, remaining, effects, fixed, loss, say, len(steps) + 1)
         steps.append(step)
         if best is None or step.accepted is None:
             break
@@ -483,15 +499,20 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
     floor = noise_floor(cal.problem_, cal.params_, np.arange(len(dataset.samples)))
     found = model_effects(cal)
     updates = cal.problem_.view(cal.params_).updates()
-    updates["model.effects"] = {k: v for k, v in found.items() if k not in BASE_GROUPS}
+    updates["model.effects"] = {**robot.model.effects, **{
+        k: v for k, v in found.items() if k not in BASE_GROUPS}}
+    rep = repeatability(dataset)
     return DiagnoseResult(robot.name, dataset.samples, split, tuple(named), tuple(steps), floor,
-                          _unexplained(steps, floor), settling_summary(dataset), found, updates,
-                          repeatability(dataset), cal.problem_.length)
+                          _unexplained(steps, floor, rep), settling_summary(dataset), found,
+                          updates, rep, cal.problem_.length)
 
 
-def _unexplained(steps: list[Step], floor: float) -> dict[str, object] | None:
+def _unexplained(steps: list[Step], floor: float, rep: Repeatability | None = None
+                 ) -> dict[str, object] | None:
     """The verdict on a last round where nothing passed while the held-out error stands
-    well above the noise floor: the error, the floor, where the residual sits and why each
+    well above the noise floor and, where the data have pairs of equal commands, above the
+    repeatability floor of a model without history (an error at that floor is explained
+    as far as the data allow): the error, the floors, where the residual sits and why each
     closest candidate failed."""
     last = steps[-1] if steps else None
     if last is None or last.accepted is not None:
@@ -499,6 +520,11 @@ def _unexplained(steps: list[Step], floor: float) -> dict[str, object] | None:
     error = float(last.before.tip_mm.mean())
     if not (math.isfinite(floor) and error > UNEXPLAINED * floor):
         return None
+    floor_rmse = rep.floor_mm if rep is not None and rep.all.pairs else math.nan
+    if math.isfinite(floor_rmse) and last.before.tip_rmse_mm <= AT_FLOOR * floor_rmse:
+        return None
     return {"test_tip_error_mm": error, "noise_floor_tip_mm": floor,
+            "test_tip_rmse_mm": last.before.tip_rmse_mm,
+            "repeatability_floor_rmse_mm": None if math.isnan(floor_rmse) else floor_rmse,
             "where": where_it_sits(last.residuals), "residuals": last.residuals,
             "closest_candidates": {c.name: c.reason for c in last.candidates}}

@@ -31,6 +31,7 @@ from ..model.effects import (
     EffectSpec,
     apply,
     fit_spec,
+    from_description,
 )
 from ..model.estimate import rescue
 from ..model.kinematics import (
@@ -183,7 +184,10 @@ class CalibrationProblem:
     (``score``). What a ``Calibrator`` fits, and what diagnose screens candidates on.
 
     ``fixed``: base groups (and ``tip_marker``) held at their start; ``effect_start``:
-    starting values of effect parameters (default 0; the description's own marker).
+    starting values of effect parameters (default: the description's own value, else 0).
+
+    The description's own ``model.effects`` are part of the model: those not fitted are
+    held at the description's values (``held``), those fitted start from them.
     """
 
     def __init__(self, robot: Robot, dataset: Dataset, *, effects: Sequence[EffectSpec] = (),
@@ -192,8 +196,13 @@ class CalibrationProblem:
         self.robot, self.dataset = robot, dataset
         self.fixed = set(fixed)
         self.effects = list(effects)
-        self.chain: Chain = robot.to_model()
-        self.length = float(self.chain.link_lengths.sum())
+        self.chain: Chain = robot.base_model()
+        tendons = tuple(robot.tendon_names)
+        self.held = from_description(robot.model.effects, tendons, len(robot.segments))
+        self.base_length = float(self.chain.link_lengths.sum())
+        # The described robot's length (its own link_length effect applied).
+        e = self.held.get("link_length")
+        self.length = self.base_length * (1.0 + (0.0 if e is None else float(e[0])))
         self.tip_only = dataset.fbg is None
         # A tracked marker sits on a stalk, not at the tip: on tip-only data its offset in
         # the last link's frame is part of the registration (unless left out on purpose).
@@ -221,9 +230,10 @@ class CalibrationProblem:
         self._scaled: dict[float, Chain] = {}
         s = robot.sensor
         start = dict(effect_start or {})
-        marker = robot.model.effects.get("tip_marker")
-        if marker and "tip_marker" not in start:  # the description's own marker, fitted on
-            start["tip_marker"] = np.array([float(marker.get(a, 0.0)) for a in "xyz"])
+        for spec in self.effects:  # the description's own value (its marker), fitted on
+            own = self.held.get(spec.name)
+            if spec.name not in start and own is not None and len(own) == spec.size:
+                start[spec.name] = own
         self.initial = np.concatenate([
             [robot.model.friction, robot.model.stretch, *s.position, *s.rotation, s.arc_offset],
             *[np.asarray(start.get(e.name, np.zeros(e.size)), dtype=float)
@@ -238,8 +248,8 @@ class CalibrationProblem:
 
     def model_length(self, theta: Array) -> float:
         """The backbone's length at parameters theta (a link-length effect scales it)."""
-        e = self.effect_values(theta).get("link_length")
-        return self.length * (1.0 + (0.0 if e is None else float(e[0])))
+        e = self.model_effects(theta).get("link_length")
+        return self.base_length * (1.0 + (0.0 if e is None else float(e[0])))
 
     def tied(self, theta: Array) -> Array:
         """theta with the arc offset the fibre's end implies (meta fibre_ends_at_tip)."""
@@ -250,13 +260,19 @@ class CalibrationProblem:
         return out
 
     def effect_values(self, theta: Array) -> dict[str, Array]:
+        """The fitted effects' parameters in theta."""
         return self.view(theta).effect_values
+
+    def model_effects(self, theta: Array) -> dict[str, Array]:
+        """Every effect of the model at theta: the description's, held, and the fitted
+        ones (which replace the description's own values)."""
+        return {**self.held, **self.effect_values(theta)}
 
     # -- the model of one sample ----------------------------------------------------------
     def model_at(self, theta: Array) -> Model:
         """The model chain at parameters theta with effects applied, and the commands that
         reach the robot. Depends on theta alone."""
-        chain, commands = apply(self.chain, self.effect_values(theta), gravity=self.gravity,
+        chain, commands = apply(self.chain, self.model_effects(theta), gravity=self.gravity,
                                 rescale=self._rescaled)
         chain = chain.replace(friction=float(max(theta[FRICTION], 0.0)),
                               stretch=float(max(theta[STRETCH], 0.0)))
@@ -264,12 +280,11 @@ class CalibrationProblem:
                      np.asarray(theta, dtype=float).tobytes())
 
     def _rescaled(self, factor: float) -> Chain:
-        """The base chain with links ``factor`` times as long (memoized: a fit asks for the
-        same few lengths many times)."""
+        """The base chain (no effects) with links ``factor`` times as long (memoized: a fit
+        asks for the same few lengths many times)."""
         key = round(factor, 12)
-        if key not in self._scaled:  # the description's own effects kept, its length one set
-            effects = {**self.robot.model.effects, "link_length": {"e": key - 1.0}}
-            self._scaled[key] = self.robot.with_updates({"model.effects": effects}).to_model()
+        if key not in self._scaled:
+            self._scaled[key] = self.robot.base_model(key)
         return self._scaled[key]
 
     def gravity_direction(self) -> Array:
@@ -278,21 +293,30 @@ class CalibrationProblem:
             raise InputError(f"{self.dataset.path}: meta.yaml has no gravity direction")
         return self.gravity
 
-    def _estimate(self, model: Model, k: int, previous: Equilibrium | None) -> Equilibrium:
+    def _estimate(self, model: Model, k: int, previous: Equilibrium | None,
+                  previous_k: int | None = None) -> Equilibrium:
         """Sample k's equilibrium at these parameters, continued from the shape before it
-        (``previous``, or sample k-1's at the same parameters) like the robot's own path."""
+        (``previous``, sample ``previous_k``'s, or sample k-1's at the same parameters)
+        like the robot's own path."""
         if self._memo[0] != model.key:
             self._memo = (model.key, {})
         memo = self._memo[1]
         if k in memo:
             return memo[k]
         prior = previous if previous is not None else memo.get(k - 1)
-        eq = solve_fast(model.chain, model.commands[k], self.gamma[k], previous=prior)
+        # Joints with friction stick where the recorded shape before left them, sample
+        # k-1's (``previous``); the first sample asked for and the first of a block after a
+        # held-out one (whose shape before is not solved here) start with their joints
+        # free, as the recording's first does.
+        history = (previous.joint_angles if previous is not None and previous_k == k - 1
+                   else None)
+        eq = solve_fast(model.chain, model.commands[k], self.gamma[k], previous=prior,
+                        history=history)
         if not eq.converged and prior is not None:
             eq = solve_fast(model.chain, model.commands[k], self.gamma[k],
-                            q0=prior.joint_angles, t0=prior.tension_scale)
+                            q0=prior.joint_angles, t0=prior.tension_scale, history=history)
         if not eq.converged and prior is not None:
-            eq = solve_fast(model.chain, model.commands[k], self.gamma[k])
+            eq = solve_fast(model.chain, model.commands[k], self.gamma[k], history=history)
         if not eq.converged:
             # A command beyond the model's reach (joint stops, antagonists held against each
             # other) or far from every start: the continuation of the pull from zero finds
@@ -308,7 +332,8 @@ class CalibrationProblem:
         model = self.model_at(self.tied(theta))
         out: list[Equilibrium] = []
         for k in idx:
-            out.append(self._estimate(model, int(k), out[-1] if out else None))
+            out.append(self._estimate(model, int(k), out[-1] if out else None,
+                                      int(idx[len(out) - 1]) if out else None))
         return out
 
     def forget(self) -> CalibrationProblem:
@@ -361,9 +386,11 @@ class CalibrationProblem:
         marker = model.chain.marker if self.tip_only else None
         how = self._analytic_directions(theta, model.chain) if jacobian else None
         width = len(theta)
+        held, last = None, -2
         for k in idx:
-            eq = self._estimate(model, int(k), previous)
+            eq = self._estimate(model, int(k), previous, last)
             previous = eq
+            adjacent, last = int(k) - 1 == last, int(k)
             frames, origins = link_frames(eq.joint_angles, lengths)
             if self.tip_only:
                 assert self.dataset.tip is not None
@@ -392,9 +419,14 @@ class CalibrationProblem:
                 dpt[:, :, 1::2] += cross(axis_b, stalk).T[None]
             loads = (np.stack([load_torques(unit, eq.joint_angles[None])[0]
                                for unit in how["loads"]], axis=1) if how["loads"] else None)
-            dq_mu, dq_c, dq_more = sensitivities(eq, offsets=how["offsets"],
-                                                 extra_stretch=how["extra_stretch"],
-                                                 stiffness=how["stiffness"], loads=loads)
+            # A joint sticking where the shape before left it carries that shape's
+            # derivatives (``held``) along the sequence.
+            dq_mu, dq_c, dq_more = sensitivities(
+                eq, offsets=how["offsets"], extra_stretch=how["extra_stretch"],
+                stiffness=how["stiffness"], loads=loads, rest=how["rest"], lag=how["lag"],
+                held=held if eq.history is not None and adjacent else None)
+            # (the next sample's shape before is this one only if it is k + 1)
+            held = np.column_stack([dq_mu, dq_c, dq_more])
             J[:, :, FRICTION] = -dpt @ dq_mu
             J[:, :, STRETCH] = -dpt @ dq_c
             for cols, start in how["columns"]:
@@ -419,7 +451,8 @@ class CalibrationProblem:
         columns the results fill, in that order."""
         # per kind: (parameter column, how it enters) for every parameter of that kind
         enters: dict[str, list[tuple[int, Any]]] = {
-            "offsets": [], "extra_stretch": [], "stiffness": [], "loads": []}
+            "offsets": [], "extra_stretch": [], "stiffness": [], "loads": [], "rest": [],
+            "lag": []}
         marker = None
         bare = chain.replace(link_weight=None, tip_force=None)
         i = N_BASE
@@ -442,7 +475,9 @@ class CalibrationProblem:
                                "loads": [c for _, c in enters["loads"]]}
         start = 0
         for name, pairs in enters.items():
-            if name != "loads":
+            if name == "lag":
+                out[name] = bool(pairs)
+            elif name != "loads":
                 out[name] = np.stack([v for _, v in pairs], axis=1) if pairs else None
             if pairs:
                 out["columns"].append(([j for j, _ in pairs], start))
@@ -510,11 +545,11 @@ class CalibrationProblem:
         tips, vecs, sq, count = [], [], 0.0, 0
         bins = np.linspace(0, self.length, 11)
         bin_sum, bin_n = np.zeros(10), np.zeros(10)
-        previous = None
+        previous, last = None, -2
         masks = self.measured_points(idx, arc_off)
         for k in idx:
-            eq = self._estimate(model, int(k), previous)
-            previous = eq
+            eq = self._estimate(model, int(k), previous, last)
+            previous, last = eq, int(k)
             tip = eq.tip
             if self.tip_only and chain.marker is not None:  # the model's marker, not its tip
                 tip = tip + link_frames(eq.joint_angles, chain.link_lengths)[0][-1] @ chain.marker

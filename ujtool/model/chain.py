@@ -35,7 +35,12 @@ class Chain:
 
     ``joint_stiffness`` (n,) is relative (1 = uniform, the paper's assumption);
     ``link_weight`` and ``tip_force`` are external loads in the base frame divided by the
-    joint stiffness (the paper neglects them; the discrepancy library adds them).
+    joint stiffness (the paper neglects them; the discrepancy library adds them);
+    ``rest_angles`` are the joint angles the unloaded robot rests at (the paper's, and
+    the default, straight: zero), so that each joint balances ``q = rest + C load``;
+    ``joint_friction`` is each joint's Coulomb friction torque over its stiffness (rad, the
+    angle a joint lags its load by; relative stiffness scales it like the load): along a
+    sequence a joint sticks where it was until its load moves further than that.
     """
 
     link_lengths: Array
@@ -50,6 +55,8 @@ class Chain:
     tip_force: Array | None = None     # (3,) tip load / joint stiffness, rad/mm
     extra_stretch: Array | None = None  # (m,) mm^2 added to ``stretch`` per tendon
     marker: Array | None = None        # (3,) tracked marker, mm in the last link's frame
+    rest_angles: Array | None = None   # (2n,) joint angles with no load (a set backbone), rad
+    joint_friction: float = 0.0        # Coulomb friction torque / joint stiffness, rad
 
     @cached_property
     def tendon_stretch(self) -> Array:
@@ -145,6 +152,8 @@ class Equilibrium:
     # The displacements this shape solves when they differ from ``commanded`` (the closest
     # feasible shape of an unreachable command); sensitivities are taken there.
     solved_for: Array | None = field(default=None, repr=False)
+    # The joint angles of the shape before, where joints with friction stuck (None: none).
+    history: Array | None = field(default=None, repr=False)
 
     @property
     def joint_angles_deg(self) -> Array:

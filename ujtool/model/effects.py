@@ -7,9 +7,10 @@ description may give them (``valid``), the range a fit searches and a typical si
 (``lower``, ``upper``, ``typical``), how it changes the model (``applies``), how each
 parameter enters the equilibrium for calibration's analytic Jacobian (``enters``), when a
 fitted value is that effect rather than something it was borrowed for (``plausible``),
-what separates it from the parameters it trades off against (``separate_by``) and which
-effects it would only repeat (``excludes``). The description's checks, calibration's
-bounds and analytic columns, diagnose's candidates and its advice are all read from here:
+what separates it from the parameters it trades off against (``separate_by``), which
+effects it would only repeat (``excludes``) and whether diagnose screens it by a secant
+(``secant``). The description's checks, calibration's bounds and analytic columns,
+diagnose's candidates and its advice are all read from here:
 a new effect is one record plus its physics.
 
 Units are the model's: lengths in mm, loads divided by the joint stiffness (so a weight W
@@ -41,8 +42,10 @@ Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are no
 Layout = Literal["fixed", "per_tendon", "per_segment", "per_later_segment"]
 #: How one parameter enters the equilibrium (``ujtool.model.solve.sensitivities``): a
 #: command offset (m,), a tendon compliance (m,), a joint stiffness (n,), a unit external
-#: load (the chain key and its base-frame vector) or the tracked marker's axis.
-Entry = tuple[Literal["offsets", "extra_stretch", "stiffness", "loads", "marker"], Any]
+#: load (the chain key and its base-frame vector), a rest angle (2n,), the joints' friction
+#: angle (``lag``) or the tracked marker's axis.
+Entry = tuple[Literal["offsets", "extra_stretch", "stiffness", "loads", "rest", "lag",
+                      "marker"], Any]
 
 # Softest a joint may become under a stiffness gradient (relative to the uniform 1).
 MIN_RELATIVE_STIFFNESS = 0.05
@@ -52,6 +55,8 @@ MIN_GRADIENT = 0.25           # stiffness gradient base to tip
 MIN_LATERAL = 0.3             # a fitted load vector must bend the robot: lateral share
 MIN_SEGMENT_STIFFNESS = 0.15  # a segment softer or stiffer than segment 1
 MIN_MARKER_MM = 0.5           # a marker offset (mm)
+MIN_REST_BEND_DEG = 0.02      # a rest bend per joint (deg)
+MIN_JOINT_FRICTION_DEG = 0.01  # a joint's friction angle (deg)
 
 
 @dataclass(frozen=True)
@@ -150,6 +155,10 @@ class Effect:
     excludes: tuple[str, ...] = ()
     min_segments: int = 1
     tip_only: bool = False
+    #: Screened by the change its typical size makes (a secant), not the derivative at
+    #: zero: an effect whose response is not linear near zero (a joint that sticks once
+    #: its friction exceeds the change of its load) is invisible to the tangent there.
+    secant: bool = False
 
     @property
     def base(self) -> bool:
@@ -259,6 +268,20 @@ def _segment_stretch(build: Build, values: Array) -> None:
     build.changes["extra_stretch"] = extra[build.context.tendon_segment]
 
 
+def _rest_bend(build: Build, values: Array) -> None:
+    build.changes["rest_angles"] = np.tile(np.radians(np.asarray(values, float)),
+                                           build.chain.n_joints)
+
+
+def _rest_entries(context: Context, values: Array) -> list[Entry]:
+    n = len(context.link_segment)
+    return [("rest", np.tile(np.radians(np.eye(2)[a]), n)) for a in range(2)]
+
+
+def _joint_friction(build: Build, values: Array) -> None:
+    build.changes["joint_friction"] = float(np.radians(values[0]))
+
+
 def _tip_marker(build: Build, values: Array) -> None:
     build.changes["marker"] = np.asarray(values, dtype=float)
 
@@ -361,6 +384,29 @@ REGISTRY: dict[str, Effect] = {e.name: e for e in (
                                 for p in range(len(v))],
            separate_by=(("effects.segment_stiffness", "shapes at the same bend under "
                          "different loads (antagonists pulled together)"),)),
+    Effect("rest_bend", "the unloaded robot's bend: every joint's angle with no tendon "
+           "pulling (a backbone that has taken a set, disks stacked askew), about its x "
+           "and y axes", "deg per joint", params=("x", "y"), valid=(-45.0, 45.0),
+           lower=-2.0, upper=2.0, typical=0.05, applies=_rest_bend, enters=_rest_entries,
+           plausible=lambda v, lo, hi: _inside(v, lo, hi) and float(np.hypot(*v)) >= (
+               MIN_REST_BEND_DEG),
+           separate_by=(("sensor.rotation", "shapes bent both ways from straight (a turned "
+                         "sensor turns every shape alike; a rest bend adds the same joint "
+                         "angles to each)"),
+                        ("effects.gravity", "a second base orientation"))),
+    Effect("joint_friction", "Coulomb friction in every universal joint: its friction "
+           "torque over the joint stiffness, the angle a joint lags its load by; along a "
+           "sequence a joint sticks where it was until its load moves further (hysteresis "
+           "with no tendon involved)", "deg", params=("lag",), valid=(0.0, 45.0), lower=0.0,
+           upper=3.0, typical=0.2, applies=_joint_friction, secant=True,
+           enters=lambda c, v: [("lag", None)],
+           plausible=lambda v, lo, hi: _some_positive(v, lo, hi) and float(v[0]) >= (
+               MIN_JOINT_FRICTION_DEG),
+           separate_by=(("model.friction", "slow pulls at low tension, where tendon "
+                         "friction (proportional to tension) vanishes and joint friction "
+                         "does not"),
+                        ("effects.backlash", "reversals of one tendon with the others "
+                         "slack"))),
     Effect("tip_marker", "tracked marker offset from the tip, last link's frame (only "
            "tip-only data see it; their calibration fits it with the registration)", "mm",
            params=("x", "y", "z"), valid=(-1000.0, 1000.0), lower=-50.0, upper=50.0,

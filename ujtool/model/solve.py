@@ -9,6 +9,7 @@ one and rescues the fast one where it fails.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any, Literal
 
@@ -64,10 +65,12 @@ def initial_guess(chain: Chain, commanded: Array, gamma: Array) -> tuple[Array, 
     # (m, m): d_j + stretch_j t_j per unit t_i (pretensioned antagonists are taut at q = 0
     # only through their stretch, which the diagonal holds)
     gram = st.grad @ torque.T + np.diag(chain.tendon_stretch)
+    rest = 0.0 if chain.rest_angles is None else chain.rest_angles
     if not np.any(commanded > 0):
-        return np.zeros(2 * chain.n_joints), np.zeros(chain.n_tendons)
+        return np.clip(np.zeros(2 * chain.n_joints) + rest, -chain.bend_limit,
+                       chain.bend_limit), np.zeros(chain.n_tendons)
     t = nnls(gram, np.where(np.isfinite(commanded), np.maximum(commanded, 0.0), 0.0))
-    q = np.clip(t @ torque, -chain.bend_limit, chain.bend_limit)
+    q = np.clip(t @ torque + rest, -chain.bend_limit, chain.bend_limit)
     return q, t
 
 
@@ -76,17 +79,20 @@ def initial_guess(chain: Chain, commanded: Array, gamma: Array) -> tuple[Array, 
 def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = None,
                q0: ArrayLike | None = None, t0: ArrayLike | None = None,
                tol: float = 1e-11, max_iter: int = 60,
-               previous: Equilibrium | None = None) -> Equilibrium:
+               previous: Equilibrium | None = None,
+               history: Array | None = None) -> Equilibrium:
     """Equilibrium as a square nonsmooth system solved by Newton's method.
 
     Unknowns x = [q (2n), t (m)]. Equations:
-    ``q - clip(C (sum_i t_i tau_i(q)), +-limit) = 0`` (stops as a clip; C the compliance)
+    ``q - clip(C (sum_i t_i tau_i(q)) + rest, +-limit) = 0`` (stops as a clip; C the
+    compliance, rest the unloaded joint angles, zero unless a ``rest_bend`` says)
     and per tendon ``mid(sigma t, d(q) - d_cmd + stretch t, sigma (t - t_max)) = 0``
     (slack complementarity, plus an upper bound that flags unreachable pulls).
 
     ``previous``: an estimate for nearby displacements; its solution and last Newton matrix
     (factorized) give a first-order (continuation) prediction, so one Newton step usually
-    suffices.
+    suffices. ``history``: the joint angles of the shape before in a sequence, where joints
+    with Coulomb friction stick (``newton_system``); None: frictionless joints.
     """
     m, n2 = chain.n_tendons, 2 * chain.n_joints
     commanded = as_vector(commanded, m, 0.0)
@@ -103,7 +109,7 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
     jac: Array | None = None
     lu: Factors | None = None
 
-    f, J, st = newton_system(chain, q, t, commanded, gamma)
+    f, J, st = newton_system(chain, q, t, commanded, gamma, history)
     err = np.abs(weights * f)
     merit = 0.5 * float(err @ err)
     worst = float(err.max())
@@ -126,7 +132,7 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
         alpha = min(1.0, 2 * lim / biggest) if biggest > 0 else 1.0
         while True:  # backtracking on the merit; the Jacobian at the trial point is reused
             qn, tn = q + alpha * step[:n2], np.maximum(t + alpha * step[n2:], 0.0)
-            fn, Jn, stn = newton_system(chain, qn, tn, commanded, gamma)
+            fn, Jn, stn = newton_system(chain, qn, tn, commanded, gamma, history)
             errn = np.abs(weights * fn)
             mn = 0.5 * float(errn @ errn)
             if mn <= (1 - 1e-4 * alpha) * merit or alpha < 1e-6:
@@ -141,7 +147,7 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
         if stalls >= 3:
             break
     eq = result(chain, q, t, st, commanded, gamma, worst < 1e3 * tol, "fast", it, worst)
-    eq.jacobian, eq.lu = jac, lu
+    eq.jacobian, eq.lu, eq.history = jac, lu, history
     return eq
 
 
@@ -154,9 +160,15 @@ def _newton_step(jac: Array, f: Array) -> tuple[Array, Factors | None]:
     return np.linalg.lstsq(jac, -f, rcond=None)[0], None
 
 
-def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Array
+def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Array,
+                  history: Array | None = None
                   ) -> tuple[Array, Callable[[], Array], TendonState]:
-    """Residual F(q, t) of the fast formulation and a deferred Jacobian dF/d(q, t)."""
+    """Residual F(q, t) of the fast formulation and a deferred Jacobian dF/d(q, t).
+
+    ``history``: the joint angles of the shape before (a sequence's), which joints with
+    Coulomb friction (``chain.joint_friction``) stick at: a joint stays there while its
+    load keeps within the friction angle W of it, ``mid(u - W, history, u + W)``, and
+    follows its load W behind once pushed beyond (u = C load + rest)."""
     m, n2 = chain.n_tendons, 2 * chain.n_joints
     sigma, _, t_max = chain.scales
     comp, lim, c = chain.compliance, chain.bend_limit, chain.tendon_stretch
@@ -166,8 +178,21 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
         ext, ext_jac = external_torque(chain, q)
         load = load + ext
     torque = comp * load
+    if chain.rest_angles is not None:  # q - rest = C load: the rest shape, unloaded
+        torque = torque + chain.rest_angles
+    sticking = None
+    if history is not None and chain.joint_friction > 0:
+        lag = comp * chain.joint_friction
+        held = np.minimum(np.maximum(history, torque - lag), torque + lag)
+        moving = (history < torque - lag) | (history > torque + lag)
+        stick_margin = float(np.minimum(np.abs(history - torque + lag),
+                                        np.abs(history - torque - lag)).min(initial=np.inf))
+        torque = held
     size = np.abs(torque)
     free = size < lim
+    if history is not None and chain.joint_friction > 0:
+        sticking = free & ~moving
+        free = free & moving
     f = np.empty(n2 + m)
     np.subtract(q, np.minimum(np.maximum(torque, -lim), lim), out=f[:n2])
     gap = st.displacement - commanded + c * t
@@ -193,10 +218,12 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
 
     jacobian.free = free  # type: ignore[attr-defined]
     jacobian.taut = taut  # type: ignore[attr-defined]
+    jacobian.sticking = sticking  # type: ignore[attr-defined]
     # Distances to the switches of the nonsmooth system: a joint reaching (or leaving) its
-    # stop (rad), a tendon going slack or taut (mm).
+    # stop or starting (or ceasing) to slip (rad), a tendon going slack or taut (mm).
     jacobian.margin = lambda: (  # type: ignore[attr-defined]
-        float(np.minimum.reduce(np.abs(size - lim), initial=np.inf)),
+        float(min(np.minimum.reduce(np.abs(size - lim), initial=np.inf),
+                  stick_margin if sticking is not None else np.inf)),
         float(np.minimum.reduce(np.minimum(np.abs(gap - lower), np.abs(gap - upper)),
                                 initial=np.inf)))
     return f, jacobian, st
@@ -248,7 +275,9 @@ def _predict(previous: Equilibrium, commanded: Array, n2: int) -> tuple[Array, A
 
 def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
                   extra_stretch: Array | None = None, stiffness: Array | None = None,
-                  loads: Array | None = None) -> tuple[Array, Array, Array]:
+                  loads: Array | None = None, rest: Array | None = None,
+                  lag: bool = False, held: Array | None = None
+                  ) -> tuple[Array, Array, Array]:
     """d(joint angles)/d(parameter) at a ``fast`` estimate by the implicit function theorem
     on the Newton system, ``J dx = -dF/dtheta``: one linear solve for every parameter, no
     new equilibrium.
@@ -258,19 +287,25 @@ def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
     tendon i)/dtheta (dead band, pretension), ``extra_stretch`` (m, k) d(compliance of
     tendon i)/dtheta, ``stiffness`` (n, k) d(log stiffness of joint j)/dtheta, ``loads``
     (2n, k) d(generalized load torques)/dtheta at this shape (gravity, payload: the torques
-    of a unit load, the loads being linear in their size).
+    of a unit load, the loads being linear in their size), ``rest`` (2n, k) d(rest
+    angles)/dtheta (rest_bend), ``lag``: one last column d/d(joint friction angle, deg).
+
+    With joint friction in a sequence (``eq.history``) a sticking joint stays where the
+    shape before left it, so its derivatives are that shape's: ``held`` (2n, 2 + k), the
+    previous shape's d(joint angles)/d(every column), carries them along the sequence (None:
+    the history taken as fixed).
     """
     chain, q, t = eq.chain, eq.joint_angles, eq.tension_scale
     m, n2 = chain.n_tendons, 2 * chain.n_joints
     at = eq.commanded if eq.solved_for is None else eq.solved_for
-    _, jacobian, st = newton_system(chain, q, t, at, eq.gamma)
+    _, jacobian, st = newton_system(chain, q, t, at, eq.gamma, eq.history)
     J = jacobian()
     free, comp = jacobian.free, chain.compliance  # type: ignore[attr-defined]
     taut = jacobian.taut & (t > 0)  # type: ignore[attr-defined]
     assert st.wrap is not None
     dtorque_dmu = (-eq.gamma[:, None] * st.wrap).repeat(2, axis=1) * st.torque  # (m, 2n)
     k = sum(0 if a is None else a.shape[1] for a in (offsets, extra_stretch, stiffness,
-                                                     loads))
+                                                     loads, rest)) + int(lag)
     rhs = np.zeros((n2 + m, 2 + k))
     rhs[:n2, 0] = free * comp * (t @ dtorque_dmu)
     rhs[n2:, 1] = -(taut * t * (chain.tendon_stretch > 0))
@@ -281,15 +316,33 @@ def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
     if extra_stretch is not None:
         rhs[n2:, col:col + extra_stretch.shape[1]] = -(taut * t)[:, None] * extra_stretch
         col += extra_stretch.shape[1]
+    load = t @ st.torque
+    if chain.loaded:
+        load = load + external_torque(chain, q)[0]
+    sticking = jacobian.sticking  # type: ignore[attr-defined]
+    side = np.zeros(n2)
+    if eq.history is not None and (lag or sticking is not None):
+        # slipping: q = u + side C W, the joint W behind its load u
+        u = comp * load + (0.0 if chain.rest_angles is None else chain.rest_angles)
+        # +1: it came from above and lags there (pushed down), -1 from below; at W = 0
+        # the side a friction would first hold it on
+        side = np.sign(eq.history - u)
     if stiffness is not None:  # F_q = q - C load, dC/dtheta = -C dlog k/dtheta
-        load = t @ st.torque
-        if chain.loaded:
-            load = load + external_torque(chain, q)[0]
+        if sticking is not None:
+            load = load + side * chain.joint_friction  # the friction scales with C too
         rhs[:n2, col:col + stiffness.shape[1]] = (-(free * comp * load)[:, None]
                                                   * np.repeat(stiffness, 2, axis=0))
         col += stiffness.shape[1]
     if loads is not None:  # F_q = q - C (t tau + load)
-        rhs[:n2, col:] = (free * comp)[:, None] * loads
+        rhs[:n2, col:col + loads.shape[1]] = (free * comp)[:, None] * loads
+        col += loads.shape[1]
+    if rest is not None:  # F_q = q - (C load + rest)
+        rhs[:n2, col:col + rest.shape[1]] = free[:, None] * rest
+        col += rest.shape[1]
+    if lag:  # slipping: F_q = q - (u + side C W)
+        rhs[:n2, col] = free * comp * side * (math.pi / 180.0)
+    if sticking is not None and held is not None:  # F_q = q - history
+        rhs[:n2][sticking] = held[sticking]
     _, _, dx, info = gesv(J, rhs)
     if info != 0 or not np.isfinite(dx).all():  # singular (e.g. on a switch): least squares
         dx = np.linalg.lstsq(J, rhs, rcond=None)[0]

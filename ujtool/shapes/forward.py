@@ -180,13 +180,17 @@ class Estimator:
         if not self._sequence:  # a sequence's commands are transformed as a whole
             d = self.commands.single(d, g)
         kwargs: dict[str, Any] = {}
+        # Along a sequence, joints with friction stick where the shape before left them.
+        history: dict[str, Any] = {}
+        if self._sequence and self._last is not None and self.solver == "fast":
+            history = {"history": self._last.joint_angles}
         if warm and self._last is not None and self.solver == "fast":
             kwargs = {"previous": self._last}
         elif warm and self._last is not None:
             kwargs = {"q0": self._last.joint_angles}
-        eq = solve(self.chain, d, g, solver=self.solver, **kwargs)
+        eq = solve(self.chain, d, g, solver=self.solver, **kwargs, **history)
         if not eq.converged and kwargs:  # a poor warm start: retry cold
-            eq = solve(self.chain, d, g, solver=self.solver)
+            eq = solve(self.chain, d, g, solver=self.solver, **history)
         self._last = eq
         return Shape(eq, self.names, sample, self.stiffness_nmm)
 

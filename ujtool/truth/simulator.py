@@ -38,6 +38,7 @@ if TYPE_CHECKING:
 
 Array = NDArray[np.float64]
 G = 9.81e-3  # N per gram
+FRICTION_SLIP = 1e-6  # rad: the regularization of joint friction (stuck within a few of it)
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,9 @@ class Truth:
     tip_only: bool = False                   # record a tracked tip marker, not the fibre
     mocap_noise_mm: float = 0.3              # tracker noise std per axis
     bend_friction: float = 0.0               # mu (1 + K wrap); outside the estimator's library
+    rest_bend_deg: float = 0.0               # the unloaded robot's whole bend, deg ...
+    rest_bend_direction_deg: float = 90.0    # ... toward this direction of the base xy-plane
+    joint_friction_nmm: float = 0.0          # Coulomb friction torque of every joint, N mm
     seed: int = 0
 
     def stiffness(self, n: int) -> Array:
@@ -110,6 +114,11 @@ EFFECTS: dict[str, tuple[str, str]] = {
                    "last link's frame"),
     "mocap_noise": ("mocap_noise_mm", "tip tracker noise std per axis, mm (--tip-only)"),
     "bend_friction": ("bend_friction", "K of mu (1 + K wrap), per rad; not in the estimator"),
+    "joint_friction": ("joint_friction_nmm", "Coulomb friction torque of every universal "
+                       "joint, N mm"),
+    "rest_bend": ("rest_bend_deg,rest_bend_direction_deg", "the unloaded robot's whole bend, "
+                  "deg, spread evenly over the joints[, its direction in the base xy-plane, "
+                  "deg from x]"),
 }
 
 #: Effects that take one number per segment (or, for pretension, one for all of them).
@@ -145,6 +154,12 @@ def truth_with(effects: dict[str, str], base: Truth | None = None) -> Truth:
                 raise ArgumentError("effects", f"expected 0 or 3 numbers "
                                     f"({EFFECTS[name][1]}), got {len(values)}", name)
             changes[fields[0]] = tuple(values)
+            continue
+        if name == "rest_bend":
+            if not 1 <= len(values) <= 2 or not all(math.isfinite(v) for v in values):
+                raise ArgumentError("effects", f"expected 1 or 2 numbers "
+                                    f"({EFFECTS[name][1]}), got {len(values)}", name)
+            changes.update(zip(fields, values, strict=False))
             continue
         if name in SEGMENT_EFFECTS:
             # The count is checked against the robot's segments by TruthRobot.
@@ -253,7 +268,11 @@ class TruthRobot:
         # tendons going slack and taut in a multi-segment robot would call for often).
         t = self.truth
         self.old_order = len(self.robot.segments) == 1 and not (
-            t.pretension_n or t.segment_stiffness or t.stretch_by_length or t.bend_friction)
+            t.pretension_n or t.segment_stiffness or t.stretch_by_length or t.bend_friction
+            or t.joint_friction_nmm)
+        self.rest = rest_joint_angles(t, len(true))
+        self.stuck_at: Array | None = None  # the joint angles friction holds (a sequence's)
+
 
     def _paths(self, q: Array, gamma: Array, frames: Array | None = None,
                origins: Array | None = None) -> tuple[Array, Array, Array, Array, Array]:
@@ -310,7 +329,13 @@ class TruthRobot:
         k = np.repeat(self.stiffness, 2)
         over = np.abs(q) - self.limit
         stop = np.where(over > 0, 200.0 * k * over * np.sign(q), 0.0)  # stiff end stops
-        return k * q + stop - torque, tension
+        balance = k * (q - self.rest) + stop - torque
+        if self.truth.joint_friction_nmm > 0 and self.stuck_at is not None:
+            # Coulomb friction against the motion from where the joint was, regularized
+            # over FRICTION_SLIP rad: within the friction torque a joint barely moves.
+            balance = balance + self.truth.joint_friction_nmm * np.tanh(
+                (q - self.stuck_at) / FRICTION_SLIP)
+        return balance, tension
 
     def free_lengths(self, displacement: Array) -> Array:
         """Free (unstretched) length of every tendon (m,), mm, at actuator displacements."""
@@ -323,6 +348,7 @@ class TruthRobot:
         step too large for one solve falls back on."""
         n2 = 2 * len(self.link_lengths)
         start = np.zeros(n2) if q0 is None else q0
+        self.stuck_at = q0  # joint friction acts from the last sample on (none before)
         x, ok = self._solve(self.free_lengths(displacement), gamma, start)
         if not ok and previous is not None:
             # Walk there in sub-steps from where the last sample was (many tendons going
@@ -331,12 +357,15 @@ class TruthRobot:
                 q = start
                 for frac in np.arange(1, parts + 1) / parts:
                     sub = previous + frac * (displacement - previous)
+                    if q0 is not None:
+                        self.stuck_at = q  # friction follows the path, step by step
                     q, ok = self._solve(self.free_lengths(sub), gamma, q)
                     if not ok:
                         break
                 if ok:
                     x = q
                     break
+        self.stuck_at = q0
         if not ok and not self.old_order:
             x, ok = self._trust_region(self.free_lengths(displacement), gamma, start)
         if not ok:
@@ -381,6 +410,20 @@ class TruthRobot:
         balance = self._balance(free, gamma)
         lsq = least_squares(balance, start, method="trf", xtol=1e-14, ftol=1e-14, gtol=1e-14)
         return lsq.x, bool(np.abs(balance(lsq.x)).max() <= 1e-6)
+
+
+def rest_joint_angles(truth: Truth, n: int) -> Array:
+    """The joint angles (2n,) of the unloaded robot: each joint turns its link by the same
+    share of ``rest_bend_deg`` toward ``rest_bend_direction_deg``, as a backbone set in a
+    uniform bend. Each joint's (alpha, beta) points its link's axis along that turn (alpha
+    about x, then beta about the turned y: the axis is (sin b, -sin a cos b, cos a cos b))."""
+    share = math.radians(truth.rest_bend_deg) / n
+    phi = math.radians(truth.rest_bend_direction_deg)
+    axis = np.array([math.sin(share) * math.cos(phi), math.sin(share) * math.sin(phi),
+                     math.cos(share)])
+    beta = math.asin(float(axis[0]))
+    alpha = math.atan2(-float(axis[1]), float(axis[2]))
+    return np.tile([alpha, beta], n)
 
 
 def actuator_output(commanded: Array, dead_band: float, backlash: float) -> Array:
@@ -540,6 +583,11 @@ def estimator_equivalent(t: Truth, sim: TruthRobot | None = None) -> dict[str, A
         base = t.segment_stiffness[0]
         effects["segment_stiffness"] = named([v / base - 1.0 for v in t.segment_stiffness[1:]],
                                              2)
+    if t.joint_friction_nmm:
+        effects["joint_friction"] = {"lag": float(f"{math.degrees(t.joint_friction_nmm / k):.6g}")}
+    if t.rest_bend_deg:
+        a, b = np.degrees(rest_joint_angles(t, len(sim.link_lengths))[:2])
+        effects["rest_bend"] = {"x": float(f"{a:.6g}"), "y": float(f"{b:.6g}")}
     if t.tip_only:
         effects["tip_marker"] = dict(zip("xyz", (float(v) for v in t.marker_offset_mm),
                                          strict=True))
