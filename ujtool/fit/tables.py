@@ -149,9 +149,13 @@ def unexplained_lines(result: DiagnoseResult) -> list[str]:
     u = result.unexplained
     if u is None:
         return []
+    floor = u.get("repeatability_floor_rmse_mm")
+    beyond = ("" if floor is None else f" (RMSE {u['test_tip_rmse_mm']:.2f} mm against a "
+              f"repeatability floor of {floor:.2f} mm)")
     lines = [f"unexplained structured residual: held-out tip error "
              f"{u['test_tip_error_mm']:.2f} mm against a noise floor of "
-             f"{u['noise_floor_tip_mm']:.2f} mm, and no effect of the library explains it"]
+             f"{u['noise_floor_tip_mm']:.2f} mm{beyond}, and no effect of the library "
+             "explains it"]
     where = cast("list[str]", u["where"])
     lines += [f"  where: {w}" for w in where] or ["  spread evenly over segments, tendons and "
                                                   "directions of motion"]
