@@ -70,3 +70,32 @@ def test_total_mass_is_design_json(name: str) -> None:
     assert (model.body_inertia[1:] > 0).all()
     i = model.body_inertia[1:]
     assert (i[:, 0] + i[:, 1] >= i[:, 2] * (1 - 1e-9)).all()
+
+
+def test_a_set_bend_and_joint_friction_are_exported_as_mujoco_has_them() -> None:
+    """rest_bend is every hinge's spring reference, joint_friction its dry friction (the
+    reference stiffness times the friction angle), per-segment stiffness its stiffness; the
+    URDF carries the friction too."""
+    import xml.etree.ElementTree as ET
+    from dataclasses import replace
+
+    from ujtool.dynamics.mjcf import physical
+    from ujtool.dynamics.urdf import build_urdf
+
+    phys = built("locomotion-helix")
+    robot = phys.robot.with_updates({"model.effects": {
+        "rest_bend": {"x": 0.4, "y": -0.2}, "joint_friction": {"lag": 0.3},
+        "stiffness_gradient": {"g": 1.0}}})
+    bent = replace(phys, robot=robot,
+                   physical=physical(robot, phys.design.findings.bend_limit))
+    model = mujoco.MjModel.from_xml_string(bent.mjcf(gravity=False))
+    n = robot.n_joints
+    assert np.allclose(model.qpos_spring[0::2], np.radians(0.4))
+    assert np.allclose(model.qpos_spring[1::2], np.radians(-0.2))
+    k = robot.joint_stiffness_nmm * MM
+    assert np.allclose(model.dof_frictionloss, k * np.radians(0.3))
+    assert np.allclose(model.jnt_stiffness[0::2], k * np.linspace(1.0, 2.0, n))
+    assert built("locomotion-helix").physical.friction_torque == 0.0  # none described
+    frictions = [float(d.get("friction")) for d in ET.fromstring(build_urdf(bent)).iter(
+        "dynamics")]
+    assert len(frictions) == 2 * n and np.allclose(frictions, k * np.radians(0.3))

@@ -52,3 +52,28 @@ def test_statics_agree_with_the_estimator(name: str, check: bool) -> None:
         taut = ~eq.slack
         assert np.allclose(rest.displacement_mm[taut], eq.reached[taut], atol=0.02)
     assert worst < 0.01 * phys.robot.length_mm, worst
+
+
+@pytest.mark.slow
+def test_a_set_bend_settles_where_the_estimator_has_it() -> None:
+    """A described rest bend (each hinge's spring reference in the export): with the tendons
+    paid out the chain rests in its set bend, pulled it bends from there, as ujtool's
+    estimate has it (within 1 % of the length)."""
+    from dataclasses import replace
+
+    from ujtool.dynamics.mjcf import physical
+
+    phys = built("ujtdcr-170-fab")
+    robot = phys.robot.with_updates({"model.effects": {"rest_bend": {"x": -0.6, "y": 0.3}}})
+    bent = replace(phys, robot=robot, physical=physical(robot, phys.design.findings.bend_limit))
+    chain = frictionless_model(bent)
+    servo = [robot.tendon_names.index(t) for t in bent.physical.max_tension]
+    straight = float(np.linalg.norm(chain.tip(np.zeros(2 * chain.n_joints))[:2]))
+    for d in (np.full(chain.n_tendons, -3.0), _displacement_sets(chain, np.random.default_rng(3),
+                                                                   2)[0]):
+        eq = solve(chain, d)
+        rest = settle(bent, d[servo])
+        assert rest.residual_speed < 1e-3
+        assert np.linalg.norm(rest.tip_mm - eq.tip) < 0.01 * robot.length_mm
+    slack = solve(chain, np.full(chain.n_tendons, -3.0))
+    assert np.linalg.norm(slack.tip[:2]) > straight + 5.0  # the set bend shows

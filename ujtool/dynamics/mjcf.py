@@ -5,7 +5,10 @@ centre, its two hinges there in ujtool's axis order (alpha about the proximal li
 beta about y turned by alpha: MuJoCo applies a body's joints in order, each about its axis
 turned by the ones before, which is ``R_k = R_{k-1} Rx(alpha_k) Ry(beta_k)``), limited to the
 joint's realized bend limit, with the physical bending stiffness and damping of
-``physics`` (docs/description.md). Masses and inertias are the parts' (``bodies``).
+``physics`` (docs/description.md) and the description's joint effects: per-segment or
+graded stiffness, a set bend (``rest_bend``: each hinge's ``springref``) and Coulomb
+friction in the joints (``joint_friction``: ``frictionloss``, the reference stiffness times
+the friction angle). Masses and inertias are the parts' (``bodies``).
 
 Tendons are spatial tendons through a site at **every** way point of the description, so
 helical and way-point routings are exact. Each servo tendon has a position actuator named
@@ -129,12 +132,14 @@ class Physical:
     max_tension: dict[str, float]
     rest_length: dict[str, float]
     bend_limit_rad: float
+    rest_angles: Array | None = None  # (2n,) rad: the unloaded joint angles (rest_bend)
+    friction_torque: float = 0.0      # N m: every joint's Coulomb friction (joint_friction)
 
 
 def physical(robot: Robot, bend_limit_rad: float | None = None) -> Physical:
     """The physical numbers of a description (``bend_limit_rad``: the realized bend limit of
     its parts, default the described one)."""
-    chain = robot.base_model()
+    chain = robot.to_model()  # the description's effects: stiffness, set bend, friction
     k = robot.joint_stiffness_nmm * MM  # N mm/rad -> N m/rad
     relative = (np.ones(robot.n_joints) if chain.joint_stiffness is None
                 else np.asarray(chain.joint_stiffness, dtype=float))
@@ -152,7 +157,10 @@ def physical(robot: Robot, bend_limit_rad: float | None = None) -> Physical:
         for s in robot.actuators.servos:
             tension[s.tendon] = s.torque_limit_nm / (s.spool_radius * MM)
     limit = math.radians(robot.joint.bend_limit) if bend_limit_rad is None else bend_limit_rad
-    return Physical(k * relative, robot.joint_damping_nmms * MM, kp, tension, rest, limit)
+    # A joint's friction torque is its lag times its stiffness: the reference stiffness
+    # times the friction angle, whatever its relative stiffness (docs/model.md).
+    return Physical(k * relative, robot.joint_damping_nmms * MM, kp, tension, rest, limit,
+                    chain.rest_angles, k * chain.joint_friction)
 
 
 def numbers(values: Array | list[float] | tuple[float, ...], scale: float = 1.0) -> str:
@@ -191,10 +199,12 @@ def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *, tube: Tube | Non
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "joint", armature=f"{ARMATURE:g}")
     hinge = ET.SubElement(default, "default", {"class": "hinge"})
-    ET.SubElement(hinge, "joint", type="hinge", damping=f"{phys.damping:.10g}",
-                  limited="true",
-                  range=f"{-phys.bend_limit_rad:.12g} {phys.bend_limit_rad:.12g}",
-                  solreflimit=f"{num.contact_timeconst:g} 1")
+    joint = ET.SubElement(hinge, "joint", type="hinge", damping=f"{phys.damping:.10g}",
+                          limited="true",
+                          range=f"{-phys.bend_limit_rad:.12g} {phys.bend_limit_rad:.12g}",
+                          solreflimit=f"{num.contact_timeconst:g} 1")
+    if phys.friction_torque > 0:  # Coulomb friction in the joints (joint_friction)
+        joint.set("frictionloss", f"{phys.friction_torque:.10g}")
     # the robot's geoms touch the tube's, never each other (contype 1, conaffinity 2)
     ET.SubElement(default, "geom", contype="1", conaffinity="2", condim="3",
                   rgba="0.85 0.75 0.55 1")
@@ -221,9 +231,10 @@ def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *, tube: Tube | Non
     for k in range(n):
         pos = (0.0, 0.0, 0.0) if k == 0 else (0.0, 0.0, float(lengths[k - 1]))
         body = ET.SubElement(parent, "body", name=f"link{k + 1}", pos=numbers(pos, MM))
-        for axis, label in (("1 0 0", "alpha"), ("0 1 0", "beta")):
+        for a, (axis, label) in enumerate((("1 0 0", "alpha"), ("0 1 0", "beta"))):
+            ref = 0.0 if phys.rest_angles is None else float(phys.rest_angles[2 * k + a])
             ET.SubElement(body, "joint", {"class": "hinge"}, name=f"{label}{k + 1}", axis=axis,
-                          stiffness=f"{phys.stiffness[k]:.10g}", springref="0")
+                          stiffness=f"{phys.stiffness[k]:.10g}", springref=f"{ref:.12g}")
         _inertial(body, bodies.properties[k + 1], num.inertia_scale)
         _sphere(body, f"link{k + 1}", radius, centres[k + 1])
         for i in range(len(wp)):

@@ -35,10 +35,14 @@ class Rest:
 
 
 def frictionless_model(phys: PhysicalRobot) -> Chain:
-    """ujtool's model of the exported chain: friction 0, the export's tendon compliance."""
+    """ujtool's model of the exported chain: friction 0, the export's tendon compliance, the
+    description's stiffness and set bend (no loads: the statics have no gravity; the joints
+    frictionless)."""
     robot = phys.robot
     stretch = robot.joint_stiffness_nmm / (phys.physical.tendon_kp / 1e3)
-    return robot.base_model().replace(friction=0.0, stretch=stretch)
+    return robot.to_model().replace(friction=0.0, stretch=stretch, link_weight=None,
+                                    tip_force=None, joint_friction=0.0, extra_stretch=None,
+                                    marker=None)
 
 
 def settle(phys: PhysicalRobot, displacements: ArrayLike, *, seconds: float = 6.0,

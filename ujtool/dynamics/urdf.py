@@ -76,7 +76,8 @@ def build_urdf(phys: PhysicalRobot, mesh_dir: str = "meshes") -> str:
         ET.SubElement(el, "axis", xyz=axis)
         ET.SubElement(el, "limit", lower=f"{-limit:.12g}", upper=f"{limit:.12g}",
                       effort=f"{stiffness * limit:.10g}", velocity="10")
-        ET.SubElement(el, "dynamics", damping=f"{damping:.10g}", friction="0")
+        ET.SubElement(el, "dynamics", damping=f"{damping:.10g}",
+                      friction=f"{phys.physical.friction_torque:.10g}")
 
     link("base", 0, "base")
     parent = "base"

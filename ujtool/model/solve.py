@@ -134,7 +134,8 @@ def solve_fast(chain: Chain, commanded: ArrayLike, gamma: ArrayLike | None = Non
             qn, tn = q + alpha * step[:n2], np.maximum(t + alpha * step[n2:], 0.0)
             fn, Jn, stn = newton_system(chain, qn, tn, commanded, gamma, history)
             errn = np.abs(weights * fn)
-            mn = 0.5 * float(errn @ errn)
+            with np.errstate(over="ignore"):  # a wild trial step: an infinite merit, halved
+                mn = 0.5 * float(errn @ errn)
             if mn <= (1 - 1e-4 * alpha) * merit or alpha < 1e-6:
                 break
             alpha *= 0.5
