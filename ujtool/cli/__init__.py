@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .signals import exit_interrupted, install_signal_handlers, last_interrupt
+from .signals import exit_interrupted, install_signal_handlers, interrupt_of, last_interrupt
 
 #: The module(s) that register each command: a run of one command loads only its own (and
 #: what they import), so `ujtool estimate` does not load pandas or Dask first.
@@ -50,8 +50,11 @@ def main(argv: list[str] | None = None) -> None:
 
         matplotlib_without_a_home()
         _main(argv)
-    except KeyboardInterrupt as exc:  # outside every command's own handler: start-up
-        exit_interrupted(exc)
+    except (KeyboardInterrupt, SystemError) as exc:  # outside every command's handler
+        stop = interrupt_of(exc)  # (a signal inside compiled code: a SystemError it caused)
+        if stop is None:
+            raise
+        exit_interrupted(stop)
     except SystemExit as exc:  # a signal inside typer's parsing: its bare 130, said
         stopped = last_interrupt() if exc.code == 130 else None
         if stopped is None:

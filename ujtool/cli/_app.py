@@ -23,7 +23,7 @@ from ..io.files import (
     check_output_file,
     output_folder,
 )
-from .signals import REPORTED, exit_code, signal_name
+from .signals import REPORTED, exit_code, interrupt_of, signal_name
 
 # markup=False: paths, tendon names and messages are printed as they are (a file called
 # "[bold].yaml" or a hint "[gx, gy, gz]" must not be read as rich markup).
@@ -138,11 +138,15 @@ def handles_errors(fn: F) -> F:
             except UjtoolError as exc:
                 print_error(user_message(exc))
                 raise typer.Exit(exc.exit_code) from None
-            except KeyboardInterrupt as exc:
+            except (KeyboardInterrupt, SystemError) as exc:
+                # (a signal inside compiled code comes back as a SystemError it caused)
+                stop = interrupt_of(exc)
+                if stop is None:
+                    raise
                 REPORTED.append(True)
-                print_error(f"interrupted ({signal_name(exc)}); files not finished were "
+                print_error(f"interrupted ({signal_name(stop)}); files not finished were "
                             "removed, finished ones kept")
-                raise typer.Exit(exit_code(exc)) from None
+                raise typer.Exit(exit_code(stop)) from None
 
     return wrapper  # type: ignore[return-value]
 

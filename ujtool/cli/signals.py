@@ -69,6 +69,20 @@ def last_interrupt() -> KeyboardInterrupt | None:
     return KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
 
 
+def interrupt_of(exc: BaseException) -> KeyboardInterrupt | None:
+    """The stop signal behind ``exc``, when a signal landed inside compiled code (numba's
+    dispatcher, a C extension): it comes back as a ``SystemError`` "returned a result with
+    an exception set", the KeyboardInterrupt as its cause. None for any other error."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return cause
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return None
+
+
 def exit_code(exc: KeyboardInterrupt) -> int:
     """128 + the signal's number: 130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP."""
     return 128 + getattr(exc, "signum", signal.SIGINT)
