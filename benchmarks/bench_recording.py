@@ -15,12 +15,10 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
-
 import ujtool
+from ujtool.cli.evaluate import score_dataset
 from ujtool.fit.calibrate import calibrate
 from ujtool.fit.diagnose import diagnose
-from ujtool.fit.problem import CalibrationProblem
 from ujtool.fit.repeatability import repeatability
 from ujtool.io.dataset import read_dataset
 
@@ -30,14 +28,12 @@ BAR_MM = 11.17  # the source lab's 5.03 % of length, on this robot (its README)
 
 
 def _val(robot: ujtool.Robot, label: str) -> None:
-    data = read_dataset(FOLDER / "val", robot.tendon_names)
-    problem = CalibrationProblem(robot, data)
-    s = problem.score(problem.initial, np.arange(len(data.samples)))
-    pct = 100 / problem.length
-    print(f"  val with {label}: tip RMSE {s.tip_rmse_mm:.2f} mm ({pct * s.tip_rmse_mm:.2f} %), "
-          f"mean offset removed {s.tip_rmse_centred_mm:.2f} mm "
-          f"({pct * s.tip_rmse_centred_mm:.2f} %; bar {BAR_MM} mm: "
-          f"{'met' if s.tip_rmse_centred_mm <= BAR_MM else 'not met'})", flush=True)
+    s, _ = score_dataset(robot, FOLDER / "val")  # what `ujtool evaluate` says
+    centred = float(s["tip_rmse_offset_removed_mm"])  # type: ignore[arg-type]
+    print(f"  val with {label}: tip RMSE {s['tip_rmse_mm']:.2f} mm ({s['tip_rmse_pct']:.2f} %), "
+          f"mean offset removed {centred:.2f} mm "
+          f"({s['tip_rmse_offset_removed_pct']:.2f} %; bar {BAR_MM} mm: "
+          f"{'met' if centred <= BAR_MM else 'not met'})", flush=True)
 
 
 def main() -> None:

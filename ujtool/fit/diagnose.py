@@ -154,13 +154,13 @@ class DiagnoseResult:
         each tendon's direction of motion, explains what the pairs' scatter holds),
         ``at the floor`` (within ``AT_FLOOR`` of it: explained as far as this data allows
         for a model without history) or ``above the floor``; None without pairs."""
-        rep = self.repeatability
-        if rep is None or rep.all.pairs == 0 or not math.isfinite(rep.floor_mm):
+        floor = _floor_rmse(self.repeatability)
+        if floor is None:
             return None
         rmse = self.final_scores.tip_rmse_mm
-        verdict = ("below the floor" if rmse < rep.floor_mm / AT_FLOOR else
-                   "at the floor" if rmse <= AT_FLOOR * rep.floor_mm else "above the floor")
-        return {"test_tip_rmse_mm": rmse, "floor_rmse_mm": rep.floor_mm, "verdict": verdict}
+        verdict = ("below the floor" if rmse < floor / AT_FLOOR else
+                   "at the floor" if rmse <= AT_FLOOR * floor else "above the floor")
+        return {"test_tip_rmse_mm": rmse, "floor_rmse_mm": floor, "verdict": verdict}
 
     def to_json(self) -> dict[str, object]:
         """SPEC section 6: ``steps`` holds one entry per named effect, in order; the last
@@ -216,8 +216,8 @@ def _screen(problem: CalibrationProblem, theta: Array, train: Array,
                                        effects=[*problem.effects, spec], fixed=fixed)
             t = np.concatenate([theta, np.zeros(spec.size)])
             if REGISTRY[name].secant:  # the change its typical size makes
-                cols = np.stack([(trial.residuals(t + np.eye(len(t))[len(theta) + j] * size,
-                                                  train, masks)[0] - r) / size
+                cols = np.stack([(trial.residuals(_nudged(t, len(theta) + j, size), train,
+                                                  masks)[0] - r) / size
                                  for j, size in enumerate(spec.typical)], axis=1)
             else:
                 cols = trial.effect_columns(t, train, masks, r, [spec], len(theta))
@@ -229,6 +229,13 @@ def _screen(problem: CalibrationProblem, theta: Array, train: Array,
         g = np.where(np.array(one_sided) & (g > 0), 0.0, g)
         scores[name] = _score_statistic(perp, g, cols) / sigma2
     return scores
+
+
+def _nudged(theta: Array, i: int, size: float) -> Array:
+    """theta with parameter i moved by ``size``."""
+    out = theta.copy()
+    out[i] += size
+    return out
 
 
 def _score_statistic(perp: Array, g: Array, cols: Array) -> float:
@@ -520,11 +527,19 @@ def _unexplained(steps: list[Step], floor: float, rep: Repeatability | None = No
     error = float(last.before.tip_mm.mean())
     if not (math.isfinite(floor) and error > UNEXPLAINED * floor):
         return None
-    floor_rmse = rep.floor_mm if rep is not None and rep.all.pairs else math.nan
-    if math.isfinite(floor_rmse) and last.before.tip_rmse_mm <= AT_FLOOR * floor_rmse:
+    floor_rmse = _floor_rmse(rep)
+    if floor_rmse is not None and last.before.tip_rmse_mm <= AT_FLOOR * floor_rmse:
         return None
     return {"test_tip_error_mm": error, "noise_floor_tip_mm": floor,
             "test_tip_rmse_mm": last.before.tip_rmse_mm,
-            "repeatability_floor_rmse_mm": None if math.isnan(floor_rmse) else floor_rmse,
+            "repeatability_floor_rmse_mm": floor_rmse,
             "where": where_it_sits(last.residuals), "residuals": last.residuals,
             "closest_candidates": {c.name: c.reason for c in last.candidates}}
+
+
+def _floor_rmse(rep: Repeatability | None) -> float | None:
+    """The repeatability floor of a model without history (RMS tip, mm), None when the data
+    have no pairs of equal commands to tell it."""
+    if rep is None or rep.all.pairs == 0 or not math.isfinite(rep.floor_mm):
+        return None
+    return rep.floor_mm

@@ -182,7 +182,9 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
     if chain.rest_angles is not None:  # q - rest = C load: the rest shape, unloaded
         torque = torque + chain.rest_angles
     sticking = None
-    if history is not None and chain.joint_friction > 0:
+    friction = history is not None and chain.joint_friction > 0
+    if friction:
+        assert history is not None
         lag = comp * chain.joint_friction
         held = np.minimum(np.maximum(history, torque - lag), torque + lag)
         moving = (history < torque - lag) | (history > torque + lag)
@@ -191,7 +193,7 @@ def newton_system(chain: Chain, q: Array, t: Array, commanded: Array, gamma: Arr
         torque = held
     size = np.abs(torque)
     free = size < lim
-    if history is not None and chain.joint_friction > 0:
+    if friction:
         sticking = free & ~moving
         free = free & moving
     f = np.empty(n2 + m)
@@ -317,12 +319,14 @@ def sensitivities(eq: Equilibrium, *, offsets: Array | None = None,
     if extra_stretch is not None:
         rhs[n2:, col:col + extra_stretch.shape[1]] = -(taut * t)[:, None] * extra_stretch
         col += extra_stretch.shape[1]
-    load = t @ st.torque
-    if chain.loaded:
-        load = load + external_torque(chain, q)[0]
     sticking = jacobian.sticking  # type: ignore[attr-defined]
+    slipping_side = eq.history is not None and (lag or sticking is not None)
+    if stiffness is not None or slipping_side:  # the joints' load, where it is needed
+        load = t @ st.torque
+        if chain.loaded:
+            load = load + external_torque(chain, q)[0]
     side = np.zeros(n2)
-    if eq.history is not None and (lag or sticking is not None):
+    if slipping_side:
         # slipping: q = u + side C W, the joint W behind its load u
         u = comp * load + (0.0 if chain.rest_angles is None else chain.rest_angles)
         # +1: it came from above and lags there (pushed down), -1 from below; at W = 0
