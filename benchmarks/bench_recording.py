@@ -3,7 +3,9 @@
 Run by hand: ``.venv/bin/python benchmarks/bench_recording.py``. The recording is
 `calibration/ftdcr-v6/` (another lab's hardware, MIT; see calibration/README.md): a
 three-segment robot tracked at the tip by motion capture. `calibrate` and `diagnose` fit
-on `train` alone, each from the nominal description, with their defaults; `val` (patterns
+on `train` alone, each from the nominal description, with their defaults (`calibrate`
+also with `--refit`, its fit written as refitted on all of train, as `diagnose` does by
+default); `val` (patterns
 train never shows: all three segments moving together) only judges, with the description
 each wrote: tip RMSE raw and with the mean offset removed, in mm and in % of the 230 mm
 length, against the source lab's bar (its calibrated simulator's 5.03 %, 11.17 mm here)
@@ -50,9 +52,14 @@ def main() -> None:
           f"{robot.n_joints} joints, {len(robot.tendons)} tendons", flush=True)
     _val(robot.with_updates(cal.updates), "the calibrated description")
     t0 = time.perf_counter()
+    refitted = calibrate(robot, train, refit=True)
+    took = time.perf_counter() - t0
+    print(f"calibrate --refit train: {took:5.1f} s", flush=True)
+    _val(robot.with_updates(refitted.updates), "the calibrated description, refitted")
+    t0 = time.perf_counter()
     report = diagnose(robot, train)
     took = time.perf_counter() - t0
-    print(f"diagnose train: {took:5.1f} s ({len(report.steps)} rounds); named "
+    print(f"diagnose train: {took:5.1f} s ({len(report.steps)} rounds and the refit); named "
           f"{', '.join(report.named) or 'nothing'}; held-out tip RMSE "
           f"{report.final_scores.tip_rmse_mm:.2f} mm", flush=True)
     last = report.steps[-1]

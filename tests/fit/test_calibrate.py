@@ -16,7 +16,7 @@ import ujtool
 from ujtool.actuate.trajectories import trajectory_preset
 from ujtool.cli import app
 from ujtool.errors import InputError
-from ujtool.fit.calibrate import CalibrationWarning, block_split, calibrate
+from ujtool.fit.calibrate import CalibrationWarning, Calibrator, block_split, calibrate
 from ujtool.io.dataset import DataWarning, read_dataset
 from ujtool.truth.simulator import Truth, simulate, write_dataset
 
@@ -163,6 +163,30 @@ def test_cli_writes_the_calibrated_description_keeping_everything_else(tmp_path,
     assert "frictionless baseline" in md
     assert "| sensor.arc_offset | 2 | 2 | fibre end |" in md  # tied, and the report says why
     assert data["uncertainty"]["sensor.arc_offset"] is None
+
+
+def test_refit_writes_the_model_fitted_on_every_sample(tmp_path, mixed, fitted):
+    """--refit: the held-out figures stay the training fit's (the same as without it), the
+    values written are the ones a fit of every sample reaches (an independent fit from the
+    description, not from the training fit, lands there too), and the JSON says so."""
+    out = tmp_path / "cal.yaml"
+    result = CliRunner().invoke(app, ["calibrate", ROBOT, str(mixed), "--out", str(out),
+                                      "--refit", "--no-baseline", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    samples = len(pd.read_csv(mixed / "actuation.csv"))
+    assert data["refit"]["samples"] == samples and data["refit"]["converged"]
+    assert data["refit"]["parameters"] == data["parameters"]
+    assert data["test"]["tip_error_mm"]["mean"] == pytest.approx(
+        float(fitted.after["test"].tip_mm.mean()))
+    robot = ujtool.load(ROBOT)
+    every = Calibrator().fit(robot, read_dataset(mixed, robot.tendon_names))
+    model = ujtool.load(out).model
+    written = np.array([model.friction, model.stretch])
+    # the same optimum as a fit of every sample, closer to it than the training fit is
+    np.testing.assert_allclose(written, every.params_[:2], rtol=0.02)
+    relative = [np.abs(v / every.params_[:2] - 1).max() for v in (written, fitted.params[:2])]
+    assert relative[0] < relative[1]
 
 
 # -- bad input -----------------------------------------------------------------------------

@@ -151,6 +151,8 @@ def test_cli_writes_the_augmented_description_and_the_spec_json(tmp_path):
     assert js["test_tip_error_mm"]["after"] < js["test_tip_error_mm"]["before"]
     assert [s["effect"] for s in js["steps"]] == js["named"]  # one step per named effect
     assert "evidence" in js["steps"][0] and js["final_round"]["candidates"]
+    # the description written is the chosen model refitted on every sample
+    assert js["refit"]["samples"] == len(pd.read_csv(data / "actuation.csv"))
     # where the residuals were: per link (10), and a dead band's excess bending for small
     # pulls shrinks once it is in the model
     before, after = js["steps"][0]["evidence"]["residuals"], js["final_round"]["residuals"]
@@ -210,3 +212,35 @@ def test_an_error_at_the_repeatability_floor_is_no_unexplained_residual():
     assert _unexplained([step], 0.1, rep(3.0 / AT_FLOOR + 0.01)) is None      # at it
     assert _unexplained([step], 0.1, None) is not None    # no pairs: the noise floor decides
     assert _unexplained([step], 2.0, None) is None        # within twice the noise floor
+
+
+def _soft_l1(problem, theta, idx) -> float:
+    """The robust cost a fit minimizes (scipy's soft_l1 at f_scale 1) over ``idx``."""
+    masks = problem.measured_points(idx, problem.view(theta).arc_offset)
+    r = problem.residuals(theta, idx, masks)[0]
+    return float(np.sum(2.0 * (np.sqrt(1.0 + r * r) - 1.0)))
+
+
+def test_the_chosen_model_is_refitted_on_every_sample(tmp_path):
+    """The held-out blocks judge the choice; the description written is the chosen model
+    fitted on every sample. Each fit is the better one on its own samples: the refit on
+    all of them, the training fit on the training blocks (it could not be otherwise if
+    the refit had used the wrong samples, or none)."""
+    from ujtool.fit.calibrate import Calibrator, block_split, refit_all
+    from ujtool.io.dataset import read_dataset
+
+    robot = ujtool.load(ROBOT)
+    table = trajectory_preset("mixed", robot.tendon_names, 4.0, steps=4)
+    folder = write_dataset(simulate(robot, table, Truth(seed=3, friction=0.15)),
+                           tmp_path / "d", ROBOT)
+    data = read_dataset(folder, robot.tendon_names)
+    split = block_split(len(data.samples), 0.3, 0)
+    trained = Calibrator().fit(robot, data, split.train)
+    every = np.arange(len(data.samples))
+    final, said = refit_all(trained)
+    problem = trained.problem_
+    assert said["samples"] == len(every) and said["converged"]
+    assert _soft_l1(problem, final.params_, every) < _soft_l1(problem, trained.params_, every)
+    assert _soft_l1(problem, trained.params_, split.train) < _soft_l1(
+        problem, final.params_, split.train)
+    np.testing.assert_allclose(said["tip_rmse_mm"], final.score(every).tip_rmse_mm)

@@ -29,6 +29,9 @@ def calibrate_cmd(
                                       help="Refuse a calibration that could take longer, "
                                            "before it starts (default: no limit; the "
                                            "most it could take is said as it starts)."),
+    refit: bool = typer.Option(False, "--refit",
+                               help="Write the model fitted again on every sample (the "
+                                    "held-out figures stay the training blocks' fit)."),
     json_out: bool = typer.Option(False, "--json",
                                    help="Print one JSON object on stdout (docs/cli.md)."),
 ) -> None:
@@ -45,7 +48,7 @@ def calibrate_cmd(
 
         result = calibrate(desc, data, test_fraction=test_fraction, seed=seed, loss=loss,
                            baseline=baseline, force=force, max_minutes=max_minutes,
-                           progress=progress, say=status.update)
+                           refit=refit, progress=progress, say=status.update)
     write_outcome(robot, result.updates, out_yaml, result.split.describe(data.samples),
                   report, lambda folder: write_report(folder, result, robot, dataset))
     if json_out:
@@ -59,6 +62,11 @@ def print_tables(result: CalibrationResult) -> None:
 
     for table in calibration_tables(result):
         out.print(table.rich())
+    r = result.refit
+    if r is not None:
+        out.print(f"written: refitted on all {r['samples']} samples (in-sample tip RMSE "
+                  f"{r['tip_rmse_mm']:.2f} mm, {r['tip_rmse_centred_mm']:.2f} with the mean "
+                  "offset removed; the table's values and figures are the training fit's)")
     if result.repeatability is not None:
         from ..fit.tables import repeatability_line
 

@@ -29,6 +29,10 @@ def diagnose_cmd(
                                       help="Refuse a diagnosis that could take longer, "
                                            "before it starts (default: no limit; the "
                                            "most it could take is said as it starts)."),
+    refit: bool = typer.Option(True, "--refit/--no-refit",
+                               help="Fit the chosen model again on every sample and write "
+                                    "that (default); --no-refit writes the training "
+                                    "blocks' fit, the one the held-out figures score."),
     json_out: bool = typer.Option(False, "--json",
                                    help="Print one JSON object on stdout (docs/cli.md)."),
 ) -> None:
@@ -43,7 +47,7 @@ def diagnose_cmd(
     data = read_dataset(dataset, desc.tendon_names)
     with Status("diagnosing", after=2.0) as status:
         result = diagnose(desc, data, test_fraction=test_fraction, seed=seed,
-                          without=tuple(without), max_minutes=max_minutes,
+                          without=tuple(without), max_minutes=max_minutes, refit=refit,
                           progress=lambda msg: status.update(f"diagnosing: {msg}"))
     write_outcome(robot, result.updates, out_yaml, result.split.describe(data.samples),
                   report, lambda folder: write_report(folder, result, robot, dataset))

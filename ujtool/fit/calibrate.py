@@ -56,6 +56,8 @@ FIT_EVALUATIONS = 200
 CALIBRATION_EVALUATIONS = FIT_EVALUATIONS + FIT_EVALUATIONS // 8 + 10
 #: Held-out shapes a calibration result keeps for its picture.
 SHAPES_SHOWN = 4
+#: Evaluations of the refit on every sample, at most (it starts at the training fit).
+REFIT_ALL_EVALUATIONS = 30
 
 
 class CalibrationWarning(UjtoolWarning):
@@ -405,6 +407,9 @@ class CalibrationResult:
     shapes: tuple[ShapeComparison, ...]
     stiffness: StiffnessFit | None = None  # from the servos' currents, when logged
     repeatability: Repeatability | None = None  # the floor of a model without history
+    #: With ``--refit``: the values written (``parameters``), fitted on every sample, and
+    #: their in-sample figures; ``updates`` then holds them too.
+    refit: dict[str, object] | None = None
 
     def to_json(self) -> dict[str, object]:
         length = self.length_mm
@@ -429,8 +434,28 @@ class CalibrationResult:
             "joint_stiffness": None if self.stiffness is None else self.stiffness.to_json(),
             "repeatability": (None if self.repeatability is None
                               else self.repeatability.to_json()),
+            "refit": self.refit,
             "warnings": list(self.notes),
         }
+
+
+def refit_all(cal: Calibrator) -> tuple[Calibrator, dict[str, object]]:
+    """The model ``cal`` fitted on the training blocks (its loss, effects and fixed groups)
+    fitted again on every sample, from there, and what the refit says about itself
+    (in-sample figures: it has no held-out samples of its own). This is what a
+    cross-validated choice writes: the held-out blocks judged it, and what only they show
+    (one segment bent alone, say) still reaches the description."""
+    problem = cal.problem_
+    every = np.arange(len(problem.dataset.samples))
+    final = Calibrator(loss=cal.loss, f_scale=cal.f_scale, effects=cal.effects,
+                       fixed=cal.fixed, effect_start=cal.effect_start,
+                       max_nfev=REFIT_ALL_EVALUATIONS).fit(problem.robot, problem.dataset,
+                                                           every, start=cal.params_)
+    scores = final.score(every)
+    return final, {"samples": len(every), "evaluations": final.convergence_["evaluations"],
+                   "converged": final.convergence_["converged"],
+                   "tip_rmse_mm": scores.tip_rmse_mm,
+                   "tip_rmse_centred_mm": scores.tip_rmse_centred_mm}
 
 
 def has_reversals(gamma: Array, commanded: Array, idx: Array) -> bool:
@@ -484,17 +509,20 @@ def project_fit(robot: Robot, dataset: Dataset, samples: Array, evaluations: int
 
 def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
               loss: str = "soft_l1", baseline: bool = True, force: bool = False,
-              max_minutes: float = NO_LIMIT_MINUTES,
+              max_minutes: float = NO_LIMIT_MINUTES, refit: bool = False,
               progress: Callable[[str, int, float], None] | None = None,
               say: Callable[[str], None] | None = None) -> CalibrationResult:
-    """Fit on training blocks, report on held-out blocks, beside the frictionless baseline.
+    """Fit on training blocks, report on held-out blocks, beside the frictionless baseline;
+    with ``refit`` the values written (``updates``) are that model fitted again on every
+    sample (``refit_all``), the held-out figures staying the training fit's.
     Data that cannot identify the parameters is an ``InputError`` naming them, unless
     ``force`` (then a warning); a fit that could take longer than ``max_minutes`` is
     refused before it starts. ``progress(stage, evaluation, cost)`` while it fits;
     ``say(message)`` once before, with the most it could take."""
     split = block_split(len(dataset.samples), test_fraction, seed)
     most = project_fit(robot, dataset, split.train, CALIBRATION_EVALUATIONS
-                       * (2 if baseline else 1), max_minutes, "calibrating")
+                       * (2 if baseline else 1) + REFIT_ALL_EVALUATIONS * refit, max_minutes,
+                       "calibrating")
     if say is not None:
         say(f"calibrating on {len(split.train)} training samples (at most about "
             f"{duration(most)} on this machine)")
@@ -520,10 +548,18 @@ def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, see
             "frictionless baseline")).fit(robot, dataset, split.train, start=start)
         base_params = flat.params_
         base_scores = {k: flat.score(getattr(split, k)) for k in ("train", "test")}
-    updates = _updates(problem, cal.params_)
+    written, refitted, fitted_on = cal.params_, None, split.train
+    if refit:
+        if say is not None:
+            say(f"refitting on all {len(dataset.samples)} samples")
+        final, refitted = refit_all(cal)
+        written, fitted_on = final.params_, np.arange(len(dataset.samples))
+    updates = _updates(problem, written)
+    if refitted is not None:
+        refitted["parameters"] = updates
     # with the servos' currents logged: the joint stiffness in N mm/rad (fit.stiffness)
     stiffness = stiffness_from_currents(robot.with_updates(updates), _training(dataset,
-                                                                              split.train))
+                                                                              fitted_on))
     if stiffness is not None:
         updates["physics.joint_stiffness"] = round(stiffness.joint_stiffness_nmm, 3)
     return CalibrationResult(
@@ -531,7 +567,8 @@ def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, see
         cal.std_, cal.free_, cal.corr_, problem.fibre_end is not None, problem.tip_only,
         problem.length, before, after, base_scores, base_params,
         updates, dict(cal.convergence_), tuple(notes), settling,
-        _comparisons(problem, cal.params_, split.test), stiffness, repeatability(dataset))
+        _comparisons(problem, cal.params_, split.test), stiffness, repeatability(dataset),
+        refitted)
 
 
 def _training(dataset: Dataset, train: Array) -> Dataset:

@@ -38,10 +38,12 @@ from ..model.effects import REGISTRY, EffectSpec, fit_spec, library
 from ..work import NO_LIMIT_MINUTES, duration
 from .calibrate import (
     CALIBRATION_EVALUATIONS,
+    REFIT_ALL_EVALUATIONS,
     Calibrator,
     Split,
     block_split,
     project_fit,
+    refit_all,
     settling_summary,
 )
 from .problem import BASE_GROUPS, CalibrationProblem, Scores
@@ -132,6 +134,9 @@ class DiagnoseResult:
     updates: dict[str, object]
     repeatability: Repeatability | None = None  # the floor of a model without history
     final_scores_length: float = 0.0  # the robot's length (mm), for the % figures
+    #: The chosen model refitted on every sample (what ``updates`` holds): its in-sample
+    #: scores and evaluations; None when the description keeps the training blocks' fit.
+    refit: dict[str, object] | None = None
 
     @property
     def test_before(self) -> float:
@@ -188,6 +193,7 @@ class DiagnoseResult:
                       for s in self.steps if s.accepted is not None],
             "final_round": None if last is None else evidence(last),
             "parameters": self.updates,
+            "refit": self.refit,
             "split": {"blocks": len(self.split.blocks),
                       "test_blocks": [i + 1 for i in self.split.test_blocks]},
         }
@@ -467,17 +473,26 @@ def model_effects(cal: Calibrator) -> dict[str, dict[str, float]]:
 
 def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
              loss: str = "soft_l1", without: tuple[str, ...] = (), max_effects: int = 5,
-             max_minutes: float = NO_LIMIT_MINUTES,
+             max_minutes: float = NO_LIMIT_MINUTES, refit: bool = True,
              progress: Callable[[str], None] | None = None) -> DiagnoseResult:
     """Run the workflow; ``without``: base groups (friction, stretch, sensor_pose, and on
     tip-only data tip_marker) to leave out of the base calibration (they then become
     candidates); at most ``max_effects`` are named. A diagnosis that could take longer than
-    ``max_minutes`` at the most is refused before it starts."""
+    ``max_minutes`` at the most is refused before it starts.
+
+    The held-out blocks judge every choice; once the effects are chosen, the model (base
+    parameters and named effects) is fitted again on every sample (``refit``, from the
+    training blocks' fit) and that is the description written, as a cross-validated model
+    selection refits its choice on all the data: held-out blocks are contiguous stretches
+    of the recording, and what only they show (one segment bent alone, say) would
+    otherwise never reach the description. Without ``refit`` the description keeps the
+    training blocks' fit, the one the held-out figures score."""
     say = progress or (lambda msg: None)
     split = block_split(len(dataset.samples), test_fraction, seed)
     # the base fit, then per round each refit (least-squares steps, at most)
     most = project_fit(robot, dataset, split.train, CALIBRATION_EVALUATIONS + (max_effects + 1)
-                       * SCREEN_KEEP * REFIT_EVALUATIONS, max_minutes, "diagnosing")
+                       * SCREEN_KEEP * REFIT_EVALUATIONS + REFIT_ALL_EVALUATIONS * refit,
+                       max_minutes, "diagnosing")
     lib = _candidates(robot, dataset, without)
     fixed = set(without)
     say(f"calibrating the base model (the whole diagnosis: at most about {duration(most)} "
@@ -503,7 +518,12 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
         else:
             effects = [*effects, lib[step.accepted.name]]
         cal = best
-    floor = noise_floor(cal.problem_, cal.params_, np.arange(len(dataset.samples)))
+    every = np.arange(len(dataset.samples))
+    refitted = None
+    if refit:
+        say(f"refitting the chosen model on all {len(every)} samples")
+        cal, refitted = refit_all(cal)
+    floor = noise_floor(cal.problem_, cal.params_, every)
     found = model_effects(cal)
     updates = cal.problem_.view(cal.params_).updates()
     updates["model.effects"] = {**robot.model.effects, **{
@@ -511,7 +531,7 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
     rep = repeatability(dataset)
     return DiagnoseResult(robot.name, dataset.samples, split, tuple(named), tuple(steps), floor,
                           _unexplained(steps, floor, rep), settling_summary(dataset), found,
-                          updates, rep, cal.problem_.length)
+                          updates, rep, cal.problem_.length, refitted)
 
 
 def _unexplained(steps: list[Step], floor: float, rep: Repeatability | None = None

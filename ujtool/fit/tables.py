@@ -185,6 +185,17 @@ def repeatability_line(rep: Any) -> str:
             "direction of motion, so it can)")
 
 
+def refit_line(result: DiagnoseResult) -> str | None:
+    """What the written description was fitted on (None: the training blocks, as scored)."""
+    r = result.refit
+    if r is None:
+        return None
+    raw, centred = float(r["tip_rmse_mm"]), float(r["tip_rmse_centred_mm"])  # type: ignore[arg-type]
+    return (f"written: the chosen model refitted on all {r['samples']} samples (in-sample "
+            f"tip RMSE {raw:.2f} mm, {centred:.2f} with the mean offset removed; the held-out "
+            "figures are the training blocks' fit)")
+
+
 def diagnose_summary(result: DiagnoseResult) -> list[str]:
     named = ", ".join(result.named) or ("nothing" if result.unexplained else
                                         "nothing missing")
@@ -206,6 +217,9 @@ def diagnose_summary(result: DiagnoseResult) -> list[str]:
         lines.append(f"held-out tip RMSE {raw:.2f} mm ({100 * raw / length:.2f} % of length); "
                      f"with the mean offset removed {centred:.2f} mm "
                      f"({100 * centred / length:.2f} %)")
+    line = refit_line(result)
+    if line:
+        lines.append(line)
     if result.repeatability is not None:
         lines.append(repeatability_line(result.repeatability))
     v = result.floor_verdict
@@ -231,6 +245,9 @@ def diagnose_markdown(result: DiagnoseResult, robot: Path | str, dataset: Path |
              f"{result.noise_floor_mm:.2f} mm).", "",
              *[line.strip() if not line.startswith("  ") else f"- {line.strip()}"
                for line in unexplained_lines(result)], ""]
+    line = refit_line(result)
+    if line:
+        lines += [line[0].upper() + line[1:] + ".", ""]
     for step, table in zip(result.steps, diagnose_tables(result, reasons=True), strict=True):
         lines += [f"## {table.title[0].upper()}{table.title[1:]}", "",
                   "Where the residuals were (held-out samples, mean point error in mm "
