@@ -3,13 +3,13 @@
 Run by hand: ``.venv/bin/python benchmarks/bench_recording.py``. The recording is
 `calibration/ftdcr-v6/` (another lab's hardware, MIT; see calibration/README.md): a
 three-segment robot tracked at the tip by motion capture. `calibrate` and `diagnose` fit
-on `train` alone, each from the nominal description, with their defaults (`calibrate`
-also with `--refit`, its fit written as refitted on all of train, as `diagnose` does by
-default); `val` (patterns
-train never shows: all three segments moving together) only judges, with the description
-each wrote: tip RMSE raw and with the mean offset removed, in mm and in % of the 230 mm
-length, against the source lab's bar (its calibrated simulator's 5.03 %, 11.17 mm here)
-and the repeatability floor of a model without history. Nothing here is chosen by val.
+on `train` alone, each from the nominal description, with their defaults; `calibrate`
+once more with `--refit` (the fit written as refitted on all of train, as `diagnose` does
+by default). `val` (patterns train never shows: all three segments moving together) only
+judges, with the description each wrote: tip RMSE raw and with the mean offset removed,
+in mm and in % of the 230 mm length, against the source lab's bar (its calibrated
+simulator's 5.03 %, 11.17 mm here) and the repeatability floor of a model without
+history. Nothing here is chosen by val.
 """
 
 from __future__ import annotations
