@@ -47,3 +47,33 @@ def test_the_time_left_follows_the_pace_so_far():
     assert time_left(0, 40, 5.0) == ""        # no pace yet
     assert time_left(40, 40, 5.0) == ""       # done
     assert time_left(10, 40, 0.2) == ""       # too soon to say
+
+
+def test_the_fits_run_on_one_blas_thread(monkeypatch):
+    """Every BLAS library numpy and scipy load runs one thread while a fit's residuals are
+    computed, and has its own count back afterwards (``one_blas_thread``)."""
+    from threadpoolctl import threadpool_info
+
+    import ujtool
+    from ujtool.fit.calibrate import Calibrator
+    from ujtool.fit.problem import CalibrationProblem
+    from ujtool.io.dataset import read_dataset
+
+    def blas_threads() -> list[int]:
+        return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+
+    before = blas_threads()
+    seen: list[list[int]] = []
+    residuals = CalibrationProblem.residuals
+
+    def spy(self, *args, **kwargs):
+        seen.append(blas_threads())
+        return residuals(self, *args, **kwargs)
+
+    monkeypatch.setattr(CalibrationProblem, "residuals", spy)
+    robot = ujtool.load("designs/ujtdcr-170.yaml")
+    data = read_dataset("calibration/example", robot.tendon_names)
+    Calibrator(max_nfev=2).fit(robot, data, start=None)
+    assert len(before) >= 2  # numpy's and scipy's own
+    assert seen and all(threads == [1] * len(before) for threads in seen)
+    assert blas_threads() == before

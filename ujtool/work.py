@@ -1,12 +1,49 @@
 """How long work will take, told before and while it runs: a projection from what a first
 part of it took (``project``), refused up front when it is beyond what is allowed
-(``refuse_beyond``), and the time left of work under way (``time_left``)."""
+(``refuse_beyond``), and the time left of work under way (``time_left``); and the work run
+on one BLAS thread (``one_blas_thread``), where that is the faster way."""
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any, TypeVar
 
 from .errors import ArgumentError, argument
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+@contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """The block runs with one BLAS thread (threadpoolctl), as it was before afterwards.
+
+    The model's linear algebra is small: a Newton matrix of tens of unknowns, a fit's
+    Jacobian of a few thousand rows by tens of columns. At those sizes OpenBLAS's threads
+    only cost, and on a machine busy with other work they wait for each other: on two
+    cores running something else, the SVD that each step of scipy's least squares takes of
+    a 2000 x 15 Jacobian took 83 ms with two threads against 0.6 ms with one, and a whole
+    diagnosis half as long with one. A dask worker is started with one thread already
+    (distributed's default)."""
+    import numpy  # noqa: F401  (numpy and scipy each bring an OpenBLAS of their own: both are
+    import scipy.linalg  # noqa: F401  loaded first, so that both are limited)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
+def on_one_blas_thread(fn: F) -> F:
+    """``fn`` run on one BLAS thread (``one_blas_thread``)."""
+
+    @functools.wraps(fn)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        with one_blas_thread():
+            return fn(*args, **kwargs)
+
+    return run  # type: ignore[return-value]
 
 
 def duration(seconds: float) -> str:

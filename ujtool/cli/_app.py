@@ -217,10 +217,12 @@ _plain_flags()
 
 
 def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
-    """``app.command`` with ``handles_errors`` applied."""
+    """``app.command`` with ``handles_errors`` applied, run on one BLAS thread."""
 
     def decorate(fn: F) -> F:
-        app.command(*args, **kwargs)(handles_errors(fn))
+        from ..work import on_one_blas_thread
+
+        app.command(*args, **kwargs)(handles_errors(on_one_blas_thread(fn)))
         return fn
 
     return decorate
