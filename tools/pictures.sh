@@ -39,6 +39,6 @@ run inverse designs/tdcr-3seg.yaml --input examples/circle.csv --out circle-d.cs
 cp path.png "$ROOT/docs/inverse-path.png"
 run workspace designs/ujtdcr-170.yaml --plot ws.png
 cp ws.png "$ROOT/docs/workspace.png"
-run sweep studies/loco-helix.yaml --out r.parquet --plot p.png --pareto helix.turns,-helix.lead_mm
-cp p.png "$ROOT/docs/sweep-pareto.png"
+run sweep studies/loco-helix.yaml --out loco-helix.parquet --plot loco-helix.png --pareto helix.turns,-helix.lead_mm
+cp loco-helix.png "$ROOT/docs/sweep-pareto.png"
 echo "wrote the pictures into $ROOT/docs" >&2
