@@ -153,3 +153,20 @@ def check_seed(seed: object, argument: str = "seed") -> int:
         raise ArgumentError(argument, f"expected a whole number 0..{MAX_SEED}, got "
                             f"{show(seed)}")
     return seed
+
+
+def stop_behind(exc: BaseException, kinds: tuple[type[BaseException], ...] = (KeyboardInterrupt,)
+                ) -> BaseException | None:
+    """The stop signal behind ``exc`` (an instance of ``kinds`` in its chain of causes), or
+    None. A signal that lands inside compiled code (numba's dispatcher, a C extension) comes
+    back as a ``SystemError`` "returned a result with an exception set" with the
+    KeyboardInterrupt as its cause: an ``Exception``, which a handler meant for a failure
+    would otherwise take for one."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, kinds):
+            return cause
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return None

@@ -261,6 +261,30 @@ def test_an_exception_stops_with_torque_off_and_a_kept_log(emu, tmp_path) -> Non
     assert "Traceback" in (tmp_path / "log" / "meta.yaml").read_text()  # for the developer
 
 
+def test_a_stop_landing_inside_compiled_code_is_still_an_interruption(emu, tmp_path) -> None:
+    """A stop signal inside compiled code (numba's dispatcher) comes back as a SystemError
+    it caused: the run ends as interrupted, torque off, the log kept, not as a fault."""
+    from ujtool.actuate.stopping import StopRequested
+
+    robot = ujtool.load(robot_file(tmp_path, emu.port))
+    plan = gait_plan(robot, "helical-roll", frequency_hz=2.0, amplitude_mm=1.0, cycles=1,
+                     rate_hz=200)
+
+    def compiled(k: int, *_: object) -> None:
+        if k >= 50:
+            try:
+                raise StopRequested(signal.SIGTERM)
+            except StopRequested as exc:
+                raise SystemError("returned a result with an exception set") from exc
+
+    with pytest.raises(HardwareError, match=r"^interrupted \(SIGTERM\)") as caught:
+        execute(robot, plan, dict.fromkeys(NAMES, 0), robot_path="robot.yaml",
+                log_dir=tmp_path / "log", progress=compiled)
+    assert "torque is off on every servo" in str(caught.value)
+    assert _torque_off_everywhere(emu)
+    assert 50 <= len(read_actuation(tmp_path / "log" / "actuation.csv", NAMES).samples) < 201
+
+
 def test_a_servo_missing_at_start_stops_before_anything_moves(seq, tmp_path) -> None:
     with Emulator([1, 2]) as emu:
         code, out, log = _faulty_run(emu, seq, tmp_path)

@@ -275,6 +275,33 @@ def test_an_interrupted_sweep_resumes_without_computing_a_design_twice(tmp_path)
     assert final["design"].is_unique
 
 
+def test_a_signal_inside_compiled_code_stops_the_sweep_not_one_design(tmp_path, monkeypatch):
+    """A Ctrl-C that lands inside compiled code comes back as a SystemError it caused, an
+    Exception: it stops the sweep (the finished designs kept) instead of being taken for
+    one design's failure while the sweep runs on (seen on a busy machine: exit 0, "1 of
+    400 designs failed")."""
+    import ujtool.study.run as run
+
+    path = write(tmp_path, SMALL)
+    out = tmp_path / "r.parquet"
+    measure, calls = run.measure, []
+
+    def compiled(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2 * len(SMALL["measure"]) + 1:  # the third design's first measure
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt as exc:
+                raise SystemError("returned a result with an exception set") from exc
+        return measure(*args, **kwargs)
+
+    monkeypatch.setattr(run, "measure", compiled)
+    with pytest.raises(KeyboardInterrupt):
+        ujtool.sweep(path, out=out, batch=1)
+    kept = pd.read_parquet(out)
+    assert len(kept) == 2 and kept["error"].isna().all()
+
+
 @pytest.mark.slow
 def test_ctrl_c_on_the_command_keeps_the_finished_designs(tmp_path):
     """A real SIGINT to `ujtool sweep`: exit 130, the finished designs in --out, and a

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import HardwareError, OutputError, UjtoolError
+from ..errors import HardwareError, OutputError, UjtoolError, stop_behind
 from ..io.description import Robot
 from ..io.files import atomic_write_text, check_output_dir, describe_os_error, fsync_dir
 from ..io.yamlio import dump_yaml
@@ -248,8 +248,13 @@ def safe_bus(robot: Robot, port: str | None, what: Callable[[], str],
                     raise HardwareError(f"{exc}; {closing}") from None
                 raise
         except Exception as exc:
-            outcome = (f"stopped by an unexpected {type(exc).__name__}: {exc} ({what()})\n"
-                       + "".join(traceback.format_exception(exc)))
+            stop_signal = stop_behind(exc, (StopRequested, KeyboardInterrupt))
+            if stop_signal is not None:  # it landed inside compiled code: a SystemError
+                label = signal_label(getattr(stop_signal, "signum", signal.SIGINT))
+                outcome = f"interrupted ({label}) ({what()})"
+            else:
+                outcome = (f"stopped by an unexpected {type(exc).__name__}: {exc} ({what()})\n"
+                           + "".join(traceback.format_exception(exc)))
         except BaseException as exc:  # SystemExit, GeneratorExit: stop, log it, pass it on
             outcome = f"stopped by {type(exc).__name__} ({what()})"
             raise

@@ -10,6 +10,8 @@ import signal
 import sys
 from typing import Any
 
+from ..errors import stop_behind
+
 
 class Interrupted(KeyboardInterrupt):
     """SIGTERM or SIGHUP, raised where the process is, like Ctrl-C."""
@@ -70,17 +72,10 @@ def last_interrupt() -> KeyboardInterrupt | None:
 
 
 def interrupt_of(exc: BaseException) -> KeyboardInterrupt | None:
-    """The stop signal behind ``exc``, when a signal landed inside compiled code (numba's
-    dispatcher, a C extension): it comes back as a ``SystemError`` "returned a result with
-    an exception set", the KeyboardInterrupt as its cause. None for any other error."""
-    seen: set[int] = set()
-    cause: BaseException | None = exc
-    while cause is not None and id(cause) not in seen:
-        if isinstance(cause, KeyboardInterrupt):
-            return cause
-        seen.add(id(cause))
-        cause = cause.__cause__ or cause.__context__
-    return None
+    """The stop signal behind ``exc`` when a signal landed inside compiled code
+    (``ujtool.errors.stop_behind``); None for any other error."""
+    stop = stop_behind(exc, (KeyboardInterrupt,))
+    return stop if isinstance(stop, KeyboardInterrupt) else None
 
 
 def exit_code(exc: KeyboardInterrupt) -> int:

@@ -23,7 +23,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..errors import ArgumentError, InputError, OutputError, UjtoolError, argument, shorten
+from ..errors import (
+    ArgumentError,
+    InputError,
+    OutputError,
+    UjtoolError,
+    argument,
+    shorten,
+    stop_behind,
+)
 from .measures import columns as measure_columns
 from .measures import measure
 from .results import SweepResult
@@ -108,6 +116,9 @@ def run_batch(spec: SweepSpec, designs: list[Design]) -> list[dict[str, Any]]:
         except UjtoolError as exc:
             row["error"] = shorten(" ".join(str(exc).split()), 500)
         except Exception as exc:  # noqa: BLE001 - one design's failure is its row's, not the sweep's
+            stop = stop_behind(exc)  # a signal inside compiled code: the sweep's, not the design's
+            if stop is not None:
+                raise stop from None
             where = traceback.extract_tb(exc.__traceback__)[-1]
             row["error"] = shorten(f"{type(exc).__name__}: {exc} ({Path(where.filename).name}:"
                                    f"{where.lineno})", 500)
