@@ -41,7 +41,7 @@ def run(joints: int, samples: int) -> tuple[float, int, float]:
         t0 = time.perf_counter()
         cal = Calibrator().fit(robot, data, split.train)
         elapsed = time.perf_counter() - t0
-        test = cal.score(cal.params_, split.test).tip_mm.mean()
+        test = cal.score(split.test).tip_mm.mean()
     return elapsed, int(cal.result_.nfev), float(test)
 
 

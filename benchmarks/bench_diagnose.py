@@ -39,7 +39,7 @@ def main() -> None:
             elapsed = time.perf_counter() - t0
         print(f"{label:18s} {len(table)} samples, {robot.n_joints} joints, "
               f"{len(robot.tendons)} tendons: {elapsed:5.1f} s; named "
-              f"{report.named or 'nothing'}; held-out tip {report.test_before:.2f} -> "
+              f"{', '.join(report.named) or 'nothing'}; held-out tip {report.test_before:.2f} -> "
               f"{report.test_after:.2f} mm", flush=True)
 
 
