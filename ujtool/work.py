@@ -5,20 +5,17 @@ on one BLAS thread (``one_blas_thread``), where that is the faster way."""
 
 from __future__ import annotations
 
-import functools
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any, TypeVar
 
 from .errors import ArgumentError, argument
-
-F = TypeVar("F", bound=Callable[..., Any])
 
 
 @contextmanager
 def one_blas_thread() -> Iterator[None]:
-    """The block runs with one BLAS thread (threadpoolctl), as it was before afterwards.
+    """The block runs with one BLAS thread (threadpoolctl), as it was before afterwards;
+    ``@one_blas_thread()`` runs a function so (a context manager's own decorator form).
 
     The model's linear algebra is small: a Newton matrix of tens of unknowns, a fit's
     Jacobian of a few thousand rows by tens of columns. At those sizes OpenBLAS's threads
@@ -33,17 +30,6 @@ def one_blas_thread() -> Iterator[None]:
 
     with threadpool_limits(limits=1, user_api="blas"):
         yield
-
-
-def on_one_blas_thread(fn: F) -> F:
-    """``fn`` run on one BLAS thread (``one_blas_thread``)."""
-
-    @functools.wraps(fn)
-    def run(*args: Any, **kwargs: Any) -> Any:
-        with one_blas_thread():
-            return fn(*args, **kwargs)
-
-    return run  # type: ignore[return-value]
 
 
 def duration(seconds: float) -> str:

@@ -220,9 +220,9 @@ def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
     """``app.command`` with ``handles_errors`` applied, run on one BLAS thread."""
 
     def decorate(fn: F) -> F:
-        from ..work import on_one_blas_thread
+        from ..work import one_blas_thread
 
-        app.command(*args, **kwargs)(handles_errors(on_one_blas_thread(fn)))
+        app.command(*args, **kwargs)(handles_errors(one_blas_thread()(fn)))
         return fn
 
     return decorate

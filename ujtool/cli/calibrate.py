@@ -58,18 +58,15 @@ def calibrate_cmd(
 
 
 def print_tables(result: CalibrationResult) -> None:
-    from ..fit.tables import calibration_tables
+    from ..fit.tables import calibration_tables, refit_line, repeatability_line
 
     for table in calibration_tables(result):
         out.print(table.rich())
-    r = result.refit
-    if r is not None:
-        out.print(f"written: refitted on all {r['samples']} samples (in-sample tip RMSE "
-                  f"{r['tip_rmse_mm']:.2f} mm, {r['tip_rmse_centred_mm']:.2f} with the mean "
-                  "offset removed; the table's values and figures are the training fit's)")
+    line = refit_line(result.refit, "refitted",
+                      "the table's values and figures are the training fit's")
+    if line:
+        out.print(line)
     if result.repeatability is not None:
-        from ..fit.tables import repeatability_line
-
         out.print(repeatability_line(result.repeatability))
     k = result.stiffness
     if k is not None:

@@ -25,7 +25,7 @@ from ..errors import ArgumentError, InputError, UjtoolWarning, argument, check_s
 from ..io.description import Robot
 from ..model.effects import EffectSpec
 from ..model.kinematics import euler_xyz
-from ..work import NO_LIMIT_MINUTES, check_minutes, duration, on_one_blas_thread, refuse_beyond
+from ..work import NO_LIMIT_MINUTES, check_minutes, duration, one_blas_thread, refuse_beyond
 from .problem import (
     ARC_OFFSET,
     FRICTION,
@@ -131,6 +131,7 @@ class Calibrator:
         self.tolerance = tolerance
         self.progress = progress
 
+    @one_blas_thread()  # (ujtool.work: the faster way at these sizes)
     def fit(self, robot: Robot, dataset: Dataset, samples: Array | None = None, *,
             start: Array | None = None) -> Calibrator:
         """Fit on ``samples`` (indices into the dataset; default all) from ``start`` (a
@@ -138,11 +139,6 @@ class Calibrator:
         starts)."""
         if self.loss not in LOSSES:
             raise ArgumentError("loss", f"must be one of {', '.join(LOSSES)}, got {self.loss!r}")
-        return self._fit(robot, dataset, samples, start)
-
-    @on_one_blas_thread  # (ujtool.work: the faster way at these sizes)
-    def _fit(self, robot: Robot, dataset: Dataset, samples: Array | None,
-             start: Array | None) -> Calibrator:
         problem = CalibrationProblem(robot, dataset, effects=self.effects, fixed=self.fixed,
                                      effect_start=self.effect_start)
         idx = np.arange(len(dataset.samples)) if samples is None else np.asarray(samples)
@@ -512,7 +508,6 @@ def project_fit(robot: Robot, dataset: Dataset, samples: Array, evaluations: int
     return took * evaluations
 
 
-@on_one_blas_thread
 def calibrate(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
               loss: str = "soft_l1", baseline: bool = True, force: bool = False,
               max_minutes: float = NO_LIMIT_MINUTES, refit: bool = False,

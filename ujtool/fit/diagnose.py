@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from ..errors import ArgumentError, UjtoolError
 from ..io.description import Robot
 from ..model.effects import REGISTRY, EffectSpec, fit_spec, library
-from ..work import NO_LIMIT_MINUTES, duration, on_one_blas_thread
+from ..work import NO_LIMIT_MINUTES, duration, one_blas_thread
 from .calibrate import (
     CALIBRATION_EVALUATIONS,
     REFIT_ALL_EVALUATIONS,
@@ -471,7 +471,7 @@ def model_effects(cal: Calibrator) -> dict[str, dict[str, float]]:
     return out
 
 
-@on_one_blas_thread
+@one_blas_thread()
 def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed: int = 0,
              loss: str = "soft_l1", without: tuple[str, ...] = (), max_effects: int = 5,
              max_minutes: float = NO_LIMIT_MINUTES, refit: bool = True,

@@ -185,15 +185,20 @@ def repeatability_line(rep: Any) -> str:
             "direction of motion, so it can)")
 
 
-def refit_line(result: DiagnoseResult) -> str | None:
-    """What the written description was fitted on (None: the training blocks, as scored)."""
-    r = result.refit
-    if r is None:
+def refit_line(refit: dict[str, object] | None, written: str, scored: str) -> str | None:
+    """What the description was written from, when it was refitted on every sample (None:
+    the training blocks' fit, as scored): ``written`` names the refit, ``scored`` what the
+    held-out figures are."""
+    if refit is None:
         return None
-    raw, centred = float(r["tip_rmse_mm"]), float(r["tip_rmse_centred_mm"])  # type: ignore[arg-type]
-    return (f"written: the chosen model refitted on all {r['samples']} samples (in-sample "
-            f"tip RMSE {raw:.2f} mm, {centred:.2f} with the mean offset removed; the held-out "
-            "figures are the training blocks' fit)")
+    raw, centred = float(refit["tip_rmse_mm"]), float(refit["tip_rmse_centred_mm"])  # type: ignore[arg-type]
+    return (f"written: {written} on all {refit['samples']} samples (in-sample tip RMSE "
+            f"{raw:.2f} mm, {centred:.2f} with the mean offset removed; {scored})")
+
+
+def _diagnose_refit_line(result: DiagnoseResult) -> str | None:
+    return refit_line(result.refit, "the chosen model refitted",
+                      "the held-out figures are the training blocks' fit")
 
 
 def diagnose_summary(result: DiagnoseResult) -> list[str]:
@@ -217,7 +222,7 @@ def diagnose_summary(result: DiagnoseResult) -> list[str]:
         lines.append(f"held-out tip RMSE {raw:.2f} mm ({100 * raw / length:.2f} % of length); "
                      f"with the mean offset removed {centred:.2f} mm "
                      f"({100 * centred / length:.2f} %)")
-    line = refit_line(result)
+    line = _diagnose_refit_line(result)
     if line:
         lines.append(line)
     if result.repeatability is not None:
@@ -245,7 +250,7 @@ def diagnose_markdown(result: DiagnoseResult, robot: Path | str, dataset: Path |
              f"{result.noise_floor_mm:.2f} mm).", "",
              *[line.strip() if not line.startswith("  ") else f"- {line.strip()}"
                for line in unexplained_lines(result)], ""]
-    line = refit_line(result)
+    line = _diagnose_refit_line(result)
     if line:
         lines += [line[0].upper() + line[1:] + ".", ""]
     for step, table in zip(result.steps, diagnose_tables(result, reasons=True), strict=True):
