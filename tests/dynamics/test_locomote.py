@@ -17,6 +17,7 @@ from ujtool.dynamics.locomote import (
     GaitRequest,
     Locomotion,
     check_tube,
+    gait_series,
     helix_of,
     locomote,
     no_slip_per_cycle,
@@ -156,3 +157,24 @@ def test_bad_tubes_are_refused(diameter, slope, friction, error) -> None:
     with pytest.raises(error):
         check_tube(built("locomotion-helix").robot, diameter, slope, friction)
     check_tube(built("locomotion-helix").robot, 21.0, 0.0, 0.0)  # zero friction is allowed
+
+
+def test_a_run_that_blows_up_is_reported_not_reset(tmp_path, monkeypatch) -> None:
+    """At a 10 ms step the stiff tendons diverge within seconds. MuJoCo then resets the robot to its
+    start and carries on, writing MUJOCO_LOG.TXT into the working folder: the run must stop
+    at the blow-up, say so and leave the user's folder alone."""
+    from ujtool.dynamics.mjcf import Numerics
+
+    monkeypatch.chdir(tmp_path)
+    phys = _PHYS()
+    gait = GaitRequest(0.33, PRESSING, 0.5)
+    r = locomote(phys, tube_for(phys.robot, 21.0, 0.0, 0.8, gait), gait,
+                 Numerics(timestep=1e-2))
+    assert not r.stable and "QACC" in r.divergence
+    planned = gait_series(phys.robot, gait).time
+    stop = len(r.time_s)  # the first control sample whose steps blew up
+    assert 0 < stop < len(planned) and f"by t = {planned[stop]:.4g} s" in r.divergence
+    assert math.isnan(r.advance_per_cycle_mm)
+    assert r.to_json()["divergence"] == r.divergence and r.to_json()["stable"] is False
+    assert list(tmp_path.iterdir()) == []
+    assert run(friction=0.0).divergence is None

@@ -125,8 +125,8 @@ def _print(r: dict, out_dir: Path | None, plot: Path | None,
               f"{r['gait']['frequency_hz']:g} Hz, amplitude {r['gait']['amplitude_mm']:g} mm"
               + (", reversed" if r["gait"]["reverse"] else ""))
     if not r["stable"]:
-        out.print(f"UNSTABLE simulation (a link {f(r['max_penetration_mm'], 2)} mm into the "
-                  "wall, or not finite): no result")
+        why = (r["divergence"] or f"a link {f(r['max_penetration_mm'], 2)} mm into the wall")
+        out.print(f"UNSTABLE simulation ({why}): no result (docs/locomote.md, Numerics)")
         return
     out.print(f"advance {f(r['advance_mm'])} mm in all, {f(r['advance_per_cycle_mm'])} mm per "
               f"cycle ({f(r['speed_mm_s'], 2)} mm/s); no slip "

@@ -35,6 +35,7 @@ from ..io.description import Robot, tendon_way_points
 from ..model.estimate import solve
 from .mjcf import MM, Numerics, Tube
 from .robot import PhysicalRobot
+from .stepping import caught_warnings, divergence
 
 Array = NDArray[np.float64]
 
@@ -87,7 +88,7 @@ class Locomotion:
     servo_torque_limit_nm: float
     servo_feasible: bool
     max_penetration_mm: float
-    finite: bool
+    divergence: str | None     # why MuJoCo reset the run (it stopped there), or None
     servo_note: str
     contacts_mean: float
     realtime_factor: float
@@ -103,7 +104,7 @@ class Locomotion:
 
     @property
     def stable(self) -> bool:
-        return self.finite and self.max_penetration_mm <= PENETRATION_TOL_MM
+        return self.divergence is None and self.max_penetration_mm <= PENETRATION_TOL_MM
 
     @property
     def slip_ratio(self) -> float | None:
@@ -146,6 +147,7 @@ class Locomotion:
             "servo_feasible": self.servo_feasible,
             "servo_note": self.servo_note or None,
             "stable": self.stable,
+            "divergence": self.divergence,
             "max_penetration_mm": r(self.max_penetration_mm),
             "contacts_mean": r(self.contacts_mean, 2),
             "realtime_factor": r(self.realtime_factor, 2),
@@ -287,58 +289,60 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
     ref = _level(axis)
     prev_angle = 0.0
     turned = 0.0
-    finite = True
+    diverged: str | None = None
     started = time.perf_counter()
-    for j in range(n):
-        data.ctrl[act] = rest - plan.displacement[j] * MM
-        for _ in range(steps):
-            mujoco.mj_step(model, data)
-        if not np.isfinite(data.qpos).all():
-            finite = False
-            n = j
-            break
-        com = (data.xipos[robot_bodies] * mass[:, None]).sum(axis=0) / mass.sum()
-        if com0 is None:
-            com0 = com.copy()
-        axial[j] = (com - com0) @ axis / MM
-        x = data.xmat[base_id].reshape(3, 3)[:, 0]
-        v = x - (x @ axis) * axis
-        angle = math.atan2(float(np.cross(ref, v) @ axis), float(ref @ v))
-        if j:
-            turned += (angle - prev_angle + math.pi) % (2 * math.pi) - math.pi
-        prev_angle = angle
-        roll[j] = math.degrees(turned)
-        tension[j] = -data.actuator_force[act]
-        tip[j] = data.site("tip").xpos / MM
-        centres = data.geom_xpos[sphere_ids] / MM
-        along = centres @ axis
-        inside = (along > 0) & (along < tube.length)
-        radial = np.linalg.norm(centres - np.outer(along, axis), axis=1)
-        if inside.any():
-            penetration[j] = max(0.0, float(radial[inside].max()) - allowed)
-        total = 0.0
-        for c in range(data.ncon):
-            mujoco.mj_contactForce(model, data, c, force6)
-            total += force6[0]
-        normal[j] = total
-        contacts[j] = data.ncon
-        t = plan.time[j]
-        if j in fits:  # the helix in the tube, eight times over the steady cycles
-            pitch[j] = _pitch(data, link_ids)
-        if j in pick or j in movie:
-            backbone = np.vstack([data.xpos[base_id]] + [data.xpos[i] for i in link_ids]
-                                 + [data.site("tip").xpos]) / MM
-            if j in pick:
-                shots.append((float(t), backbone))
-            if j in movie:
-                film.append((float(t), backbone, float(axial[j])))
-        if progress is not None and j % 25 == 0:
-            progress(float(t), float(plan.time[-1]))
+    with caught_warnings():
+        for j in range(n):
+            data.ctrl[act] = rest - plan.displacement[j] * MM
+            mujoco.mj_step(model, data, nstep=steps)
+            why = divergence(data) or (None if np.isfinite(data.qpos).all() else
+                                       "the state is not finite")
+            if why is not None:
+                diverged = f"{why}, by t = {plan.time[j]:.4g} s"
+                n = j  # what follows would be the reset robot: the run stops here
+                break
+            com = (data.xipos[robot_bodies] * mass[:, None]).sum(axis=0) / mass.sum()
+            if com0 is None:
+                com0 = com.copy()
+            axial[j] = (com - com0) @ axis / MM
+            x = data.xmat[base_id].reshape(3, 3)[:, 0]
+            v = x - (x @ axis) * axis
+            angle = math.atan2(float(np.cross(ref, v) @ axis), float(ref @ v))
+            if j:
+                turned += (angle - prev_angle + math.pi) % (2 * math.pi) - math.pi
+            prev_angle = angle
+            roll[j] = math.degrees(turned)
+            tension[j] = -data.actuator_force[act]
+            tip[j] = data.site("tip").xpos / MM
+            centres = data.geom_xpos[sphere_ids] / MM
+            along = centres @ axis
+            inside = (along > 0) & (along < tube.length)
+            radial = np.linalg.norm(centres - np.outer(along, axis), axis=1)
+            if inside.any():
+                penetration[j] = max(0.0, float(radial[inside].max()) - allowed)
+            total = 0.0
+            for c in range(data.ncon):
+                mujoco.mj_contactForce(model, data, c, force6)
+                total += force6[0]
+            normal[j] = total
+            contacts[j] = data.ncon
+            t = plan.time[j]
+            if j in fits:  # the helix in the tube, eight times over the steady cycles
+                pitch[j] = _pitch(data, link_ids)
+            if j in pick or j in movie:
+                backbone = np.vstack([data.xpos[base_id]] + [data.xpos[i] for i in link_ids]
+                                     + [data.site("tip").xpos]) / MM
+                if j in pick:
+                    shots.append((float(t), backbone))
+                if j in movie:
+                    film.append((float(t), backbone, float(axial[j])))
+            if progress is not None and j % 25 == 0:
+                progress(float(t), float(plan.time[-1]))
     wall = time.perf_counter() - started
     t_all = plan.time[:n]
     axial, roll, tension, tip = axial[:n], roll[:n], tension[:n], tip[:n]
     window = (t_all >= steady[0]) & (t_all <= steady[1])
-    if window.sum() >= 3 and finite:
+    if window.sum() >= 3 and diverged is None:
         per_cycle = float(np.polyfit(t_all[window], axial[window], 1)[0]) * period
         roll_cycle = float(np.polyfit(t_all[window], roll[window], 1)[0]) * period
         force = float(normal[:n][window].mean())
@@ -365,7 +369,7 @@ def locomote(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
         max_servo_torque_nm=max(torques), servo_torque_limit_nm=min(limits),
         servo_feasible=feasible, servo_note=servo_note,
         max_penetration_mm=float(penetration[:n].max(initial=0.0)),
-        finite=finite, contacts_mean=float(contacts[:n].mean()) if n else 0.0,
+        divergence=diverged, contacts_mean=float(contacts[:n].mean()) if n else 0.0,
         realtime_factor=float(t_all[-1] / wall) if n and wall > 0 else math.nan,
         mujoco_version=mujoco.__version__, contact_radius_mm=phys.contact_radius_mm,
         scene_xml=xml, frames=film)

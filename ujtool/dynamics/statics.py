@@ -11,9 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..errors import ConvergenceError
 from ..model.chain import Chain
 from .mjcf import EXACT, MM
 from .robot import PhysicalRobot
+from .stepping import caught_warnings, divergence
 
 Array = NDArray[np.float64]
 
@@ -60,12 +62,17 @@ def settle(phys: PhysicalRobot, displacements: ArrayLike, *, seconds: float = 6.
     model.dof_damping[:] = SETTLE_DAMPING_S * np.repeat(phys.physical.stiffness, 2)
     steps = int(round(0.05 / model.opt.timestep))
     speed = np.inf
-    while data.time < seconds:
-        for _ in range(steps):
-            mujoco.mj_step(model, data)
-        speed = float(np.abs(data.qvel).max())
-        if speed < speed_tol:
-            break
+    with caught_warnings():
+        while data.time < seconds:
+            before = data.time
+            mujoco.mj_step(model, data, nstep=steps)
+            if (why := divergence(data)) is not None:  # data.time restarted at the reset
+                raise ConvergenceError(f"{phys.robot.name}: the chain did not settle: {why} "
+                                       f"between t = {before:.4g} and "
+                                       f"{before + steps * model.opt.timestep:.4g} s")
+            speed = float(np.abs(data.qvel).max())
+            if speed < speed_tol:
+                break
     lengths = np.array([data.ten_length[model.tendon(n).id] for n in phys.robot.tendon_names])
     rest = np.array([phys.physical.rest_length[n] for n in phys.robot.tendon_names])
     return Rest(np.asarray(data.qpos, dtype=float).copy(), data.site("tip").xpos / MM,
