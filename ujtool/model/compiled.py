@@ -240,3 +240,133 @@ def load_torques_single(q: Array, lengths: Array, weight: Array, tip: Array) -> 
         out[2 * k + 1] = (tx * (bx * ca + cbx * sa) + ty * (by * ca + cby * sa)
                           + tz * (bz * ca + cbz * sa))
     return out
+
+
+@njit(cache=True)
+def _axes_single(q: Array, frames: Array) -> Array:
+    """Both axes of every joint (2n, 3), interleaved like q: the proximal link's x, and its
+    y turned by alpha about that x (``kinematics.joint_axes``)."""
+    n = frames.shape[0]
+    axes = np.empty((2 * n, 3))
+    for k in range(n):
+        ca, sa = math.cos(q[2 * k]), math.sin(q[2 * k])
+        for r in range(3):
+            if k == 0:
+                x, y, z = (1.0 if r == 0 else 0.0), (1.0 if r == 1 else 0.0), \
+                    (1.0 if r == 2 else 0.0)
+            else:
+                x, y, z = frames[k - 1, r, 0], frames[k - 1, r, 1], frames[k - 1, r, 2]
+            axes[2 * k, r] = x
+            axes[2 * k + 1, r] = y * ca + z * sa
+    return axes
+
+
+@njit(cache=True)
+def torque_jacobian_single(hess_t: Array, dlog_phi: Array, dlog_psi: Array, torque: Array,
+                           weights: Array, frictionless: bool) -> Array:
+    """``sum_i weights_i d(torque_i)/dq`` (2n, 2n) (``TendonState.torque_jacobian``): the
+    Capstan part ``torque_i (x) dlogT_i/dq`` block lower-triangular (phi of the joints
+    before, psi of the joint itself and those before), plus the 2x2 diagonal blocks of
+    ``-T H``."""
+    m, n2 = torque.shape
+    jac = np.zeros((n2, n2))
+    if not frictionless:
+        both = dlog_phi + dlog_psi
+        for i in range(m):
+            for r in range(n2):
+                a = weights[i] * torque[i, r]
+                if a == 0.0:
+                    continue
+                own = 2 * (r // 2)  # the row's own joint: psi only; the joints before: both
+                for c in range(own):
+                    jac[r, c] += a * both[i, c]
+                jac[r, own] += a * dlog_psi[i, own]
+                jac[r, own + 1] += a * dlog_psi[i, own + 1]
+    for k in range(n2 // 2):
+        for a in range(2):
+            for b in range(2):
+                s = 0.0
+                for i in range(m):
+                    s += weights[i] * hess_t[i, k, a, b]
+                jac[2 * k + a, 2 * k + b] += s
+    return jac
+
+
+@njit(cache=True)
+def load_jacobian_single(q: Array, lengths: Array, weight: Array, tip: Array) -> Array:
+    """d(generalized load torques)/dq (2n, 2n) of a weight (3,) at every link's centre and
+    a force (3,) at the tip, one state: ``ujtool.model.loads.load_jacobian``'s closed form
+    (suffix sums of f, f c' and f . c over the links distal to each axis), in loops."""
+    n = lengths.shape[0]
+    frames, origins = frames_single(q, lengths)
+    axes = _axes_single(q, frames)
+    # suffix sums from the tip down: S_f (3,), S_fc (3, 3) = sum f c', S_fdc = sum f . c
+    S_f = np.zeros((n, 3))
+    S_fc = np.zeros((n, 3, 3))
+    S_fdc = np.zeros(n)
+    f = np.zeros(3)
+    fc = np.zeros((3, 3))
+    fdc = 0.0
+    for a in range(3):
+        f[a] = tip[a]
+        for b in range(3):
+            fc[a, b] = tip[a] * origins[n, b]
+        fdc += tip[a] * origins[n, a]
+    for k in range(n - 1, -1, -1):
+        c = np.empty(3)
+        for a in range(3):
+            c[a] = origins[k, a] + 0.5 * frames[k, a, 2] * lengths[k]
+        for a in range(3):
+            f[a] += weight[a]
+            for b in range(3):
+                fc[a, b] += weight[a] * c[b]
+            fdc += weight[a] * c[a]
+        for a in range(3):
+            S_f[k, a] = f[a]
+            for b in range(3):
+                S_fc[k, a, b] = fc[a, b]
+        S_fdc[k] = fdc
+    n2 = 2 * n
+    X = np.zeros((n2, 3))
+    along = np.zeros(n2)
+    rest = np.zeros(n2)
+    for v in range(n2):
+        k = v // 2
+        for i in range(3):
+            s = 0.0
+            for j in range(3):
+                s += S_fc[k, j, i] * axes[v, j]
+            X[v, i] = s
+            along[v] += S_f[k, i] * axes[v, i]
+            rest[v] -= S_f[k, i] * origins[k, i]
+        rest[v] += S_fdc[k]
+    out = np.empty((n2, n2))
+    for u in range(n2):
+        for v in range(u, n2):
+            p = origins[v // 2]
+            ax = axes[u, 0] * X[v, 0] + axes[u, 1] * X[v, 1] + axes[u, 2] * X[v, 2]
+            ap = axes[u, 0] * p[0] + axes[u, 1] * p[1] + axes[u, 2] * p[2]
+            aa = axes[u, 0] * axes[v, 0] + axes[u, 1] * axes[v, 1] + axes[u, 2] * axes[v, 2]
+            out[u, v] = ax - ap * along[v] - aa * rest[v]
+            out[v, u] = out[u, v]
+    return out
+
+
+@njit(cache=True)
+def vertex_jacobian_single(q: Array, frames: Array, origins: Array) -> Array:
+    """d(backbone vertex)/dq (n+1, 3, 2n) of one state (``kinematics.vertex_jacobian``):
+    a turn about either axis of joint k moves every vertex after it by axis x lever."""
+    n = frames.shape[0]
+    axes = _axes_single(q, frames)
+    out = np.zeros((n + 1, 3, 2 * n))
+    for v in range(2 * n):
+        k = v // 2
+        ax, ay, az = axes[v, 0], axes[v, 1], axes[v, 2]
+        for j in range(k + 1, n + 1):
+            lx = origins[j, 0] - origins[k, 0]
+            ly = origins[j, 1] - origins[k, 1]
+            lz = origins[j, 2] - origins[k, 2]
+            out[j, 0, v] = ay * lz - az * ly
+            out[j, 1, v] = az * lx - ax * lz
+            out[j, 2, v] = ax * ly - ay * lx
+    return out

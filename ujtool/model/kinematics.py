@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .compiled import frames_single
+from .compiled import frames_single, vertex_jacobian_single
 
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 
@@ -124,16 +124,10 @@ def joint_torques(moment: ArrayLike, q: ArrayLike, frames: ArrayLike) -> Array:
 
 def vertex_jacobian(q: ArrayLike, frames: ArrayLike, origins: ArrayLike) -> Array:
     """d(backbone vertex)/dq, (n+1, 3, 2n) for one state: a joint's turn about either axis
-    moves every vertex after it by axis x lever."""
-    origins = np.asarray(origins, dtype=float)
-    n = origins.shape[0] - 1
-    axis_a, axis_b = joint_axes(q, frames)
-    lever = origins[None, :, :] - origins[:-1, None, :]          # (joint k, vertex j, 3)
-    after = (np.arange(n + 1)[None, :] > np.arange(n)[:, None])[..., None]
-    out = np.empty((n + 1, 3, 2 * n))
-    out[:, :, 0::2] = np.transpose(cross(axis_a[:, None], lever) * after, (1, 2, 0))
-    out[:, :, 1::2] = np.transpose(cross(axis_b[:, None], lever) * after, (1, 2, 0))
-    return out
+    moves every vertex after it by axis x lever (compiled: ``compiled.vertex_jacobian_single``)."""
+    return vertex_jacobian_single(np.ascontiguousarray(q, dtype=float),
+                                  np.ascontiguousarray(frames, dtype=float),
+                                  np.ascontiguousarray(origins, dtype=float))
 
 
 _EYE3 = np.eye(3)

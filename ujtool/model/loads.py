@@ -6,14 +6,13 @@ W in N over a stiffness k in N mm/rad is ``W / k``."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .compiled import load_torques_single
-from .kinematics import cross, joint_axes, joint_torques, link_frames
+from .compiled import load_jacobian_single, load_torques_single
+from .kinematics import cross, joint_torques, link_frames
 
 if TYPE_CHECKING:
     from .chain import Chain
@@ -57,12 +56,6 @@ def external_torque(chain: Chain, q: Array) -> tuple[Array, Callable[[], Array]]
     return torque, lambda: load_jacobian(chain, q)
 
 
-@lru_cache(maxsize=8)
-def _upper(size: int) -> Array:
-    """Mask of the upper triangle with its diagonal (u <= v), (size, size)."""
-    return np.triu(np.ones((size, size), dtype=bool))
-
-
 def load_jacobian(chain: Chain, q: Array) -> Array:
     """d(generalized load torques)/dq (2n, 2n), in closed form.
 
@@ -74,41 +67,11 @@ def load_jacobian(chain: Chain, q: Array) -> Array:
     through its centre, the second turning with the first), which makes the matrix
     symmetric. Expanding the double cross product, the sum over the points distal to v
     needs only suffix sums of f, f c' and f . c: three (2n x 3)(3 x 2n) products instead of
-    4n more kinematic passes.
+    4n more kinematic passes. Compiled (``ujtool.model.compiled.load_jacobian_single``);
+    the tests check it against finite differences of ``load_torques``.
     """
-    lengths: Array = np.asarray(chain.link_lengths, dtype=float)
-    n = len(lengths)
-    frames, origins = link_frames(q, lengths)
-    forces = np.zeros((n, 3))         # per link (the tip force rides on link n)
-    points_f = np.zeros((n, 3, 3))    # sum f c' per link
-    f_dot_c = np.zeros(n)
-    weight = chain.link_weight
-    if weight is not None:
-        w = np.asarray(weight, dtype=float)
-        centres = origins[:-1] + 0.5 * frames[:, :, 2] * lengths[:, None]
-        forces += w
-        points_f += w[None, :, None] * centres[:, None, :]
-        f_dot_c += centres @ w
-    tip = chain.tip_force
-    if tip is not None:
-        f = np.asarray(tip, dtype=float)
-        forces[-1] += f
-        points_f[-1] += np.outer(f, origins[-1])
-        f_dot_c[-1] += f @ origins[-1]
-    # suffix sums: everything on links k..n (distal to joint k, 0-based)
-    S_f = np.cumsum(forces[::-1], axis=0)[::-1]
-    S_fc = np.cumsum(points_f[::-1], axis=0)[::-1]
-    S_fdc = np.cumsum(f_dot_c[::-1])[::-1]
-    axis_a, axis_b = joint_axes(q, frames)
-    axes = np.empty((2 * n, 3))
-    axes[0::2], axes[1::2] = axis_a, axis_b
-    k = np.repeat(np.arange(n), 2)   # axis v belongs to joint k[v]: links k..n are distal
-    p = origins[:-1][k]              # (2n, 3) the centre each axis passes through
-    # For the pair (u proximal, v distal), with the suffix sums taken from v's joint:
-    # sum_i f_i . (a_u x (a_v x (c_i - p_v)))
-    #   = a_u . (S_fc' a_v) - (S_f . a_v)(a_u . p_v) - (a_u . a_v)(S_fdc - S_f . p_v)
-    X = np.einsum("vji,vj->vi", S_fc[k], axes)           # S_fc' a_v: (2n, 3)
-    along = np.einsum("vi,vi->v", S_f[k], axes)           # S_f . a_v
-    rest = S_fdc[k] - np.einsum("vi,vi->v", S_f[k], p)    # S_fdc - S_f . p_v
-    upper = axes @ X.T - (axes @ p.T) * along - (axes @ axes.T) * rest  # valid for u <= v
-    return np.where(_upper(2 * n), upper, upper.T)
+    zero = np.zeros(3)
+    weight = zero if chain.link_weight is None else np.asarray(chain.link_weight, float)
+    tip = zero if chain.tip_force is None else np.asarray(chain.tip_force, float)
+    return load_jacobian_single(np.ascontiguousarray(q, dtype=float),
+                                np.asarray(chain.link_lengths, dtype=float), weight, tip)

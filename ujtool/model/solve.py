@@ -367,18 +367,27 @@ def equilibrium_from(chain: Chain, q: Array, t: Array, commanded: Array, gamma: 
     return eq
 
 
+#: A tension scale times its lever scale (rad: the joint turn it gives) below this is zero.
+ZERO_TENSION_RAD = 1e-14
+
+
 def result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
             gamma: Array, converged: bool, solver: str, it: int, residual: float) -> Equilibrium:
-    _, _, t_max = chain.scales
+    _, rho, t_max = chain.scales
     lim = chain.bend_limit
     q = np.minimum(np.maximum(q, -lim), lim)
+    # A tension whose torques turn no joint by more than rounding does is none: without
+    # this, an unpulled tendon of a straight robot comes out "taut" at 1e-18 or slack at
+    # 0 depending on the last bit of a sum, and what depends on it (the slack flags, a dead
+    # band's sensitivity) with it.
+    slack = t * rho <= ZERO_TENSION_RAD
+    t = np.where(slack, 0.0, t)
     reached = commanded - chain.tendon_stretch * t
     saturated = t >= 0.999 * t_max
     # A pull beyond the limits leaves the tendon short of its command (or at t_max).
     short = st.displacement < reached - 1e-6
     feasible = not (saturated | short).any()
-    slack = t <= 0
-    return Equilibrium(q, np.where(slack, 0.0, t), slack, st.displacement, commanded, gamma,
+    return Equilibrium(q, t, slack, st.displacement, commanded, gamma,
                        bool(converged), feasible, solver, it, chain, residual)
 
 

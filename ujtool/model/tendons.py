@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .compiled import tendon_derivatives, tendon_values
+from .compiled import tendon_derivatives, tendon_values, torque_jacobian_single
 
 Array = NDArray[Any]  # float arrays; masks share the alias (numpy dtypes are not the point here)
 
@@ -110,18 +110,9 @@ class TendonState:
         self.derive()
         assert self.hess_t is not None and self.dlog_phi is not None
         assert self.dlog_psi is not None
-        n2 = self.torque.shape[1]
-        strict, incl, rows, cols = _masks(n2 // 2)
-        w = np.asarray(weights, dtype=float)
-        diagonal = w @ self.hess_t.reshape(len(w), -1)
-        if self.frictionless:  # uniform tension: only the block diagonal
-            jac = np.zeros((n2, n2))
-            jac[rows, cols] = diagonal
-        else:
-            a = w[:, None] * self.torque
-            jac = strict * (a.T @ self.dlog_phi) + incl * (a.T @ self.dlog_psi)
-            jac[rows, cols] += diagonal
-        return jac
+        return torque_jacobian_single(self.hess_t, self.dlog_phi, self.dlog_psi, self.torque,
+                                      np.ascontiguousarray(weights, dtype=float),
+                                      self.frictionless)
 
 def tendon_state(ts: TendonSet, q: Array, mu: float, gamma: Array,
                  jacobian: bool = True) -> TendonState:
@@ -155,19 +146,3 @@ def tendon_state(ts: TendonSet, q: Array, mu: float, gamma: Array,
     if jacobian:
         derive()
     return state
-
-
-_MASKS: dict[int, tuple[Array, Array, Array, Array]] = {}
-
-
-def _masks(n: int) -> tuple[Array, Array, Array, Array]:
-    """Block lower-triangular masks (2n, 2n) and the flat indices of the 2x2 diagonal blocks."""
-    if n not in _MASKS:
-        block = np.ones((2, 2))
-        strict = np.kron(np.tril(np.ones((n, n)), -1), block)
-        incl = np.kron(np.tril(np.ones((n, n))), block)
-        k = np.arange(n)[:, None]
-        rows = (2 * k + np.array([0, 0, 1, 1])).reshape(-1)
-        cols = (2 * k + np.array([0, 1, 0, 1])).reshape(-1)
-        _MASKS[n] = (strict, incl, rows, cols)
-    return _MASKS[n]
