@@ -213,10 +213,28 @@ def shown_but_not_printed(command: Command, printed: str) -> list[str]:
             if _normal(x) and not VARIES.search(x) and _normal(x) not in got]
 
 
+def _inputs(folder: Path, argv: list[str]) -> list[str]:
+    """The files and folders the command's words name that exist in ``folder`` now, each
+    with a digest of its content."""
+    import hashlib
+
+    out = []
+    for word in argv[1:]:
+        name = word.rpartition("=")[2]
+        path = folder / name
+        if not name or name.startswith("-") or not path.exists():
+            continue
+        digest = hashlib.sha256()
+        for f in [path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file()):
+            digest.update(str(f.relative_to(folder)).encode() + b"\0" + f.read_bytes())
+        out.append(f"{name}:{digest.hexdigest()}")
+    return out
+
+
 class _Once:
-    """Each command run once, whichever page prints it: a command already run after the
-    same commands before it (or, in prose, on the bundled files alone) is not run again;
-    the files it wrote are copied into the folder and its output reused."""
+    """Each command run once, whichever page prints it: a command already run on the same
+    inputs (``_inputs``) is not run again; the files it wrote are copied into the folder
+    and its output reused."""
 
     def __init__(self) -> None:
         import threading
@@ -273,7 +291,11 @@ def _run_section(section: Section, folder: Path, port: str, once: _Once
             failures += _interrupted(command, argv, folder, env, where)
             before.append(command.line)
             continue
-        key = (command.line,) if command.inline else (*before, command.line)
+        # The same command on the same inputs (the files its words name, as they are now)
+        # prints and writes the same: run once. Through the emulator, the servos' state
+        # is an input too: there, the commands before it count.
+        key = ((*before, command.line) if EMULATOR_PORT in command.argv
+               else (command.line, *_inputs(folder, command.argv)))
         proc = once.run(key, folder, argv, env)
         before.append(command.line)
         printed += [proc.stdout, proc.stderr]
@@ -321,17 +343,39 @@ def _interrupted(command: Command, argv: list[str], folder: Path, env: dict[str,
     return []
 
 
+#: What a docs command roughly costs (a one-shape estimate is 1), to start the longest
+#: sections first: three run at a time on two cores, and a heavy section started last
+#: would otherwise keep the suite waiting on it alone.
+COSTS = {"diagnose": 8.0, "calibrate": 4.0, "sweep": 8.0, "locomote": 6.0, "actuate": 3.0}
+
+
+def section_cost(section: Section) -> float:
+    total = 0.0
+    for command in section.commands:
+        if command.synopsis:
+            continue
+        cost = COSTS.get(command.argv[1], 1.0)
+        if "ftdcr-v6" in command.line:  # the real recordings: hundreds of 38-joint shapes
+            cost *= 6
+        if "--max-slope" in command.argv:  # a bisection of whole runs
+            cost *= 4
+        total += cost
+    return total
+
+
 @pytest.mark.slow
 def test_every_command_in_the_docs_runs_as_printed(tmp_path):
     from tests.support.emulator import Emulator
 
     sections = all_sections()
+    order = sorted(range(len(sections)), key=lambda i: -section_cost(sections[i]))
     once = _Once()
     with Emulator([1, 2, 3], taut_at=0.0, stiffness=0.5) as emu:
         with ThreadPoolExecutor(3) as pool:
-            results = list(pool.map(
-                lambda pair: _run_section(pair[1], tmp_path / f"s{pair[0]}", emu.port, once),
-                enumerate(sections)))
+            done = dict(zip(order, pool.map(
+                lambda i: _run_section(sections[i], tmp_path / f"s{i}", emu.port, once),
+                order), strict=True))
+    results = [done[i] for i in range(len(sections))]
     failures = [f for r, _ in results for f in r]
     printed = {(s.page, s.title): text for s, (_, text) in zip(sections, results, strict=True)}
     failures += unsourced_figures(printed)

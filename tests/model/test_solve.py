@@ -12,6 +12,7 @@ from scipy.optimize import brentq
 import ujtool
 from ujtool.model import solve
 from ujtool.model.kinematics import rot_z
+from ujtool.model.solve import solve_fast
 
 
 def _robot(**tendon: object) -> ujtool.Robot:
@@ -230,6 +231,24 @@ def test_paper_and_fast_agree_on_bundled_designs(design, commands):
         paper = ujtool.estimate(robot, cmd, solver="paper")
         assert fast.feasible and paper.feasible
         assert np.linalg.norm(fast.tip_mm - paper.tip_mm) < 0.01, cmd
+
+
+def test_a_tendon_let_go_after_a_pull_is_slack_with_no_tension(prototype):
+    """Pulled, released back to zero along a warm-started sequence: every tendon is slack
+    and carries exactly nothing. The Newton solve stops within its tolerance, where a
+    released tendon had been left "taut" at 1e-13 (and, one machine to another, slack
+    at 0), and what follows from the slack flags (a dead band's sensitivity) with it."""
+    chain = prototype.to_model()
+    up = np.linspace(0.0, 3.0, 12)
+    pull = np.column_stack([up, 0.5 * up, 0.0 * up])
+    table = np.vstack([pull, pull[::-1], np.zeros((3, 3))])
+    eq, released = None, 0
+    for d in table:
+        eq = solve_fast(chain, d, previous=eq)
+        if not np.any(d > 0):
+            assert eq.slack.all() and np.all(eq.tension_scale == 0.0)
+            released += 1
+    assert released == 5
 
 
 def test_warm_start_along_a_trajectory_matches_cold_estimates(prototype):

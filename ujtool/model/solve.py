@@ -367,20 +367,22 @@ def equilibrium_from(chain: Chain, q: Array, t: Array, commanded: Array, gamma: 
     return eq
 
 
-#: A tension scale times its lever scale (rad: the joint turn it gives) below this is zero.
-ZERO_TENSION_RAD = 1e-14
+#: A tension whose own term in its tendon's residual (sigma t, weighted by 1/rho like the
+#: residual) is below this is none: the Newton solve stops within 1e-11 of the equilibrium,
+#: so a tendon that should be slack may come out carrying 1e-13 (and a joint turn of as
+#: little), taut or slack by the last bits of a sum.
+ZERO_TENSION = 1e-9
 
 
 def result(chain: Chain, q: Array, t: Array, st: TendonState, commanded: Array,
             gamma: Array, converged: bool, solver: str, it: int, residual: float) -> Equilibrium:
-    _, rho, t_max = chain.scales
+    sigma, rho, t_max = chain.scales
     lim = chain.bend_limit
     q = np.minimum(np.maximum(q, -lim), lim)
-    # A tension whose torques turn no joint by more than rounding does is none: without
-    # this, an unpulled tendon of a straight robot comes out "taut" at 1e-18 or slack at
-    # 0 depending on the last bit of a sum, and what depends on it (the slack flags, a dead
-    # band's sensitivity) with it.
-    slack = t * rho <= ZERO_TENSION_RAD
+    # Without this an unpulled tendon comes out taut at 1e-13 on one machine and slack at 0
+    # on another, and what depends on it (the slack flags, a dead band's sensitivity) with
+    # it: the docs' dead band had screened at 4.2e3 on one and 4.5e3 on the other.
+    slack = sigma * t / rho <= ZERO_TENSION
     t = np.where(slack, 0.0, t)
     reached = commanded - chain.tendon_stretch * t
     saturated = t >= 0.999 * t_max
