@@ -56,7 +56,7 @@ _WANTS_CONFUSION = pytest.StashKey[bool]()
 
 @pytest.fixture(scope="session", autouse=True)
 def confusion_runs(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
-    """The discrepancy confusion matrix (sixteen whole diagnoses, tests/support/diagnose.py),
+    """The discrepancy confusion matrix (eighteen whole diagnoses, tests/support/diagnose.py),
     started in two worker processes as the session begins, when a selected test needs
     it: they run at a lower priority while the other tests do, so the suite takes about
     the longer of the two instead of their sum, and timing-sensitive tests (the servo
