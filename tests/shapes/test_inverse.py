@@ -284,8 +284,12 @@ def test_inverse_command_prints_and_round_trips(tmp_path):
     assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
     again = run("estimate", robot, *sum((["--tendon", f"{k}={v}"] for k, v in
                                           sample["displacements_mm"].items()), []), "--json")
-    tip_again = json.loads(again.stdout)["samples"][0]["tip_mm"]
-    assert np.linalg.norm(np.array(tip_again) - target) < 0.01
+    estimated = json.loads(again.stdout)["samples"][0]
+    assert np.linalg.norm(np.array(estimated["tip_mm"]) - target) < 0.01
+    # the same shape, the same tendon tensions in newtons (the description's stiffness)
+    assert sample["tension_n"]["h1"] > 0 and sample["tension_n"].keys() == {"p0", "h1", "h2"}
+    for name, newtons in estimated["tension_n"].items():
+        assert sample["tension_n"][name] == pytest.approx(newtons, rel=1e-3, abs=1e-4)
 
 
 def test_an_unreachable_single_target_is_exit_2_with_the_closest_tip():

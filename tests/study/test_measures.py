@@ -39,10 +39,19 @@ def test_bad_settings_name_their_key(settings, key):
 
 
 @pytest.mark.slow
-def test_the_measure_is_locomotes_result():
+def test_the_measure_is_locomotes_result(monkeypatch):
+    import ujtool.study.measures as measures
+
     robot = ujtool.load(ROBOT).with_updates({"tendons.*.twist": 39.4784})
     settings = {**_sweep({"tube": 21, "cycles": 1}).settings["locomotion"]}
-    row = measure("locomotion", robot, settings)
+    found = []
+    helix_of = measures._helix
+    monkeypatch.setattr(measures, "_helix", lambda *a: found.append(a) or helix_of(*a))
+    shared: dict = {}  # one design's measures, as the sweep runs them
+    helix = measure("helix", robot, {"tube": 21.0}, design=shared)
+    row = measure("locomotion", robot, settings, design=shared)
+    assert len(found) == 1  # the helix both measures need, found once
+    assert row["locomotion.amplitude_mm"] == settings["amplitude_scale"] * helix["helix.lead_mm"]
     assert set(row) == {f"locomotion.{c}" for c in COLUMNS["locomotion"]}
     assert row["locomotion.note"] is None and row["locomotion.stable"]
     assert math.isnan(row["locomotion.max_slope_deg"])

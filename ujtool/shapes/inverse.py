@@ -82,6 +82,8 @@ class TipSolution:
             "tip_error_mm": round(self.tip_error_mm, 6),
             "displacements_mm": {k: round(v, 6) for k, v in self.displacements.items()},
             "tensions": {k: round(v, 6) for k, v in self.shape.tensions.items()},
+            "tension_n": (None if self.shape.tension_n is None else
+                          {k: round(v, 6) for k, v in self.shape.tension_n.items()}),
             "slack": self.shape.slack,
             "reachable": self.reachable,
             "binding": self.binding,
@@ -260,7 +262,7 @@ class InverseSolver:
             eq = solve(chain, chain_d, gamma, q0=state.q, t0=state.t)
             if not eq.converged:
                 eq = solve(chain, chain_d, gamma)
-        shape = Shape(eq, self.names_, sample)
+        shape = Shape(eq, self.names_, sample, self.robot.joint_stiffness_nmm)
         error = float(np.linalg.norm(shape.tip_mm - target))
         reachable = error <= self.tolerance_mm and eq.feasible
         binding = None if reachable else self._binding(state, eq)

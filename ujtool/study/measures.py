@@ -58,18 +58,20 @@ def columns(measure: str, settings: Mapping[str, Any]) -> dict[str, str]:
 
 def measure(name: str, robot: Robot, settings: Mapping[str, Any],
             nominal: Robot | None = None, cache: dict[Any, Any] | None = None,
-            key: Any = None) -> dict[str, Any]:
+            key: Any = None, design: dict[Any, Any] | None = None) -> dict[str, Any]:
     """The columns of measure ``name`` for ``robot``; ``nominal`` (tip_spread): the design
     the spread is measured from, ``key`` naming it in ``cache`` (kept between the designs
-    of one task)."""
+    of one task); ``design``: what this design's measures share (kept between the measures
+    of one design: the helix that both ``helix`` and ``locomotion`` need, found once)."""
+    design = {} if design is None else design
     if name == "workspace":
         return _workspace(robot, settings)
     if name == "buildable":
         return _buildable(robot)
     if name == "helix":
-        return _helix(robot, float(settings["tube"]))
+        return _helix_once(robot, float(settings["tube"]), design)
     if name == "locomotion":
-        return _locomotion(robot, settings)
+        return _locomotion(robot, settings, design)
     if name == "tip_spread":
         return _tip_spread(robot, settings, nominal, cache if cache is not None else {}, key)
     raise ValueError(f"unknown measure {name!r}")
@@ -148,7 +150,16 @@ def _helix(robot: Robot, tube_mm: float) -> dict[str, Any]:
             "helix.lead_mm": lead, "helix.turns": float(turns), "helix.note": None}
 
 
-def _locomotion(robot: Robot, settings: Mapping[str, Any]) -> dict[str, Any]:
+def _helix_once(robot: Robot, tube_mm: float, design: dict[Any, Any]) -> dict[str, Any]:
+    """``_helix``, found once per design and tube."""
+    slot = ("helix", tube_mm)
+    if slot not in design:
+        design[slot] = _helix(robot, tube_mm)
+    return dict(design[slot])
+
+
+def _locomotion(robot: Robot, settings: Mapping[str, Any], design: dict[Any, Any]
+                ) -> dict[str, Any]:
     from ..dynamics.locomote import GaitRequest, check_tube, locomote, max_slope, tube_for
     from ..dynamics.robot import physical_robot
 
@@ -164,7 +175,7 @@ def _locomotion(robot: Robot, settings: Mapping[str, Any]) -> dict[str, Any]:
         out["locomotion.note"] = note
         return out
 
-    helix = _helix(robot, tube_mm)
+    helix = _helix_once(robot, tube_mm, design)
     if not helix["helix.fits"]:
         return row(helix["helix.note"])
     amplitude = float(settings["amplitude_scale"]) * helix["helix.lead_mm"]

@@ -106,10 +106,11 @@ def run_batch(spec: SweepSpec, designs: list[Design]) -> list[dict[str, Any]]:
                                             "(nominal)")
                 nominal = cache[key]
             measured: dict[str, Any] = {}
+            shared: dict[Any, Any] = {}  # what this design's measures share
             for m in spec.measures:
                 began = time.perf_counter()
                 measured.update(measure(m, robot, spec.settings[m], nominal=nominal,
-                                        cache=cache, key=design.point))
+                                        cache=cache, key=design.point, design=shared))
                 measured[f"{m}.seconds"] = time.perf_counter() - began
             row.update(measured)  # all measures, or none: a failed design's are empty
             row["error"] = None
