@@ -48,7 +48,6 @@ class Command:
     section: str
     line: str
     hardware: bool = False
-    inline: bool = False              # in the prose: a command of its own, on bundled files
     error: str | None = None          # the error line a console block shows after it
     shown: list[str] = field(default_factory=list)   # the output a console block shows
 
@@ -100,7 +99,7 @@ def read_page(path: Path) -> list[Section]:
                     line, hardware = _strip_comment(span)
                     if _is_command(line) and any(f"{b}/" in line for b in BUNDLED):
                         sections[-1].commands.append(Command(path.name, sections[-1].title,
-                                                             line, hardware, inline=True))
+                                                             line, hardware))
         pos = match.end()
         lang, body = match.group(1), match.group(2)
         if lang not in ("", "console", "sh", "bash", "shell"):

@@ -111,10 +111,10 @@ def locomote(
     if json_out:
         print_json(report)
         return
-    _print(report, out_dir, plot, animation)
+    _print(report, run.instability, out_dir, plot, animation)
 
 
-def _print(r: dict, out_dir: Path | None, plot: Path | None,
+def _print(r: dict, instability: str | None, out_dir: Path | None, plot: Path | None,
            animation: Path | None = None) -> None:
     def f(v: float | None, digits: int = 1) -> str:
         return "n/a" if v is None else f"{v:.{digits}f}"
@@ -124,9 +124,9 @@ def _print(r: dict, out_dir: Path | None, plot: Path | None,
               f"wall friction {t['wall_friction']:g}; helical-roll "
               f"{r['gait']['frequency_hz']:g} Hz, amplitude {r['gait']['amplitude_mm']:g} mm"
               + (", reversed" if r["gait"]["reverse"] else ""))
-    if not r["stable"]:
-        why = (r["divergence"] or f"a link {f(r['max_penetration_mm'], 2)} mm into the wall")
-        out.print(f"UNSTABLE simulation ({why}): no result (docs/locomote.md, Numerics)")
+    if instability is not None:
+        out.print(f"UNSTABLE simulation ({instability}): no result (docs/locomote.md, "
+                  "Numerics)")
         return
     out.print(f"advance {f(r['advance_mm'])} mm in all, {f(r['advance_per_cycle_mm'])} mm per "
               f"cycle ({f(r['speed_mm_s'], 2)} mm/s); no slip "

@@ -104,7 +104,17 @@ class Locomotion:
 
     @property
     def stable(self) -> bool:
-        return self.divergence is None and self.max_penetration_mm <= PENETRATION_TOL_MM
+        return self.instability is None
+
+    @property
+    def instability(self) -> str | None:
+        """Why the run is not ``stable`` (MuJoCo's divergence, or a link sunk into the
+        wall), or None when it is."""
+        if self.divergence is not None:
+            return self.divergence
+        if self.max_penetration_mm > PENETRATION_TOL_MM:
+            return f"a link {self.max_penetration_mm:.2f} mm into the wall"
+        return None
 
     @property
     def slip_ratio(self) -> float | None:

@@ -49,11 +49,17 @@ def external_torque(chain: Chain, q: Array) -> tuple[Array, Callable[[], Array]]
     a deferred analytic Jacobian d/dq (see ``load_jacobian``); one state, compiled
     (``ujtool.model.compiled.load_torques_single``; ``load_torques`` is the batch form)."""
     q = np.ascontiguousarray(q, dtype=float)
+    torque = load_torques_single(q, *_compiled_loads(chain))
+    return torque, lambda: load_jacobian(chain, q)
+
+
+def _compiled_loads(chain: Chain) -> tuple[Array, Array, Array]:
+    """The compiled kernels' load arguments: link lengths, the link weight and the tip force
+    (zeros for none)."""
     zero = np.zeros(3)
     weight = zero if chain.link_weight is None else np.asarray(chain.link_weight, float)
     tip = zero if chain.tip_force is None else np.asarray(chain.tip_force, float)
-    torque = load_torques_single(q, np.asarray(chain.link_lengths, dtype=float), weight, tip)
-    return torque, lambda: load_jacobian(chain, q)
+    return np.asarray(chain.link_lengths, dtype=float), weight, tip
 
 
 def load_jacobian(chain: Chain, q: Array) -> Array:
@@ -70,8 +76,4 @@ def load_jacobian(chain: Chain, q: Array) -> Array:
     4n more kinematic passes. Compiled (``ujtool.model.compiled.load_jacobian_single``);
     the tests check it against finite differences of ``load_torques``.
     """
-    zero = np.zeros(3)
-    weight = zero if chain.link_weight is None else np.asarray(chain.link_weight, float)
-    tip = zero if chain.tip_force is None else np.asarray(chain.tip_force, float)
-    return load_jacobian_single(np.ascontiguousarray(q, dtype=float),
-                                np.asarray(chain.link_lengths, dtype=float), weight, tip)
+    return load_jacobian_single(np.ascontiguousarray(q, dtype=float), *_compiled_loads(chain))

@@ -190,8 +190,8 @@ def _locomotion(robot: Robot, settings: Mapping[str, Any], design: dict[Any, Any
                     if settings["max_slope"] else math.nan)
     except UjtoolError as exc:
         return row(str(exc), amplitude_mm=amplitude)
-    unstable = run.divergence or f"a link {run.max_penetration_mm:.2f} mm into the wall"
-    return row(None if run.stable else f"unstable simulation ({unstable})", amplitude_mm=amplitude,
+    return row(None if run.stable else f"unstable simulation ({run.instability})",
+               amplitude_mm=amplitude,
                advance_per_cycle_mm=run.advance_per_cycle_mm,
                slip_ratio=run.slip_ratio if run.slip_ratio is not None else math.nan,
                roll_deg_per_cycle=run.roll_deg_per_cycle,
