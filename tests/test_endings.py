@@ -79,15 +79,17 @@ class _Stderr:
 def _left_in_group(pgid: int, seen: set[int]) -> list[str]:
     """Processes of the command's group, or started by it, still alive now."""
     alive = []
-    for proc in psutil.process_iter(["pid", "cmdline", "status"]):
+    for proc in psutil.process_iter(["pid", "cmdline", "status", "name", "ppid"]):
         if proc.info["status"] == psutil.STATUS_ZOMBIE:
             continue
         try:
             ours = proc.pid in seen or os.getpgid(proc.pid) == pgid
         except ProcessLookupError:
             continue
-        if ours:
-            alive.append(" ".join(proc.info["cmdline"] or [])[:120])
+        if ours:  # one on its way out has no command line: say what it was
+            alive.append(" ".join(proc.info["cmdline"] or [])[:120] or
+                         f"{proc.info['name']} ({proc.info['status']}, parent "
+                         f"{proc.info['ppid']})")
     return alive
 
 

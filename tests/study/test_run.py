@@ -466,8 +466,6 @@ def test_the_command_starts_a_local_cluster(tmp_path):
     processes end with it, the host's own child process does not."""
     import psutil
 
-    from ujtool.study.run import _STARTED
-
     path = write(tmp_path, {"vary": {"links.count": [8, 10, 12]}, "measure": "tip_spread",
                             "tip_spread": {"commands": [{"p0": 2.0}]}})
     host = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
@@ -478,7 +476,7 @@ def test_the_command_starts_a_local_cluster(tmp_path):
         assert host.poll() is None, "the sweep ended a process it did not start"
         after = {p.pid for p in psutil.Process().children(recursive=True)
                  if p.status() != psutil.STATUS_ZOMBIE}
-        assert after <= before and not _STARTED   # the cluster's processes all ended
+        assert after <= before      # the cluster's processes all ended
     finally:
         host.kill()
         host.wait()
@@ -486,3 +484,44 @@ def test_the_command_starts_a_local_cluster(tmp_path):
     report = json.loads(result.stdout)
     assert report["ran_on"] == "local cluster, 2 workers" and report["computed"] == 3
     _same(ujtool.sweep(path).frame, pd.read_parquet(tmp_path / "r.parquet"))
+
+
+def test_a_cluster_ended_as_it_starts_leaves_nothing_started_late(monkeypatch):
+    """What a stop while the cluster starts leaves: a cluster nobody closed, whose nannies
+    would start a worker again when it is ended, and a process started (by the cluster's
+    own thread) while the first ones are being ended. ``end_children`` ends them all, and
+    leaves the host's own process alone."""
+    import psutil
+
+    from ujtool.study.run import end_children, local_client
+
+    host = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
+    late: list[subprocess.Popen] = []
+    real_wait = psutil.wait_procs
+
+    def wait_procs(procs, timeout=None):
+        if not late:  # the cluster's thread starting one more as the first are ended
+            late.append(subprocess.Popen([sys.executable, "-c",
+                                          "import time; time.sleep(120)"]))
+        return real_wait(procs, timeout=timeout)
+
+    before = {p.pid for p in psutil.Process().children(recursive=True)}
+    try:
+        client = local_client(1)
+        assert {p.pid for p in psutil.Process().children(recursive=True)} - before, \
+            "the cluster started no process"
+        monkeypatch.setattr(psutil, "wait_procs", wait_procs)
+        start = time.monotonic()
+        end_children(timeout_s=5.0)
+        monkeypatch.setattr(psutil, "wait_procs", real_wait)
+        assert time.monotonic() - start < 10, "the nannies kept starting workers"
+        time.sleep(1.0)  # a nanny told to restart would have done it by now
+        left = [p for p in psutil.Process().children(recursive=True)
+                if p.pid not in before and p.status() != psutil.STATUS_ZOMBIE]
+        assert left == [] and late[0].poll() is not None, [p.cmdline() for p in left]
+        assert host.poll() is None, "the host's own process was ended"
+        client.close()
+        client.cluster.close()
+    finally:
+        host.kill()
+        host.wait()

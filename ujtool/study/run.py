@@ -14,6 +14,7 @@ import contextlib
 import math
 import os
 import shutil
+import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping
@@ -326,12 +327,26 @@ def _frame(rows: list[dict[str, Any]], spec: SweepSpec) -> pd.DataFrame:
     return frame.sort_values("design").reset_index(drop=True)
 
 
-#: The scratch folders of the local clusters this process started, and the processes each
-#: start added (its nannies, workers, the resource tracker): ``end_children`` ends those,
-#: with whatever they started, and removes the folders; a host program's own children are
-#: not the sweep's and are left alone.
+#: The scratch folders of the local clusters this process started, and the processes it
+#: had before the first of them (pid and start time: a host program's own, left alone by
+#: ``end_children``, which ends every later one with whatever it started, and forgets them).
 _SCRATCH: list[str] = []
-_STARTED: set[int] = set()
+_BEFORE: set[tuple[int, float]] | None = None
+
+
+def _descendants() -> list[Any]:
+    import psutil
+
+    return psutil.Process().children(recursive=True)
+
+
+def _key(proc: Any) -> tuple[int, float] | None:
+    import psutil
+
+    try:
+        return proc.pid, proc.create_time()
+    except psutil.Error:
+        return None
 
 
 def local_client(workers: int) -> Any:
@@ -343,63 +358,75 @@ def local_client(workers: int) -> Any:
     import tempfile
 
     import dask
-    import psutil
     from dask.distributed import Client, LocalCluster
 
-    before = {p.pid for p in psutil.Process().children(recursive=True)}
+    global _BEFORE
+    if _BEFORE is None:
+        _BEFORE = {k for k in map(_key, _descendants()) if k is not None}
     scratch = tempfile.mkdtemp(prefix="ujtool-dask-")
     _SCRATCH.append(scratch)
     # the workers' statistical profiler samples every thread each 10 ms: for numpy-bound
     # tasks that is time taken from the model, and nobody reads it without a dashboard
-    try:  # the processes it starts recorded even when a signal stops it part way
-        with dask.config.set({"distributed.worker.profile.enabled": False,
-                              "temporary-directory": scratch}):
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   # the scheduler's HTTP server (no dashboard without
-                                   # bokeh) on a free port of this machine only: two
-                                   # sweeps side by side do not contend for 8787; the
-                                   # workers' logs off (a design's failure is its row's
-                                   # error, and a worker losing its scheduler as a
-                                   # stopped sweep closes is no news)
-                                   dashboard_address="127.0.0.1:0",
-                                   silence_logs=logging.CRITICAL, local_directory=scratch)
-        return Client(cluster)
-    finally:
-        _STARTED.update(p.pid for p in psutil.Process().children(recursive=True)
-                        if p.pid not in before)
+    with dask.config.set({"distributed.worker.profile.enabled": False,
+                          "temporary-directory": scratch}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               # the scheduler's HTTP server (no dashboard without
+                               # bokeh) on a free port of this machine only: two
+                               # sweeps side by side do not contend for 8787; the
+                               # workers' logs off (a design's failure is its row's
+                               # error, and a worker losing its scheduler as a
+                               # stopped sweep closes is no news)
+                               dashboard_address="127.0.0.1:0",
+                               silence_logs=logging.CRITICAL, local_directory=scratch)
+    return Client(cluster)
 
 
-def end_children(timeout_s: float = 10.0) -> None:
-    """End every process the local clusters of this one started, and reap it: their
-    workers and nannies, and Python's multiprocessing resource tracker (which
-    would otherwise outlive this process for a moment, re-parented to init); processes
-    started before (a host program's own) are left alone. Asked to stop first (SIGTERM),
-    killed after ``timeout_s``. Then the local clusters' scratch folders are removed."""
-    import shutil
+def end_children(timeout_s: float = 10.0, settle_s: float = 0.25) -> None:
+    """End every process started since this one's first local cluster, and reap it: the
+    clusters' workers, and Python's multiprocessing resource tracker (which would otherwise
+    outlive this process for a moment, re-parented to init); processes started before (a
+    host program's own) are left alone. Asked to stop first (SIGTERM), killed after
+    ``timeout_s``. Then the local clusters' scratch folders are removed.
 
+    A cluster stopped while it starts goes on starting in its own thread: its nannies (in
+    this process) may start a worker after the others were ended, or restart one that was.
+    So the nannies are told not to restart, and the ending goes round until no new process
+    has appeared for ``settle_s``."""
     import psutil
 
-    children = []
-    for child in psutil.Process().children(recursive=True):
-        if child.pid in _STARTED or any(a.pid in _STARTED for a in _parents(child)):
-            children.append(child)
-    for child in children:
-        with contextlib.suppress(psutil.Error):
-            child.terminate()
-    _, alive = psutil.wait_procs(children, timeout=timeout_s)
-    for child in alive:
-        with contextlib.suppress(psutil.Error):
-            child.kill()
-    psutil.wait_procs(alive, timeout=timeout_s)
-    _STARTED.clear()
+    global _BEFORE
+    if _BEFORE is not None:
+        _no_restarts()
+        quiet = False
+        deadline = time.monotonic() + 3 * timeout_s
+        while time.monotonic() < deadline:
+            ours = [c for c in _descendants() if _key(c) not in _BEFORE]
+            if not ours:
+                if quiet:
+                    break
+                quiet = True
+                time.sleep(settle_s)
+                continue
+            quiet = False
+            for child in ours:
+                with contextlib.suppress(psutil.Error):
+                    child.terminate()
+            _, alive = psutil.wait_procs(ours, timeout=timeout_s)
+            for child in alive:
+                with contextlib.suppress(psutil.Error):
+                    child.kill()
+            psutil.wait_procs(alive, timeout=timeout_s)
+    _BEFORE = None  # a later cluster counts what was there before it anew
     while _SCRATCH:
         shutil.rmtree(_SCRATCH.pop(), ignore_errors=True)
 
 
-def _parents(proc: Any) -> list[Any]:
-    import psutil
-
-    try:
-        return list(proc.parents())
-    except psutil.Error:
-        return []
+def _no_restarts() -> None:
+    """Tell this process's dask nannies not to start their worker again when it ends (what
+    a cluster's own shutdown does first)."""
+    nanny = sys.modules.get("distributed.nanny")
+    if nanny is None:
+        return
+    for one in list(nanny.Nanny._instances):
+        with contextlib.suppress(Exception):
+            one.close_gracefully(reason="ujtool: the sweep is ending")
