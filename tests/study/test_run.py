@@ -525,3 +525,18 @@ def test_a_cluster_ended_as_it_starts_leaves_nothing_started_late(monkeypatch):
     finally:
         host.kill()
         host.wait()
+
+
+def test_a_stop_signal_while_the_cluster_starts_is_held_and_a_second_is_not():
+    """Within the cluster's start a Ctrl-C is noted, not raised (the cluster is closed
+    first, then it is raised); a second one is raised at once; the handler is as before
+    afterwards."""
+    from ujtool.study.run import _stop_signals_held
+
+    before = signal.getsignal(signal.SIGINT)
+    with _stop_signals_held() as held:
+        signal.raise_signal(signal.SIGINT)
+        assert held == [signal.SIGINT]
+        with pytest.raises(KeyboardInterrupt):
+            signal.raise_signal(signal.SIGINT)
+    assert signal.getsignal(signal.SIGINT) is before

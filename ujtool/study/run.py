@@ -14,10 +14,11 @@ import contextlib
 import math
 import os
 import shutil
+import signal
 import sys
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -353,7 +354,13 @@ def local_client(workers: int) -> Any:
     """A ``Client`` on a local cluster of ``workers`` processes, one thread each (the model
     is numpy-bound: processes, not threads, scale it). Its workers keep their files in a
     temporary folder of its own (not dask's shared ``dask-scratch-space``), removed by
-    ``end_children``."""
+    ``end_children``.
+
+    A stop signal while the cluster starts (Ctrl-C, SIGTERM, SIGHUP) is held until it has
+    started, then the cluster is closed the way it closes after a sweep and the signal is
+    raised: stopped part way, the cluster's own thread would go on starting workers (and
+    its nannies restarting the ones ended) behind the command's back. A second signal is
+    raised at once."""
     import logging
     import tempfile
 
@@ -365,42 +372,92 @@ def local_client(workers: int) -> Any:
         _BEFORE = {k for k in map(_key, _descendants()) if k is not None}
     scratch = tempfile.mkdtemp(prefix="ujtool-dask-")
     _SCRATCH.append(scratch)
-    # the workers' statistical profiler samples every thread each 10 ms: for numpy-bound
-    # tasks that is time taken from the model, and nobody reads it without a dashboard
-    with dask.config.set({"distributed.worker.profile.enabled": False,
-                          "temporary-directory": scratch}):
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               # the scheduler's HTTP server (no dashboard without
-                               # bokeh) on a free port of this machine only: two
-                               # sweeps side by side do not contend for 8787; the
-                               # workers' logs off (a design's failure is its row's
-                               # error, and a worker losing its scheduler as a
-                               # stopped sweep closes is no news)
-                               dashboard_address="127.0.0.1:0",
-                               silence_logs=logging.CRITICAL, local_directory=scratch)
-    return Client(cluster)
+    with _stop_signals_held() as held:
+        # the workers' statistical profiler samples every thread each 10 ms: for
+        # numpy-bound tasks that is time taken from the model, and nobody reads it without
+        # a dashboard
+        with dask.config.set({"distributed.worker.profile.enabled": False,
+                              "temporary-directory": scratch}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   # the scheduler's HTTP server (no dashboard without
+                                   # bokeh) on a free port of this machine only: two
+                                   # sweeps side by side do not contend for 8787; the
+                                   # workers' logs off (a design's failure is its row's
+                                   # error, and a worker losing its scheduler as a
+                                   # stopped sweep closes is no news)
+                                   dashboard_address="127.0.0.1:0",
+                                   silence_logs=logging.CRITICAL, local_directory=scratch)
+        try:
+            client = Client(cluster)
+        finally:
+            if held:
+                with contextlib.suppress(Exception):
+                    cluster.close()
+        if held:
+            client.close()
+    if held:  # raised as it would have been, by the handler it would have met
+        handler = signal.getsignal(held[0])
+        if callable(handler):
+            handler(held[0], None)
+        raise KeyboardInterrupt
+    return client
+
+
+@contextlib.contextmanager
+def _stop_signals_held() -> Iterator[list[int]]:
+    """Within: the first stop signal is noted in the list yielded, not raised; a second is
+    raised at once. Signals ignored or left to the system's default, and any signal off
+    the main thread (where Python cannot take them), are as they were."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield []
+        return
+    held: list[int] = []
+    before: dict[int, Callable[[int, Any], Any]] = {}
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        handler = signal.getsignal(sig)
+        if callable(handler):
+            before[sig] = handler
+
+    def restore() -> None:
+        for num, handler in before.items():
+            signal.signal(num, handler)
+
+    def hold(signum: int, frame: Any) -> None:
+        if held:
+            restore()
+            before[signum](signum, frame)
+        held.append(signum)
+
+    for num in before:
+        signal.signal(num, hold)
+    try:
+        yield held
+    finally:
+        restore()
 
 
 def end_children(timeout_s: float = 10.0, settle_s: float = 0.25) -> None:
     """End every process started since this one's first local cluster, and reap it: the
-    clusters' workers, and Python's multiprocessing resource tracker (which would otherwise
-    outlive this process for a moment, re-parented to init); processes started before (a
-    host program's own) are left alone. Asked to stop first (SIGTERM), killed after
-    ``timeout_s``. Then the local clusters' scratch folders are removed.
+    clusters' workers, and last Python's multiprocessing resource tracker (which would
+    otherwise outlive this process for a moment, re-parented to init; it goes last, as the
+    workers ending may still call on it); processes started before (a host program's own)
+    are left alone. Asked to stop first (SIGTERM), killed after ``timeout_s``. Then the
+    local clusters' scratch folders are removed.
 
-    A cluster stopped while it starts goes on starting in its own thread: its nannies (in
-    this process) may start a worker after the others were ended, or restart one that was.
-    So the nannies are told not to restart, and the ending goes round until no new process
-    has appeared for ``settle_s``."""
-    import psutil
-
+    Should a cluster still be starting in its own thread (a second stop signal while it
+    starts), its nannies (in this process) may start a worker after the others were ended,
+    or restart one that was: so the nannies are told not to restart, and the workers' ending
+    goes round until no new process has appeared for ``settle_s``."""
     global _BEFORE
     if _BEFORE is not None:
+        before = _BEFORE
         _no_restarts()
         quiet = False
         deadline = time.monotonic() + 3 * timeout_s
         while time.monotonic() < deadline:
-            ours = [c for c in _descendants() if _key(c) not in _BEFORE]
+            ours = [c for c in _descendants() if _key(c) not in before and not _tracker(c)]
             if not ours:
                 if quiet:
                     break
@@ -408,17 +465,35 @@ def end_children(timeout_s: float = 10.0, settle_s: float = 0.25) -> None:
                 time.sleep(settle_s)
                 continue
             quiet = False
-            for child in ours:
-                with contextlib.suppress(psutil.Error):
-                    child.terminate()
-            _, alive = psutil.wait_procs(ours, timeout=timeout_s)
-            for child in alive:
-                with contextlib.suppress(psutil.Error):
-                    child.kill()
-            psutil.wait_procs(alive, timeout=timeout_s)
+            _end(ours, timeout_s)
+        _end([c for c in _descendants() if _key(c) not in before], timeout_s)
     _BEFORE = None  # a later cluster counts what was there before it anew
     while _SCRATCH:
         shutil.rmtree(_SCRATCH.pop(), ignore_errors=True)
+
+
+def _end(procs: list[Any], timeout_s: float) -> None:
+    """SIGTERM, and SIGKILL to those still alive after ``timeout_s``; each reaped."""
+    import psutil
+
+    for child in procs:
+        with contextlib.suppress(psutil.Error):
+            child.terminate()
+    _, alive = psutil.wait_procs(procs, timeout=timeout_s)
+    for child in alive:
+        with contextlib.suppress(psutil.Error):
+            child.kill()
+    psutil.wait_procs(alive, timeout=timeout_s)
+
+
+def _tracker(proc: Any) -> bool:
+    """Whether ``proc`` is a multiprocessing resource tracker."""
+    import psutil
+
+    try:
+        return "multiprocessing.resource_tracker" in " ".join(proc.cmdline())
+    except psutil.Error:
+        return False
 
 
 def _no_restarts() -> None:
