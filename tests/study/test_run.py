@@ -530,13 +530,22 @@ def test_a_cluster_ended_as_it_starts_leaves_nothing_started_late(monkeypatch):
 def test_a_stop_signal_while_the_cluster_starts_is_held_and_a_second_is_not():
     """Within the cluster's start a Ctrl-C is noted, not raised (the cluster is closed
     first, then it is raised); a second one is raised at once; the handler is as before
-    afterwards."""
+    afterwards. An ignored Ctrl-C stays ignored."""
     from ujtool.study.run import _stop_signals_held
 
-    before = signal.getsignal(signal.SIGINT)
-    with _stop_signals_held() as held:
-        signal.raise_signal(signal.SIGINT)
-        assert held == [signal.SIGINT]
-        with pytest.raises(KeyboardInterrupt):
+    # as a terminal starts the command (a CI runner's background job ignores SIGINT, and
+    # an ignored signal stays ignored)
+    outside = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with _stop_signals_held() as held:
             signal.raise_signal(signal.SIGINT)
-    assert signal.getsignal(signal.SIGINT) is before
+            assert held == [signal.SIGINT]
+            with pytest.raises(KeyboardInterrupt):
+                signal.raise_signal(signal.SIGINT)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        with _stop_signals_held() as held:
+            signal.raise_signal(signal.SIGINT)  # ignored, as it was
+        assert held == [] and signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, outside)
