@@ -364,15 +364,15 @@ def section_cost(section: Section) -> float:
 
 @pytest.mark.slow
 def test_every_command_in_the_docs_runs_as_printed(tmp_path):
-    from tests.support.emulator import Emulator
+    from tests.support.emulator import emulator_process
 
     sections = all_sections()
     order = sorted(range(len(sections)), key=lambda i: -section_cost(sections[i]))
     once = _Once()
-    with Emulator([1, 2, 3], taut_at=0.0, stiffness=0.5) as emu:
+    with emulator_process([1, 2, 3]) as port:  # beside three heavy sections
         with ThreadPoolExecutor(3) as pool:
             done = dict(zip(order, pool.map(
-                lambda i: _run_section(sections[i], tmp_path / f"s{i}", emu.port, once),
+                lambda i: _run_section(sections[i], tmp_path / f"s{i}", port, once),
                 order), strict=True))
     results = [done[i] for i in range(len(sections))]
     failures = [f for r, _ in results for f in r]

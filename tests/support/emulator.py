@@ -19,13 +19,15 @@ Run ``python -m tests.support.emulator`` to get a bus to point ``ujtool actuate 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import select
 import threading
 import time
 import tty
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 
 HEADER = b"\xff\xff\xfd\x00"
 BROADCAST = 0xFE
@@ -405,6 +407,29 @@ class Emulator:
             error, data = servo.read(addr, length)
             replies.append(self._status(servo, error, data))
         return replies
+
+
+@contextlib.contextmanager
+def emulator_process(ids: list[int] | tuple[int, ...] = (1, 2, 3)) -> Iterator[str]:
+    """A bus of emulated servos (default settings) served by a process of its own: its
+    port. For tests that run heavy work beside the bus: an emulator thread in the test
+    process shares that process's interpreter lock and garbage collector with the rest of
+    the session, and one long pause there is a servo that does not answer."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen([sys.executable, "-m", "tests.support.emulator", "--ids",
+                             *map(str, ids)], cwd=root, stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        port = proc.stdout.readline().strip()
+        if not port:
+            raise RuntimeError(f"the emulator did not start (exit code {proc.wait()})")
+        yield port
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
 
 
 def main() -> None:
