@@ -70,3 +70,33 @@ def _caught(fn) -> BaseException:
     except BaseException as exc:
         return exc
     raise AssertionError("expected an exception")
+
+
+def test_a_stop_signal_a_library_dropped_is_raised_at_the_next_progress_report():
+    """A signal inside compiled code comes back as an ``Exception``; a library that takes any
+    ``Exception`` for its own failure drops it and goes on. The command's next progress
+    report raises it again, so the command still ends; a new command starts with none."""
+    from ujtool.cli._app import Status, handles_errors
+    from ujtool.cli.signals import PENDING
+
+    try:
+        try:  # what a library's "except Exception" does with the SystemError it came as
+            try:
+                _raise_interrupted(signal.SIGTERM, None)
+            except Interrupted as exc:
+                raise SystemError("returned a result with an exception set") from exc
+        except Exception:  # noqa: BLE001 - the library's handler
+            pass
+        status = Status("sampling")
+        with pytest.raises(Interrupted) as info:
+            status.update("sampling: 20000 of 2e+06 shapes")
+        assert info.value.signum == signal.SIGTERM
+
+        @handles_errors
+        def command() -> str:
+            Status("next").update("a new command's progress")
+            return "ran"
+
+        assert command() == "ran"   # the old signal is not the new command's
+    finally:
+        PENDING.clear()

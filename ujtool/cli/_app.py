@@ -23,7 +23,7 @@ from ..io.files import (
     check_output_file,
     output_folder,
 )
-from .signals import REPORTED, exit_code, interrupt_of, signal_name
+from .signals import PENDING, exit_code, interrupt_of, raise_if_lost, reported, signal_name
 
 # markup=False: paths, tendon names and messages are printed as they are (a file called
 # "[bold].yaml" or a hint "[gx, gy, gz]" must not be read as rich markup).
@@ -62,8 +62,11 @@ class Status:
             self._live.__exit__(*exc)
 
     def update(self, message: str, stage: str | None = None) -> None:
-        """Show ``message``; ``stage`` (default: the message) marks a new step."""
+        """Show ``message``; ``stage`` (default: the message) marks a new step. A stop
+        signal a library dropped is raised again here (``signals.raise_if_lost``)."""
         import time
+
+        raise_if_lost()
 
         now = time.monotonic()
         stage = message if stage is None else stage
@@ -133,6 +136,7 @@ def handles_errors(fn: F) -> F:
             # importlib reading a .pyc) is not the user's to hear about
             warnings.simplefilter("ignore", ResourceWarning)
             warnings.showwarning = _show_warning
+            PENDING.clear()  # this command's own stop signals from here on
             try:
                 return fn(*args, **kwargs)
             except UjtoolError as exc:
@@ -143,7 +147,7 @@ def handles_errors(fn: F) -> F:
                 stop = interrupt_of(exc)
                 if stop is None:
                     raise
-                REPORTED.append(True)
+                reported()
                 print_error(f"interrupted ({signal_name(stop)}); files not finished were "
                             "removed, finished ones kept")
                 raise typer.Exit(exit_code(stop)) from None

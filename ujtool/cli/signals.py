@@ -27,6 +27,8 @@ class Interrupted(KeyboardInterrupt):
 #: 130, and ``main`` then says what it was.
 RECEIVED: list[int] = []
 REPORTED: list[bool] = []
+#: The stop signal raised in the running command and not yet reported (``raise_if_lost``).
+PENDING: list[int] = []
 
 
 def _swallowed_here(frame: Any) -> bool:
@@ -43,7 +45,26 @@ def _raise(signum: int, frame: Any, exc: KeyboardInterrupt) -> None:
         _thread.interrupt_main(signal.Signals(signum))
         return
     RECEIVED.append(signum)
+    PENDING[:] = [signum]
     raise exc
+
+
+def raise_if_lost() -> None:
+    """Raise again a stop signal whose exception was lost before anything reported it.
+    A signal that lands inside compiled code comes back as an ``Exception`` (a
+    ``SystemError`` it caused), and a library that takes any ``Exception`` for a failure of
+    its own (a cache it then rebuilds, a step it retries) drops it and goes on: the command
+    would run on as if no signal had come. Called where a long job reports its progress
+    (``Status``), which no command does while it unwinds from a stop."""
+    if PENDING:
+        signum = PENDING[-1]
+        raise KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
+
+
+def reported() -> None:
+    """The stop signal has been told to the user: it is no longer pending."""
+    REPORTED.append(True)
+    PENDING.clear()
 
 
 def _raise_interrupted(signum: int, frame: Any) -> None:
@@ -90,7 +111,7 @@ def signal_name(exc: KeyboardInterrupt) -> str:
 def exit_interrupted(exc: KeyboardInterrupt, done: str = "nothing was written") -> None:
     """End the process on a signal that came outside a command (while the modules load):
     one line on stderr, the signal's exit code."""
-    REPORTED.append(True)
+    reported()
     sys.stderr.write(f"error: interrupted ({signal_name(exc)}); {done}\n")
     sys.stderr.flush()
     sys.exit(exit_code(exc))
