@@ -322,12 +322,15 @@ def speed_limit_mm_s(servo: Servo, profile_velocity: int) -> float:
 
 
 def check_plan(robot: Robot, plan: Plan, zeros: dict[str, int], *,
-               model: bool = True) -> PlanCheck:
+               model: bool = True, speed: bool = True) -> PlanCheck:
     """Hold every target of ``plan`` against servo limits and the model; raise on the first
-    violation (``InputError`` / ``DescriptionError`` / ``InfeasibleError``)."""
+    violation (``InputError`` / ``DescriptionError`` / ``InfeasibleError``). ``speed``
+    False: a move faster than a servo is recorded in the report, not refused (a simulation
+    follows it at the servo's speed)."""
     act = actuators_of(robot)
     report = PlanCheck()
     at = plan.time
+    check_speed = speed
     for j, servo in enumerate(act.servos):
         key = f"actuators.servos[{j}]"
         name, column = servo.tendon, plan.displacement[:, j]
@@ -349,15 +352,15 @@ def check_plan(robot: Robot, plan: Plan, zeros: dict[str, int], *,
                              f"position {ticks[k]} ticks, outside the servo's range "
                              f"{POSITION_RANGE[0]}..{POSITION_RANGE[1]} (check its zero)")
         limit = speed_limit_mm_s(servo, act.profile_velocity)
-        speed = np.abs(np.diff(column)) / np.maximum(np.diff(at), 1e-9) if len(at) > 1 else [0.0]
-        k = int(np.argmax(speed))
-        if speed[k] > limit * 1.0001:
-            raise InputError(f"{plan.source}: tendon {name} moves at {speed[k]:.1f} mm/s at "
+        rates = np.abs(np.diff(column)) / np.maximum(np.diff(at), 1e-9) if len(at) > 1 else [0.0]
+        k = int(np.argmax(rates))
+        if check_speed and rates[k] > limit * 1.0001:
+            raise InputError(f"{plan.source}: tendon {name} moves at {rates[k]:.1f} mm/s at "
                              f"t={at[k]:.2f} s; servo {servo.id} follows at most {limit:.1f} mm/s "
                              f"on its {servo.spool_radius:g} mm spool"
                              + (" (actuators.profile_velocity)" if act.profile_velocity else ""))
         report.max_mm[name], report.min_mm[name] = float(column.max()), float(column.min())
-        report.max_speed_mm_s[name], report.speed_limit_mm_s[name] = float(speed[k]), limit
+        report.max_speed_mm_s[name], report.speed_limit_mm_s[name] = float(rates[k]), limit
     if model:
         _check_model(robot, plan, act, report)
     return report

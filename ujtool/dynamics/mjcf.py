@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,87 +37,58 @@ from numpy.typing import NDArray
 from ..io.description import Robot, tendon_way_points
 from ..model.kinematics import world_way_points
 from .bodies import Bodies, MassProperties
+from .contact import SoftConstraint
+from .tube import Wall
 
 Array = NDArray[np.float64]
 
 MM = 1e-3
-#: Armature (kg m^2) on every joint axis, the base's free joint included: a numerical
-#: inertia that keeps the stiff tendon modes of gram-sized links resolvable at the time step
-#: (docs/locomote.md: it changes a 0.33 Hz gait's joint torques by about 1e-4 of the
-#: stiffness torques).
-ARMATURE = 1e-6
+#: A joint's stop (two link faces meeting at the bend limit, about a link radius from the
+#: joint axis) is this many times stiffer than the joint's bending: printed faces of
+#: 1e5..1e6 N/m at 5..8 mm give 10 to 100 times the backbone's 0.46 N m/rad.
+STOP_STIFFNESS = 50.0
+#: The contact force (N) at which an exported wall's Hertz stiffness is linearized
+#: (``locomote`` then follows each link's own force).
+NOMINAL_CONTACT_N = 1.0
 
 
 @dataclass(frozen=True)
 class Numerics:
-    """How the scene is integrated (docs/locomote.md, "Numerics"): the time step (s); the
-    contacts' and joint limits' time constant (s; MuJoCo's soft constraints, critically
-    damped); ``inertia_scale`` multiplies every mass and inertia while gravity is divided by
-    it, so weights, tendon forces and contact forces are the robot's own and only the
-    inertial forces of a slow gait grow (1: the robot as built); friction cone refinement
-    (``impratio``) and no-slip iterations that remove MuJoCo's creep at sticking contacts."""
+    """How the scene is integrated (docs/locomote.md, "Numerics"): the time step (s), the
+    friction cones' refinement (``impratio``) and the no-slip iterations that remove
+    MuJoCo's creep at sticking contacts. Masses, inertias and gravity are the robot's own;
+    contacts and joint stops have physical stiffnesses (``contact.soft_constraint``), so
+    the step is the one numerical choice the answer may depend on, and
+    ``locomote --check-numerics`` halves it."""
 
     timestep: float = 5e-4
-    contact_timeconst: float = 2e-3
-    inertia_scale: float = 100.0
     impratio: float = 10.0
     noslip_iterations: int = 5
 
-
-#: The robot as built, for `export`: the real masses; a time step its contacts resolve.
-EXACT = Numerics(timestep=2.5e-4, contact_timeconst=1e-3, inertia_scale=1.0)
+    def halved(self) -> Numerics:
+        return replace(self, timestep=self.timestep / 2)
 
 
 @dataclass(frozen=True)
-class Tube:
-    """A straight tube's inner wall (mm, deg): its axis rises from the world origin along
-    ``(cos slope, 0, sin slope)``; the wall is a ring of ``segments`` capsules along the
-    axis, each touching its neighbours and tangent to the bore. A link's contact sphere of
-    radius r then reaches at most ``radius_error_mm(r)`` beyond the bore (between two
-    capsules) and exactly to it on a capsule."""
+class Placement:
+    """Where the robot lies: in the tube's ``wall``, its base at ``start_mm`` (world frame),
+    ``pointing`` -1 tip first down the axis; the tether's entrance at ``entrance_mm`` on the
+    axis (None: no tether) with its drag ``tether_drag_n`` (the most its friction holds)."""
 
-    inner_diameter: float
-    length: float
-    slope_deg: float = 0.0
-    wall_friction: float = 0.8
-    segments: int = 24
-    capsule_radius_mm: float = 2.0
+    wall: Wall
+    pointing: int
+    start_mm: Array
+    entrance_mm: float | None = None
+    tether_drag_n: float = 0.0
 
 
-    def radius_error_mm(self, contact_radius_mm: float) -> float:
-        """How much further from the axis than on a true bore (``R - r``) a sphere of radius
-        r gets, sitting in the groove between two capsules."""
-        return wall_error(self.inner_diameter / 2, self.segments, contact_radius_mm,
-                          self.capsule_radius_mm)
+@dataclass(frozen=True)
+class Softness:
+    """The physical constraints as MuJoCo's parameters: each hinge's stop (2n) and each
+    body's wall contact (base and links, n + 1; None without a tube)."""
 
-    @property
-    def axis(self) -> Array:
-        s = math.radians(self.slope_deg)
-        return np.array([math.cos(s), 0.0, math.sin(s)])
-
-
-def wall_error(bore_radius: float, segments: int, sphere_radius: float,
-               capsule_radius: float) -> float:
-    """The groove error of a capsule ring (mm): with capsule centres at C = R + rc, a sphere
-    touching two neighbours sits on their bisector at x = C cos(pi/N) - sqrt((r + rc)^2 -
-    C^2 sin(pi/N)^2) from the axis, instead of R - r on a true bore."""
-    half = math.pi / segments
-    rc = capsule_radius
-    c = bore_radius + rc
-    x = c * math.cos(half) - math.sqrt((sphere_radius + rc) ** 2 - (c * math.sin(half)) ** 2)
-    return x - (bore_radius - sphere_radius)
-
-
-def segments_for(bore_radius: float, sphere_radius: float, tolerance_mm: float,
-                 capsule_radius: float) -> int:
-    """Fewest capsules (a multiple of 4, at least 12, each overlapping its neighbours) whose
-    groove error is within tolerance for a contact sphere of ``sphere_radius``."""
-    n = 12
-    while n < 4096 and (wall_error(bore_radius, n, sphere_radius, capsule_radius) > tolerance_mm
-                        or (bore_radius + capsule_radius) * math.sin(math.pi / n)
-                        >= capsule_radius):
-        n += 4
-    return n
+    stops: list[SoftConstraint]
+    contacts: list[SoftConstraint] | None = None
 
 
 @dataclass(frozen=True)
@@ -168,63 +139,78 @@ def numbers(values: Array | list[float] | tuple[float, ...], scale: float = 1.0)
     return " ".join(f"{float(v) * scale:.10g}" for v in values)
 
 
-def _inertial(parent: ET.Element, p: MassProperties, scale: float) -> None:
-    mass, com, inertia = p.si(scale)
+def _inertial(parent: ET.Element, p: MassProperties) -> None:
+    mass, com, inertia = p.si()
     ET.SubElement(parent, "inertial", pos=numbers(com), mass=f"{mass:.10g}",
                   fullinertia=numbers(inertia))
 
 
-def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *, tube: Tube | None = None,
-               gravity: bool = True, contact_centres: list[float] | None = None,
-               numerics: Numerics = EXACT, pointing: int = 1) -> str:
-    """The MJCF text of the robot (and tube; ``pointing`` -1 lays the robot in it tip
-    first down the axis). ``contact_centres``: per body (base, links)
-    the height (mm, its own frame) of its contact sphere, of the links' outer radius."""
+def _soft(element: ET.Element, c: SoftConstraint, ref: str, imp: str) -> None:
+    element.set(ref, numbers(c.solref))
+    element.set(imp, numbers(c.solimp))
+
+
+def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *,
+               placement: Placement | None = None, gravity: bool = True,
+               contact_centres: list[float] | None = None, numerics: Numerics = Numerics(),
+               softness: Softness | None = None) -> str:
+    """The MJCF text of the robot (and, with a ``placement``, of the tube it lies in, on a
+    free base). ``contact_centres``: per body (base, links) the height (mm, its own frame) of
+    its contact sphere, of the links' outer radius. ``softness``: the joint stops' and wall
+    contacts' physical parameters (``scene.soft_parameters``); without it MuJoCo's
+    defaults stand in (a first pass that only serves to read the bodies' inverse weights)."""
     n = robot.n_joints
     lengths = robot.link_lengths
     radius = robot.outer_diameter / 2 * MM
     root = ET.Element("mujoco", model=robot.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
     num = numerics
-    g = -9.81 / num.inertia_scale if gravity else 0.0
     ET.SubElement(root, "option", timestep=f"{num.timestep:g}", integrator="implicitfast",
                   impratio=f"{num.impratio:g}", noslip_iterations=str(num.noslip_iterations),
-                  cone="elliptic", gravity=f"0 0 {g:.10g}")
+                  cone="elliptic", gravity=f"0 0 {-9.81 if gravity else 0.0:g}")
     custom = ET.SubElement(root, "custom")
     for name, value in phys.rest_length.items():
         ET.SubElement(custom, "numeric", name=f"rest_length_{name}", data=f"{value:.12g}")
     ET.SubElement(custom, "numeric", name="joint_stiffness_nm_per_rad",
                   data=numbers(phys.stiffness))
-    ET.SubElement(custom, "numeric", name="inertia_scale", data=f"{num.inertia_scale:g}")
     default = ET.SubElement(root, "default")
-    ET.SubElement(default, "joint", armature=f"{ARMATURE:g}")
     hinge = ET.SubElement(default, "default", {"class": "hinge"})
     joint = ET.SubElement(hinge, "joint", type="hinge", damping=f"{phys.damping:.10g}",
                           limited="true",
-                          range=f"{-phys.bend_limit_rad:.12g} {phys.bend_limit_rad:.12g}",
-                          solreflimit=f"{num.contact_timeconst:g} 1")
+                          range=f"{-phys.bend_limit_rad:.12g} {phys.bend_limit_rad:.12g}")
     if phys.friction_torque > 0:  # Coulomb friction in the joints (joint_friction)
         joint.set("frictionloss", f"{phys.friction_torque:.10g}")
-    # the robot's geoms touch the tube's, never each other (contype 1, conaffinity 2)
-    ET.SubElement(default, "geom", contype="1", conaffinity="2", condim="3",
+    # the robot's geoms touch the tube's, never each other (contype 1, conaffinity 2); their
+    # priority makes each contact take the link's parameters (its own Hertz stiffness)
+    ET.SubElement(default, "geom", contype="1", conaffinity="2", condim="3", priority="2",
                   rgba="0.85 0.75 0.55 1")
     ET.SubElement(default, "site", size=f"{0.3 * MM:g}", rgba="0.8 0.2 0.2 1")
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", pos="0 0 1", dir="0 0 -1", directional="true")
     wp = tendon_way_points(robot)
-    if tube is not None:
-        _tube(world, tube, num.contact_timeconst)
-        q = along_axis(tube.slope_deg, pointing)
-        # the robot in the middle of the tube
-        middle = (tube.length - pointing * robot.length_mm) / 2
-        start = tube.axis * middle * MM
-        base = ET.SubElement(world, "body", name="base", pos=numbers(start), quat=numbers(q))
+    contacts = softness.contacts if softness is not None else None
+    ring = placement is not None and placement.wall.capsules
+    if placement is not None:
+        wall = placement.wall
+        if ring:
+            _wall(world, wall)
+        else:
+            _bore(world, wall, n + 1, placement.start_mm)
+        q = along_axis(wall.tube.slope_deg, placement.pointing)
+        base = ET.SubElement(world, "body", name="base", pos=numbers(placement.start_mm, MM),
+                             quat=numbers(q))
         ET.SubElement(base, "joint", name="base", type="free")
+        if placement.entrance_mm is not None:
+            ET.SubElement(world, "site", name="tether_entrance",
+                          pos=numbers(wall.tube.axis * placement.entrance_mm, MM))
+            ET.SubElement(base, "site", name="tether", pos="0 0 0")
     else:
         base = ET.SubElement(world, "body", name="base", pos="0 0 0")
-    _inertial(base, bodies.properties[0], num.inertia_scale)
+    _inertial(base, bodies.properties[0])
     centres = contact_centres or [-5.0] + [float(v) / 2 for v in lengths]
-    _sphere(base, "base", radius, centres[0])
+    friction = placement.wall.tube.friction if ring and placement is not None else None
+    _sphere(base, "base", radius, centres[0], friction, contacts[0] if ring and contacts
+            else None)
     for i in range(len(wp)):
         ET.SubElement(base, "site", name=f"{robot.tendon_names[i]}_0", pos=numbers(wp[i, 0], MM))
     parent = base
@@ -233,10 +219,14 @@ def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *, tube: Tube | Non
         body = ET.SubElement(parent, "body", name=f"link{k + 1}", pos=numbers(pos, MM))
         for a, (axis, label) in enumerate((("1 0 0", "alpha"), ("0 1 0", "beta"))):
             ref = 0.0 if phys.rest_angles is None else float(phys.rest_angles[2 * k + a])
-            ET.SubElement(body, "joint", {"class": "hinge"}, name=f"{label}{k + 1}", axis=axis,
-                          stiffness=f"{phys.stiffness[k]:.10g}", springref=f"{ref:.12g}")
-        _inertial(body, bodies.properties[k + 1], num.inertia_scale)
-        _sphere(body, f"link{k + 1}", radius, centres[k + 1])
+            hinge_el = ET.SubElement(body, "joint", {"class": "hinge"}, name=f"{label}{k + 1}",
+                                     axis=axis, stiffness=f"{phys.stiffness[k]:.10g}",
+                                     springref=f"{ref:.12g}")
+            if softness is not None:
+                _soft(hinge_el, softness.stops[2 * k + a], "solreflimit", "solimplimit")
+        _inertial(body, bodies.properties[k + 1])
+        _sphere(body, f"link{k + 1}", radius, centres[k + 1], friction,
+                contacts[k + 1] if ring and contacts else None)
         for i in range(len(wp)):
             for j, p in ((2 * k + 1, wp[i, 2 * k + 1]), (2 * k + 2, wp[i, 2 * k + 2])):
                 if not np.isnan(p).any():
@@ -251,6 +241,20 @@ def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *, tube: Tube | Non
         for j in range(wp.shape[1]):
             if not np.isnan(wp[i, j]).any():
                 ET.SubElement(spatial, "site", site=f"{name}_{j}")
+    if placement is not None and placement.entrance_mm is not None:
+        # the tether's drag: dry friction on its length, which grows as the base moves away
+        # from the entrance (docs/locomote.md, "The tether")
+        tether = ET.SubElement(tendons, "spatial", name="tether", width=f"{0.5 * MM:g}",
+                               frictionloss=f"{placement.tether_drag_n:.10g}",
+                               rgba="0.3 0.3 0.3 1")
+        ET.SubElement(tether, "site", site="tether_entrance")
+        ET.SubElement(tether, "site", site="tether")
+    if placement is not None and not ring:
+        _pairs(root, placement.wall.tube.friction, n + 1, contacts)
+        # a hand holds the base where it lies until the gait has curled the robot
+        # (``locomote`` lets go at the end of the ramp: data.eq_active)
+        hold = ET.SubElement(root, "equality")
+        ET.SubElement(hold, "weld", name="hold", body1="base")
     if phys.max_tension:
         actuators = ET.SubElement(root, "actuator")
         for name, force in phys.max_tension.items():
@@ -275,28 +279,77 @@ def along_axis(slope_deg: float, pointing: int = 1) -> tuple[float, float, float
     return (math.cos(theta / 2), 0.0, math.sin(theta / 2), 0.0)
 
 
-def _sphere(body: ET.Element, name: str, radius: float, z_mm: float) -> None:
-    ET.SubElement(body, "geom", name=name, type="sphere", size=f"{radius:.10g}",
-                  pos=numbers((0.0, 0.0, z_mm), MM), mass="0")
+def _sphere(body: ET.Element, name: str, radius: float, z_mm: float, friction: float | None,
+            contact: SoftConstraint | None) -> None:
+    geom = ET.SubElement(body, "geom", name=name, type="sphere", size=f"{radius:.10g}",
+                         pos=numbers((0.0, 0.0, z_mm), MM), mass="0")
+    if friction is not None:
+        geom.set("friction", f"{friction:.6g} 0.005 0.0001")
+    if contact is not None:
+        _soft(geom, contact, "solref", "solimp")
 
 
-def _tube(world: ET.Element, tube: Tube, timeconst: float) -> None:
-    """The wall: a ring of ``tube.segments`` overlapping capsules along the axis, each
-    tangent to the bore. Its contacts' time constant is ``Numerics.contact_timeconst``:
-    MuJoCo's soft contacts scale with the bodies' mass, and with the default (20 ms) links
-    of a gram would sink into the wall."""
+def _bore(world: ET.Element, wall: Wall, count: int, start_mm: Array) -> None:
+    """The exact bore: one plane per body (``bore0`` under the base, ``bore<k>`` under
+    link k), each on a mocap body that ``locomote`` moves before every step so that it is
+    tangent to the bore under its body's contact sphere (``scene.Bore``). They start under
+    the base's start, at the bottom of the bore."""
+    tube = wall.tube
+    radial = start_mm - (start_mm @ tube.axis) * tube.axis
+    out = radial / np.linalg.norm(radial) if np.linalg.norm(radial) > 1e-9 else \
+        np.array([math.sin(math.radians(tube.slope_deg)), 0.0,
+                  -math.cos(math.radians(tube.slope_deg))])
+    pos, quat = plane_pose(tube, out, start_mm @ tube.axis)
+    for k in range(count):
+        body = ET.SubElement(world, "body", name=f"bore{k}", mocap="true", pos=numbers(pos, MM),
+                             quat=numbers(quat))
+        ET.SubElement(body, "geom", name=f"bore{k}", type="plane", size="0 0 0.001",
+                      contype="0", conaffinity="0", group="1", rgba="0.4 0.5 0.7 0.0")
+
+
+def plane_pose(tube: object, outward: Array, along_mm: float) -> tuple[Array, Array]:
+    """Position (mm) and quaternion of the plane tangent to the bore at the unit radial
+    direction ``outward``, ``along_mm`` along the axis: its normal (z) points to the axis,
+    its x along the axis."""
+    axis = tube.axis  # type: ignore[attr-defined]
+    radius = tube.radius  # type: ignore[attr-defined]
+    z = -outward
+    y = np.cross(z, axis)
+    frame = np.column_stack([axis, y, z])
+    q = np.zeros(4)
+    import mujoco
+
+    mujoco.mju_mat2Quat(q, frame.ravel())
+    return axis * along_mm + outward * radius, q
+
+
+def _pairs(root: ET.Element, friction: float, count: int,
+           contacts: list[SoftConstraint] | None) -> None:
+    """Each body's sphere against its own bore plane, with the wall's friction and the
+    body's contact parameters (``contact.soft_constraint``)."""
+    pairs = ET.SubElement(root, "contact")
+    names = ["base"] + [f"link{k}" for k in range(1, count)]
+    for k, name in enumerate(names):
+        pair = ET.SubElement(pairs, "pair", name=f"wall_{name}", geom1=name, geom2=f"bore{k}",
+                             condim="3",
+                             friction=f"{friction:.6g} {friction:.6g} 0.005 0.0001 0.0001")
+        if contacts is not None:
+            _soft(pair, contacts[k], "solref", "solimp")
+
+
+def _wall(world: ET.Element, wall: Wall) -> None:
+    """The wall: a ring of ``wall.segments`` overlapping capsules along the axis, each
+    tangent to the bore, each a static body of its own. The contacts take the links'
+    parameters (their priority is higher)."""
+    tube = wall.tube
     q = along_axis(tube.slope_deg)
-    rc = tube.capsule_radius_mm
-    centre_r = tube.inner_diameter / 2 + rc
-    for j in range(tube.segments):
-        # each capsule a static body of its own: the broad phase then tests a link only
-        # against the few capsules beside it
+    rc = wall.capsule_radius_mm
+    centre_r = tube.radius + rc
+    for j in range(wall.segments):
         body = ET.SubElement(world, "body", name=f"wall{j}", pos="0 0 0", quat=numbers(q))
-        phi = 2 * math.pi * j / tube.segments
+        phi = 2 * math.pi * j / wall.segments
         x, y = centre_r * math.cos(phi), centre_r * math.sin(phi)
         ET.SubElement(body, "geom", name=f"wall{j}", type="capsule", size=f"{rc * MM:.10g}",
-                      fromto=numbers((x, y, 0.0, x, y, tube.length), MM),
-                      friction=f"{tube.wall_friction:.6g} 0.005 0.0001",
-                      solref=f"{timeconst:g} 1", solimp="0.95 0.99 0.0001", priority="1",
-                      rgba="0.4 0.5 0.7 0.25", group="1",
-                      contype="2", conaffinity="1", mass="0")
+                      fromto=numbers((x, y, 0.0, x, y, wall.length), MM), priority="1",
+                      rgba="0.4 0.5 0.7 0.25", group="1", contype="2", conaffinity="1",
+                      mass="0")

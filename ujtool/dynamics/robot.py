@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from ..design.parts import Design, build_design
 from ..io.description import Robot
 from .bodies import Bodies, bodies_of
-from .mjcf import EXACT, Numerics, Physical, Tube, build_mjcf, physical
+from .mjcf import Numerics, Physical, Placement, physical
 
 
 @dataclass(frozen=True)
@@ -26,11 +26,12 @@ class PhysicalRobot:
     def contact_radius_mm(self) -> float:
         return self.robot.outer_diameter / 2
 
-    def mjcf(self, *, tube: Tube | None = None, gravity: bool = True,
-             numerics: Numerics = EXACT, pointing: int = 1) -> str:
-        return build_mjcf(self.robot, self.bodies, self.physical, tube=tube, gravity=gravity,
-                          contact_centres=self.contact_centres, numerics=numerics,
-                          pointing=pointing)
+    def mjcf(self, placement: Placement | None = None, *, gravity: bool = True,
+             numerics: Numerics = Numerics()) -> str:
+        """The MJCF text (``scene.scene_xml``): fixed to the world, or placed in a tube."""
+        from .scene import scene_xml
+
+        return scene_xml(self, placement, gravity=gravity, numerics=numerics)
 
 
 def physical_robot(robot: Robot, source: str = "<description>",

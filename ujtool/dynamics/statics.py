@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ConvergenceError
 from ..model.chain import Chain
-from .mjcf import EXACT, MM
+from .mjcf import MM
 from .robot import PhysicalRobot
 from .stepping import caught_warnings, divergence
 
@@ -54,7 +54,7 @@ def settle(phys: PhysicalRobot, displacements: ArrayLike, *, seconds: float = 6.
     rad/s) or ``seconds`` of simulated time have passed."""
     import mujoco
 
-    model = mujoco.MjModel.from_xml_string(phys.mjcf(gravity=False, numerics=EXACT))
+    model = mujoco.MjModel.from_xml_string(phys.mjcf(gravity=False))
     data = mujoco.MjData(model)
     names = list(phys.physical.max_tension)
     d = np.asarray(displacements, dtype=float)

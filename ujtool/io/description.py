@@ -301,6 +301,20 @@ class Physics(_Strict):
     tendon_stiffness: Annotated[Num, _in(0, 1e7, lo_open=True, unit=" N/mm")] = 20.0
 
 
+class Tether(_Strict):
+    """Project extension (docs/description.md): the tether that leaves the base and runs down
+    the tube to the servos (for `locomote`). ``length``: mm of it in the tube (default: the
+    simulated tube behind the robot); ``mass_per_length``: g/m; ``friction``: its friction
+    coefficient on the tube's wall; ``torsional_stiffness``: the torque (N mm) one metre of
+    it returns per radian of twist (a length L returns that times 1 m / L). The defaults are
+    a bundle of three tendons in PTFE Bowden sheaths (docs/locomote.md, "The tether")."""
+
+    length: Annotated[Num, _in(0, MAX_MM, unit=" mm")] | None = None
+    mass_per_length: Annotated[Num, _in(0, 10_000, unit=" g/m")] = 16.0
+    friction: Annotated[Num, _in(0, 100)] = 0.3
+    torsional_stiffness: Annotated[Num, _in(0, 1e6, unit=" N mm/rad for a metre")] = 0.9
+
+
 class Robot(_Strict):
     """A whole robot description (SPEC section 1)."""
 
@@ -314,6 +328,7 @@ class Robot(_Strict):
     manufacturing: Manufacturing = Field(default_factory=Manufacturing)
     actuators: Actuators | None = None
     physics: Physics = Field(default_factory=Physics)
+    tether: Tether = Field(default_factory=Tether)
 
     # -- derived views -------------------------------------------------------------------
     @property

@@ -1,0 +1,439 @@
+"""What a locomotion run reports: its measures over every physics step, its honest outcome
+and its warnings (``Locomotion``, ``measure``), and the files `locomote --out` writes.
+
+Outcomes, in the order they are decided (docs/locomote.md, "What it reports"):
+
+- ``unstable``: MuJoCo's integration blew up, or a link sank into the wall beyond the
+  indentation its force explains;
+- ``left_the_tube``: the robot left the simulated tube, or its centre of mass ended more
+  than one robot length from where it started, against the gait's sense;
+- ``spins_in_place``: the steady advance is below 5 % of the no-slip advance (for the
+  straight robot, which forms no helix: below 0.1 mm per cycle);
+- ``advances``: the steady cycles and the run as a whole both advance in the gait's sense;
+- ``slides_back``: anything else.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..actuate.plan import actuators_of
+from .contact import hertz_indentation_mm
+from .scene import hertz_of
+
+if TYPE_CHECKING:
+    from .locomote import GaitRequest, Series, Setup
+    from .tether import TetherLoad
+    from .tube import Tube, Wall
+
+Array = NDArray[np.float64]
+
+OUTCOMES = ("advances", "slides_back", "spins_in_place", "left_the_tube", "unstable")
+#: A contact sunk further into the wall than its spring explains at its force, by more
+#: than this (mm), makes the run unstable.
+SINK_TOL_MM = 0.25
+#: ``spins_in_place``: |slip ratio| below this.
+SPIN_SLIP = 0.05
+#: ... or, for the straight robot, a steady advance below this (mm per cycle).
+SPIN_MM = 0.1
+#: A slip ratio above this is faster than rolling: a numerical warning.
+FAST_SLIP = 1.02
+#: ``--check-numerics``: converged when halving the step changes the advance by at most
+#: this (%).
+CONVERGED_PCT = 5.0
+#: A spool behind its goal by more than this (mm) is reported.
+LAG_TOL_MM = 0.5
+
+
+@dataclass(frozen=True)
+class Steady:
+    """The steady window (s): from half a cycle after the ramp in (when the run has at least
+    two full cycles) to the ramp out."""
+
+    start: float
+    end: float
+
+    @classmethod
+    def of(cls, gait: GaitRequest) -> Steady:
+        period = 1.0 / gait.frequency_hz
+        ramp = 0.5 * period
+        return cls(ramp + (0.5 * period if gait.cycles >= 2 else 0.0),
+                   ramp + gait.cycles * period)
+
+
+@dataclass(frozen=True)
+class NumericsCheck:
+    """The run again at half the time step: its advance per cycle and the change (%)."""
+
+    timestep_s: float
+    advance_per_cycle_mm: float
+    change_pct: float
+    converged: bool
+
+    @classmethod
+    def of(cls, run: Locomotion, half: Locomotion) -> NumericsCheck:
+        """The change relative to the larger of the run's advance and 5 % of its no-slip
+        advance (a robot that barely moves is not judged on noise)."""
+        scale = max(abs(run.advance_per_cycle_mm), SPIN_SLIP * run.no_slip_advance_per_cycle_mm,
+                    SPIN_MM)
+        change = 100.0 * (half.advance_per_cycle_mm - run.advance_per_cycle_mm) / scale
+        ok = math.isfinite(change) and abs(change) <= CONVERGED_PCT and half.outcome == run.outcome
+        return cls(half.numerics_timestep, half.advance_per_cycle_mm, change, ok)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"timestep_s": self.timestep_s,
+                "advance_per_cycle_mm": _r(self.advance_per_cycle_mm, 3),
+                "change_pct": _r(self.change_pct, 2), "converged": self.converged}
+
+
+@dataclass(frozen=True)
+class Locomotion:
+    """One simulated run: what `locomote` reports (``to_json``) and the series behind it."""
+
+    robot: str
+    tube: Tube
+    wall: Wall
+    gait: GaitRequest
+    numerics_timestep: float
+    numerics: dict[str, Any]
+    time_s: Array              # (N,) control samples
+    commanded_mm: Array        # (N, 3) the goals sent
+    spool_mm: Array            # (N, 3) where the spools were
+    tension_n: Array           # (N, 3) tendon tensions at the samples
+    axial_mm: Array            # (N,) centre of mass along the axis from its start
+    roll_deg: Array            # (N,) the base's turn about the axis from its start
+    tip_mm: Array              # (N, 3) world frame
+    tendons: tuple[str, ...]
+    snapshots: list[tuple[float, Array]]  # (time, backbone (n+1, 3) world mm)
+    steady: tuple[float, float]
+    outcome: str
+    warnings: list[str]
+    advance_per_cycle_mm: float
+    roll_deg_per_cycle: float
+    no_slip_advance_per_cycle_mm: float
+    no_slip_roll_deg_per_cycle: float | None
+    helix_pitch_deg: float | None
+    wall_normal_force_n: float
+    wall_normal_force_peak_n: float
+    wall_indentation_mm: float
+    wall_hertz_indentation_mm: float
+    wall_contact_force_n: float
+    weight_n: float
+    tension_mean_n: dict[str, float]
+    max_tendon_tension_n: float
+    max_servo_torque_nm: float
+    servo_torque_limit_nm: float
+    servo_feasible: bool
+    servo_speed_mm_s: float
+    servo_speed_limit_mm_s: float
+    servo_lag_mm: float
+    at_bend_limit_fraction: float
+    tether: TetherLoad | None
+    tether_drag_n: float
+    tether_pull_n: float
+    tether_twist_turns: float
+    max_penetration_mm: float
+    divergence: str | None
+    left_tube: bool
+    joint_stiffness_nmm: float
+    joint_stiffness_source: str
+    contacts_mean: float
+    realtime_factor: float
+    mujoco_version: str
+    contact_radius_mm: float
+    scene_xml: str = field(repr=False)
+    frames: list[tuple[float, Array, float]] = field(default_factory=list, repr=False)
+    max_slope_deg: float | None = None
+    numerics_check: NumericsCheck | None = None
+
+    @property
+    def advance_mm(self) -> float:
+        return float(self.axial_mm[-1]) if len(self.axial_mm) else math.nan
+
+    @property
+    def stable(self) -> bool:
+        """Neither diverged, nor sank into the wall, nor left the tube."""
+        return self.outcome not in ("unstable", "left_the_tube")
+
+    @property
+    def instability(self) -> str | None:
+        """Why the run is not ``stable``, or None when it is."""
+        if self.divergence is not None:
+            return self.divergence
+        if self.outcome == "unstable":
+            return (f"a link {self.max_penetration_mm:.2f} mm deeper into the wall than its "
+                    "contact force explains")
+        if self.outcome == "left_the_tube":
+            return "the robot left the tube"
+        return None
+
+    @property
+    def slip_ratio(self) -> float | None:
+        ns = self.no_slip_advance_per_cycle_mm
+        if ns == 0 or not math.isfinite(self.advance_per_cycle_mm):
+            return None
+        return self.gait.sense * self.advance_per_cycle_mm / ns
+
+    @property
+    def load_n(self) -> float:
+        """What the grip must hold along the axis: the weight's pull down the slope and the
+        tether's (its weight and the most its drag holds)."""
+        s = math.sin(math.radians(abs(self.tube.slope_deg)))
+        return self.weight_n * s + self.tether_pull_n
+
+    @property
+    def grip_margin(self) -> float | None:
+        """Wall friction x normal force over ``load_n``; None when nothing pulls."""
+        load = self.load_n
+        if load < 1e-12 or not math.isfinite(self.wall_normal_force_n):
+            return None
+        return self.tube.friction * self.wall_normal_force_n / load
+
+    def to_json(self) -> dict[str, Any]:
+        tube = self.tube.to_json() | {"length_mm": round(self.wall.length, 3),
+                                      "wall_capsules": self.wall.segments}
+        return {
+            "robot": self.robot,
+            "outcome": self.outcome,
+            "warnings": list(self.warnings),
+            "tube": tube,
+            "gait": {"name": "helical-roll", "frequency_hz": self.gait.frequency_hz,
+                     "amplitude_mm": self.gait.amplitude_mm, "cycles": self.gait.cycles,
+                     "reverse": self.gait.reverse},
+            "advance_mm": _r(self.advance_mm, 3),
+            "advance_per_cycle_mm": _r(self.advance_per_cycle_mm, 3),
+            "speed_mm_s": _r(self.advance_per_cycle_mm * self.gait.frequency_hz, 3),
+            "roll_deg_per_cycle": _r(self.roll_deg_per_cycle, 2),
+            "no_slip_advance_per_cycle_mm": _r(self.no_slip_advance_per_cycle_mm, 3),
+            "no_slip_roll_deg_per_cycle": _r(self.no_slip_roll_deg_per_cycle, 2),
+            "slip_ratio": _r(self.slip_ratio, 3),
+            "helix_pitch_deg": _r(self.helix_pitch_deg, 2),
+            "wall_normal_force_n": _r(self.wall_normal_force_n),
+            "wall_normal_force_peak_n": _r(self.wall_normal_force_peak_n),
+            "wall_contact_force_n": _r(self.wall_contact_force_n),
+            "wall_indentation_mm": _r(self.wall_indentation_mm, 4),
+            "wall_hertz_indentation_mm": _r(self.wall_hertz_indentation_mm, 4),
+            "weight_n": _r(self.weight_n),
+            "grip_margin": _r(self.grip_margin, 3),
+            "tendon_tension_mean_n": {k: _r(v, 3) for k, v in self.tension_mean_n.items()},
+            "max_tendon_tension_n": _r(self.max_tendon_tension_n, 3),
+            "max_servo_torque_nm": _r(self.max_servo_torque_nm),
+            "servo_torque_limit_nm": _r(self.servo_torque_limit_nm),
+            "servo_speed_mm_s": _r(self.servo_speed_mm_s, 2),
+            "servo_speed_limit_mm_s": _r(self.servo_speed_limit_mm_s, 2),
+            "servo_lag_mm": _r(self.servo_lag_mm, 3),
+            "servo_feasible": self.servo_feasible,
+            "at_bend_limit_fraction": _r(self.at_bend_limit_fraction, 4),
+            "tether": None if self.tether is None else self.tether.to_json(),
+            "tether_drag_n": _r(self.tether_drag_n),
+            "tether_twist_turns": _r(self.tether_twist_turns, 3),
+            "joint_stiffness_nmm_per_rad": _r(self.joint_stiffness_nmm, 3),
+            "joint_stiffness_source": self.joint_stiffness_source,
+            "stable": self.stable,
+            "divergence": self.divergence,
+            "max_penetration_mm": _r(self.max_penetration_mm),
+            "contacts_mean": _r(self.contacts_mean, 2),
+            "realtime_factor": _r(self.realtime_factor, 2),
+            "mujoco_version": self.mujoco_version,
+            "max_slope_deg": self.max_slope_deg,
+            "numerics": dict(self.numerics),
+            "numerics_check": None if self.numerics_check is None
+            else self.numerics_check.to_json(),
+        }
+
+
+def _r(v: float | None, n: int = 4) -> float | None:
+    if v is None or not math.isfinite(v):
+        return None
+    return round(float(v), n)
+
+
+# -- measuring a run ------------------------------------------------------------------------
+
+def measure(setup: Setup, series: Series) -> Locomotion:
+    """The run's figures: the steady cycles' advance and roll (linear fits), every force and
+    tension over every physics step (the steady mean, the run's peak), its outcome and
+    warnings."""
+    import mujoco
+
+    from .locomote import base_roll_per_cycle, no_slip_per_cycle
+
+    phys, gait, tube = setup.phys, setup.gait, setup.tube
+    robot = phys.robot
+    p = series.periods
+    t = series.time_s
+    window_s = Steady.of(gait)
+    period = 1.0 / gait.frequency_hz
+    window = (t >= window_s.start) & (t <= window_s.end)
+    complete = series.divergence is None and not series.left_tube and window.sum() >= 3
+    nan = math.nan
+    if complete:
+        per_cycle = float(np.polyfit(t[window], series.axial_mm[window], 1)[0]) * period
+        roll_cycle = float(np.polyfit(t[window], series.roll_deg[window], 1)[0]) * period
+    else:
+        per_cycle = roll_cycle = nan
+    steps = float(p.steps[window].sum())
+
+    def mean(values: Array) -> float:
+        return float(values[window].sum() / steps) if steps else nan
+
+    normal = mean(p.normal_sum)
+    contacts = mean(p.contacts_sum)
+    per_contact = normal / contacts if contacts and math.isfinite(normal) else nan
+    indented = float(p.indented[window].sum())
+    indentation = float(p.indentation_sum[window].sum() / indented) if indented else nan
+    hertz = hertz_of(tube, phys.contact_radius_mm)
+    hertz_depth = (hertz_indentation_mm(per_contact, hertz.modulus_pa, hertz.radius_mm)
+                   if math.isfinite(per_contact) else nan)
+    tension_mean = {name: (float(p.tension_sum[window, i].sum() / steps) if steps else nan)
+                    for i, name in enumerate(series_names(setup))}
+    peak_tension = p.tension_max.max(axis=0) if len(p.steps) else np.zeros(3)
+    fits = series.pitch_deg[np.isfinite(series.pitch_deg)]
+    pitch = float(fits.mean()) if len(fits) else setup.free_pitch
+    if gait.amplitude_mm == 0:
+        pitch = None
+    no_slip = no_slip_per_cycle(phys.contact_radius_mm, pitch)
+    no_slip_roll = (None if pitch is None else
+                    base_roll_per_cycle(phys.contact_radius_mm, tube.radius, pitch))
+    act = actuators_of(robot)
+    servos = {s.tendon: s for s in act.servos}
+    torques = [float(peak_tension[i]) * servos[n].spool_radius * 1e-3
+               for i, n in enumerate(series_names(setup))]
+    limits = [servos[n].torque_limit_nm for n in series_names(setup)]
+    demand = (np.abs(np.diff(setup.plan.displacement, axis=0)).max(initial=0.0)
+              * setup.plan.rate_hz)
+    speed_ok = bool(demand <= setup.speed_limit_mm_s.min() * 1.0001)
+    torque_ok = all(tq <= lim * 1.0001 for tq, lim in zip(torques, limits, strict=True))
+    weight = float(phys.bodies.total_mass_g) * 1e-3 * 9.81
+    tether = setup.tether if setup.placement.entrance_mm is not None else None
+    pull = (0.0 if tether is None else
+            max(0.0, tether.along_slope_n(tube.slope_deg)) + tether.drag_n(tube.slope_deg))
+    drag = mean(p.drag_sum) if tether is not None else 0.0
+    twist = float(series.roll_deg[-1]) / 360.0 if len(series.roll_deg) else 0.0
+    at_limit = float(p.at_limit[window].sum() / steps) if steps else 0.0
+    sunk = series.max_penetration_mm > SINK_TOL_MM
+    lag = float(setup.spools.max_lag_mm)
+    stiffness_source = "calibrated" if robot.physics.joint_stiffness is not None else "default"
+    outcome = decide(gait, series, per_cycle, no_slip, sunk, robot.length_mm)
+    numerics = {"timestep_s": setup.numerics.timestep, "impratio": setup.numerics.impratio,
+                "noslip_iterations": setup.numerics.noslip_iterations,
+                "masses": "the robot's own"}
+    run = Locomotion(
+        robot=robot.name, tube=tube, wall=setup.wall, gait=gait, numerics_timestep=setup.numerics.timestep,
+        numerics=numerics, time_s=t, commanded_mm=series.goal_mm, spool_mm=series.spool_mm,
+        tension_n=series.tension_n, axial_mm=series.axial_mm, roll_deg=series.roll_deg,
+        tip_mm=series.tip_mm, tendons=series_names(setup), snapshots=series.snapshots,
+        steady=(window_s.start, window_s.end), outcome=outcome, warnings=[],
+        advance_per_cycle_mm=per_cycle, roll_deg_per_cycle=roll_cycle,
+        no_slip_advance_per_cycle_mm=no_slip, no_slip_roll_deg_per_cycle=no_slip_roll,
+        helix_pitch_deg=pitch, wall_normal_force_n=normal,
+        wall_normal_force_peak_n=float(p.normal_max[window].max(initial=nan))
+        if window.any() else nan,
+        wall_indentation_mm=indentation, wall_hertz_indentation_mm=hertz_depth,
+        wall_contact_force_n=per_contact, weight_n=weight, tension_mean_n=tension_mean,
+        max_tendon_tension_n=float(peak_tension.max(initial=0.0)),
+        max_servo_torque_nm=max(torques), servo_torque_limit_nm=min(limits),
+        servo_feasible=speed_ok and torque_ok, servo_speed_mm_s=float(demand),
+        servo_speed_limit_mm_s=float(setup.speed_limit_mm_s.min()), servo_lag_mm=lag,
+        at_bend_limit_fraction=at_limit, tether=tether, tether_drag_n=drag,
+        tether_pull_n=pull, tether_twist_turns=twist,
+        max_penetration_mm=series.max_penetration_mm, divergence=series.divergence,
+        left_tube=series.left_tube or outcome == "left_the_tube",
+        joint_stiffness_nmm=robot.joint_stiffness_nmm,
+        joint_stiffness_source=stiffness_source,
+        contacts_mean=contacts if math.isfinite(contacts) else 0.0,
+        realtime_factor=float(t[-1] / series.wall_s) if len(t) and series.wall_s > 0 else nan,
+        mujoco_version=mujoco.__version__, contact_radius_mm=phys.contact_radius_mm,
+        scene_xml=setup.scene_xml, frames=series.frames)
+    run.warnings.extend(warnings_of(run))
+    return run
+
+
+def series_names(setup: Setup) -> tuple[str, ...]:
+    return setup.plan.tendons
+
+
+def decide(gait: GaitRequest, series: Series, per_cycle: float, no_slip: float, sunk: bool,
+           robot_length_mm: float) -> str:
+    """The run's outcome (the module's docstring gives the rules)."""
+    if series.divergence is not None or sunk:
+        return "unstable"
+    net = gait.sense * (float(series.axial_mm[-1]) if len(series.axial_mm) else 0.0)
+    if series.left_tube or net < -robot_length_mm:
+        return "left_the_tube"
+    if not math.isfinite(per_cycle):
+        return "unstable"
+    steady = gait.sense * per_cycle
+    if (no_slip > 0 and abs(steady) < SPIN_SLIP * no_slip) or (no_slip == 0
+                                                              and abs(steady) < SPIN_MM):
+        return "spins_in_place"
+    if steady > 0 and net > 0:
+        return "advances"
+    return "slides_back"
+
+
+def warnings_of(run: Locomotion) -> list[str]:
+    """What the figures of a run should be read with."""
+    out = []
+    slip = run.slip_ratio
+    if slip is not None and slip > FAST_SLIP:
+        out.append(f"numerics: slip ratio {slip:.2f} is faster than rolling without slip "
+                   f"(above {FAST_SLIP:g}); check the run with --check-numerics")
+    across = run.weight_n * math.cos(math.radians(run.tube.slope_deg))
+    if math.isfinite(run.wall_normal_force_n) and run.wall_normal_force_n < across:
+        out.append(f"the robot barely touches the wall: the steady wall force "
+                   f"{run.wall_normal_force_n:.3g} N is less than its weight across the axis "
+                   f"({across:.3g} N); the helix does not press on the bore")
+    if run.at_bend_limit_fraction > 0:
+        out.append(f"joints at their bend limit {100 * run.at_bend_limit_fraction:.1f} % of "
+                   "the steady cycles: the pull bends the robot to its stops")
+    if run.servo_speed_mm_s > run.servo_speed_limit_mm_s * 1.0001:
+        out.append(f"the gait asks {run.servo_speed_mm_s:.0f} mm/s of the spools and the "
+                   f"servos turn them at {run.servo_speed_limit_mm_s:.0f} mm/s: the run "
+                   f"follows the servos, up to {run.servo_lag_mm:.1f} mm behind the command")
+    if run.max_servo_torque_nm > run.servo_torque_limit_nm * 1.0001:
+        out.append(f"a tendon needs {run.max_servo_torque_nm:.2f} N m of its servo, beyond "
+                   f"its {run.servo_torque_limit_nm:.2f} N m: the tension is held at the "
+                   "servo's limit")
+    if run.numerics_check is not None and not run.numerics_check.converged:
+        out.append(f"numerics: half the time step changes the advance by "
+                   f"{run.numerics_check.change_pct:+.1f} % (more than {CONVERGED_PCT:g} %)")
+    return out
+
+
+# -- files ----------------------------------------------------------------------------------
+
+def trajectory_table(run: Locomotion) -> Any:
+    """trajectory.csv's table (pandas): time, commanded displacements and spool positions
+    (mm), tendon tensions (N), the centre of mass along the axis (mm), the base's roll
+    (deg), the tip (mm, world)."""
+    import pandas as pd
+
+    cols: dict[str, Array] = {"time_s": run.time_s}
+    for i, t in enumerate(run.tendons):
+        cols[f"{t}_mm"] = run.commanded_mm[:, i]
+    for i, t in enumerate(run.tendons):
+        cols[f"{t}_tension_n"] = run.tension_n[:, i]
+    for i, t in enumerate(run.tendons):
+        cols[f"{t}_spool_mm"] = run.spool_mm[:, i]
+    cols["axial_mm"] = run.axial_mm
+    cols["roll_deg"] = run.roll_deg
+    for i, axis in enumerate("xyz"):
+        cols[f"tip_{axis}_mm"] = run.tip_mm[:, i]
+    return pd.DataFrame(cols)
+
+
+def write_run(run: Locomotion, folder: Any) -> None:
+    """trajectory.csv, scene.xml and locomotion.json into ``folder`` (staged by the
+    caller: all of them appear together or none)."""
+    folder = Path(folder)
+    trajectory_table(run).to_csv(folder / "trajectory.csv", index=False, float_format="%.6g")
+    (folder / "scene.xml").write_text(run.scene_xml)
+    (folder / "locomotion.json").write_text(json.dumps(run.to_json(), indent=2) + "\n")
