@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 import ujtool
-from ujtool.dynamics.locomote import GaitRequest, locomote, tube_for
+from ujtool.dynamics.locomote import GaitRequest, Options, locomote
+from ujtool.dynamics.tube import Tube
 from ujtool.dynamics.robot import physical_robot
 from ujtool.study.measures import COLUMNS, measure
 from ujtool.study.spec import SweepError, SweepSpec
@@ -30,6 +31,9 @@ def _sweep(locomotion: dict) -> SweepSpec:
     ({"tube": 21, "wall_friction": -1}, "locomotion.wall_friction"),
     ({"tube": 21, "frequency": 0}, "locomotion.frequency"),
     ({"tube": 21, "max_slope": "yes"}, "locomotion.max_slope"),
+    ({"tube": 21, "tether": 1}, "locomotion.tether"),
+    ({"tube": 21, "tube_material": "glass"}, "locomotion.tube_material"),
+    ({"tube": 2000}, "locomotion.tube"),
     ({"tube": 21, "speed": 1}, "locomotion.speed"),
 ])
 def test_bad_settings_name_their_key(settings, key):
@@ -54,17 +58,18 @@ def test_the_measure_is_locomotes_result(monkeypatch):
     assert row["locomotion.amplitude_mm"] == settings["amplitude_scale"] * helix["helix.lead_mm"]
     assert set(row) == {f"locomotion.{c}" for c in COLUMNS["locomotion"]}
     assert row["locomotion.note"] is None and row["locomotion.stable"]
+    assert row["locomotion.outcome"] == "advances"
     assert math.isnan(row["locomotion.max_slope_deg"])
     gait = GaitRequest(0.33, row["locomotion.amplitude_mm"], 1.0)
-    run = locomote(physical_robot(robot), tube_for(robot, 21.0, 0.0, 0.8, gait), gait)
+    run = locomote(physical_robot(robot), Tube(21.0), gait, Options(snapshots=0))
     assert row["locomotion.advance_per_cycle_mm"] == run.advance_per_cycle_mm
+    assert row["locomotion.speed_mm_s"] == pytest.approx(run.advance_per_cycle_mm * 0.33,
+                                                          abs=1e-3)
     assert row["locomotion.amplitude_mm"] == pytest.approx(1.28 * 23.39, rel=0.02)
 
 
 def test_a_helix_that_does_not_fit_is_a_note():
-    row = measure("locomotion", ujtool.load(ROBOT), {"tube": 14.0, "slope": 0.0,
-                                                    "wall_friction": 0.8, "frequency": 0.33,
-                                                    "amplitude_scale": 1.28, "cycles": 1.0,
-                                                    "max_slope": False})
+    settings = _sweep({"tube": 14.0}).settings["locomotion"]
+    row = measure("locomotion", ujtool.load(ROBOT), settings)
     assert "wider than the tube" in row["locomotion.note"]
     assert math.isnan(row["locomotion.advance_per_cycle_mm"])

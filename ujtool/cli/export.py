@@ -23,30 +23,47 @@ def mjcf(
     tube_inner_diameter: float | None = typer.Option(
         None, "--tube-inner-diameter", help="Put the robot, free, in a straight tube of this "
         "bore (mm); without it the base is fixed to the world."),
-    slope: float = typer.Option(0.0, "--slope", help="With a tube: its slope, deg (0 "
-                                "horizontal, 90 vertical)."),
-    wall_friction: float = typer.Option(0.8, "--wall-friction",
-                                        help="With a tube: the wall's friction coefficient."),
+    slope: float | None = typer.Option(None, "--slope", help="With a tube: its slope, deg "
+                                       "(0 horizontal, 90 vertical)."),
+    tube_material: str | None = typer.Option(
+        None, "--tube-material", help="With a tube: its wall (rubber, pvc, steel; default "
+        "rubber)."),
+    wall_friction: float | None = typer.Option(
+        None, "--wall-friction", help="With a tube: the wall's friction coefficient "
+        "(default: the material's)."),
 ) -> None:
     """Write the robot as MJCF: a body per link with the parts' masses, two hinges per
-    universal joint, spatial tendons through every way point, pull-only servo actuators."""
-    from ..dynamics.locomote import GaitRequest, check_tube, tube_for
+    universal joint, spatial tendons through every way point, pull-only servo actuators;
+    with a tube, the robot lies free in it, on a ring of wall capsules."""
     from ..dynamics.robot import physical_robot
+    from ..dynamics.scene import placement_for, tube_length
+    from ..dynamics.tube import Tube, wall_for
+    from ..errors import InputError
 
     check_output_file(out_file, "--out", [robot], suffixes=(".xml",))
+    if tube_inner_diameter is None:
+        given = [n for n, v in (("--slope", slope), ("--tube-material", tube_material),
+                                ("--wall-friction", wall_friction)) if v is not None]
+        if given:
+            raise InputError(f"{given[0]} describes the tube: give --tube-inner-diameter too")
+    tube = None if tube_inner_diameter is None else Tube(
+        tube_inner_diameter, slope or 0.0, tube_material or "rubber", wall_friction)
     desc = load(robot)
-    tube = None
-    if tube_inner_diameter is not None:
-        check_tube(desc, tube_inner_diameter, slope, wall_friction)
-        tube = tube_for(desc, tube_inner_diameter, slope, wall_friction, GaitRequest(0.33, 0.0))
+    if tube is not None:
+        tube.check_fits(desc.outer_diameter)
     with err.status("building parts", spinner="dots"):
         phys = physical_robot(desc, str(robot))
-    atomic_write_text(out_file, phys.mjcf(tube=tube))
+    placement = None
+    if tube is not None:
+        wall = wall_for(tube, phys.contact_radius_mm, tube_length(phys, 3.0), capsules=True)
+        placement = placement_for(phys, wall, 1, None, 1)
+    atomic_write_text(out_file, phys.mjcf(placement))
     out.print(f"{out_file}  {desc.n_joints} links, {2 * desc.n_joints} hinges, "
               f"{len(desc.tendons)} tendons, {len(phys.physical.max_tension)} actuators, "
               f"{phys.bodies.total_mass_g:.3f} g"
-              + ("" if tube is None else f"; in a {tube.inner_diameter:g} mm tube of "
-                 f"{tube.segments} capsules at {tube.slope_deg:g} deg"))
+              + ("" if placement is None else f"; in a {tube.inner_diameter:g} mm "  # type: ignore[union-attr]
+                 f"{tube.material} tube of {placement.wall.segments} capsules at "  # type: ignore[union-attr]
+                 f"{tube.slope_deg:g} deg"))  # type: ignore[union-attr]
 
 
 def urdf(

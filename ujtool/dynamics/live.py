@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from .mjcf import MM
 from .robot import PhysicalRobot
-from .scene import Bore, Hertz, contact_constraint, hertz_of
+from .scene import PLACE_EVERY, Bore, Hertz, contact_constraint, hertz_of
 from .stepping import Periods, StepMeter, divergence
 from .tube import Wall
 
@@ -31,7 +31,7 @@ class Live:
     driving the tendons ``names``."""
 
     def __init__(self, phys: PhysicalRobot, wall: Wall, scene_xml: str,
-                 names: tuple[str, ...], tether: bool = False,
+                 names: tuple[str, ...], tether_drag_n: float = 0.0,
                  before: Callable[[int], None] | None = None) -> None:
         import mujoco
 
@@ -39,9 +39,10 @@ class Live:
         self.phys, self.wall = phys, wall
         self.model = model = mujoco.MjModel.from_xml_string(scene_xml)
         self.data = data = mujoco.MjData(model)
-        mujoco.mj_forward(model, data)
         self.rest = np.array([phys.physical.rest_length[t] for t in names])
         self.act = [model.actuator(t).id for t in names]
+        data.ctrl[self.act] = self.rest  # the straight robot's tendons, at rest
+        mujoco.mj_forward(model, data)
         labels = ["base"] + [f"link{k + 1}" for k in range(robot.n_joints)]
         self.bodies = [model.body(b).id for b in labels]
         self.base = self.bodies[0]
@@ -54,11 +55,19 @@ class Live:
         self.bore = Bore(model, data, wall.tube, self.geoms)
         self.bore.place()
         mujoco.mj_forward(model, data)
-        self.tether_row = _tether_row(model, data) if tether else None
+        self.line = model.tendon("tether").id
+        self.drag = tether_drag_n
+        self.tether_row = _tether_row(model, data)
         extra = before
+        self.ref = level(wall.tube.axis)
+        self.angle = self.roll_angle(self.ref)
+        self.turned = 0.0  # the base's roll since the start (rad), unwrapped
+        self.torsion = 0.0  # the tether's return torque per radian of it (N m/rad)
 
         def before_step(step: int) -> None:
-            self.bore.before_step(step)
+            if step % PLACE_EVERY == 0:
+                self.bore.place()
+                self.follow_roll()
             if extra is not None:
                 extra(step)
 
@@ -73,16 +82,30 @@ class Live:
         self.capped = False
         self._set_contacts()
         self.per = max(1, int(round(1.0 / 50.0 / model.opt.timestep)))
-        self.hold = model.equality("hold").id
+        self.held = True
 
     def release(self) -> None:
-        """Let go of the base (it is held where it lies while the gait curls the robot);
-        the wall's stiffness is fixed from now on."""
-        self.data.eq_active[self.hold] = 0
+        """Let go of the base (held along the axis while the gait curls the robot): the
+        tether's line keeps only the tether's drag. The wall's stiffness is fixed from now
+        on."""
+        self.model.tendon_frictionloss[self.line] = self.drag
+        if self.drag <= 0:  # no friction row any more
+            self.meter.tether_row = None
+        self.held = False
 
-    @property
-    def held(self) -> bool:
-        return bool(self.data.eq_active[self.hold])
+    def follow_roll(self) -> None:
+        """The base's roll since the start, and the tether's twist resisting it (applied
+        with the bore's placing: the twist's mode is slow beside it)."""
+        angle = self.roll_angle(self.ref)
+        self.turned += (angle - self.angle + math.pi) % (2 * math.pi) - math.pi
+        self.angle = angle
+        if self.torsion:
+            twist = -self.torsion * self.turned
+            self.data.xfrc_applied[self.base, 3:] = twist * self.wall.tube.axis
+
+    def pull(self, force: Array) -> None:
+        """A constant force (N, world frame) on the base: the tether's weight."""
+        self.data.xfrc_applied[self.base, :3] = force
 
     @property
     def com_m(self) -> Array:
@@ -160,7 +183,7 @@ class Live:
 
 def _tether_row(model: Any, data: Any) -> int | None:
     """The tether's dry-friction row in MuJoCo's constraints, counted from the first
-    friction row (the equality rows before it come and go with the hold)."""
+    friction row (after any equality rows)."""
     import mujoco
 
     tid = model.tendon("tether").id

@@ -37,10 +37,10 @@ from ..actuate.profile import Follow, follow
 from ..errors import ArgumentError
 from ..io.description import Robot, tendon_way_points
 from ..model.estimate import solve
+from .live import Live
 from .mjcf import MM, Numerics, Placement
 from .report import Locomotion, NumericsCheck, Steady, measure
 from .robot import PhysicalRobot
-from .live import Live, level
 from .scene import placement_for, wall_of
 from .stepping import Periods, caught_warnings
 from .tether import TetherLoad, tether_of
@@ -50,6 +50,8 @@ Array = NDArray[np.float64]
 
 #: Control rate of the simulated servos (Hz): `actuate`'s default.
 RATE_HZ = 50.0
+#: Fewest full-amplitude cycles a run has (the steady window is at least one).
+MIN_CYCLES = 1.0
 #: ``--max-slope``: the slope is found to this resolution (deg).
 SLOPE_STEP_DEG = 1.0
 
@@ -109,6 +111,9 @@ def check_request(robot: Robot, tube: Tube, gait: GaitRequest) -> Plan:
     in, a gait `actuate` refuses, a pull beyond the servos. Returns the gait's series."""
     tube.check_fits(robot.outer_diameter)
     check_amplitude(robot, gait.amplitude_mm)
+    if not math.isfinite(gait.cycles) or gait.cycles < MIN_CYCLES:
+        raise ArgumentError("cycles", f"must be at least {MIN_CYCLES:g}: the advance is "
+                            f"measured over the full-amplitude cycles, got {gait.cycles:g}")
     plan = gait_series(robot, gait)
     check_plan(robot, plan, {s.tendon: s.zero for s in actuators_of(robot).servos},
                model=False, speed=False)
@@ -251,11 +256,13 @@ def simulate(setup: Setup, progress: Callable[[float, float], None] | None = Non
              ) -> Series:
     """Step the scene through the gait, one control period at a time."""
     phys, wall, plan = setup.phys, setup.wall, setup.plan
-    tethered = setup.placement.entrance_mm is not None and setup.tether is not None
-    live = Live(phys, wall, setup.scene_xml, plan.tendons, tether=tethered)
+    tethered = setup.placement.tethered
+    live = Live(phys, wall, setup.scene_xml, plan.tendons, setup.placement.tether_drag_n)
     data = live.data
     axis = wall.tube.axis
-    pull, torsion = _tether_loads(setup) if tethered else (None, 0.0)
+    if tethered:
+        pull, live.torsion = _tether_loads(setup)
+        live.pull(pull)
     per = live.per
     controls = live.controls(setup.spools.spool_mm)
     steady = Steady.of(setup.gait)
@@ -275,9 +282,7 @@ def simulate(setup: Setup, progress: Callable[[float, float], None] | None = Non
     shots: list[tuple[float, Array]] = []
     com0 = live.com_m
     release = 0.5 / setup.gait.frequency_hz  # the end of the ramp in
-    ref = level(axis)
-    prev_angle = live.roll_angle(ref)
-    turned, sunk = 0.0, 0.0
+    sunk = 0.0
     diverged: str | None = None
     left = False
     started = time.perf_counter()
@@ -290,13 +295,8 @@ def simulate(setup: Setup, progress: Callable[[float, float], None] | None = Non
                     n = j  # what follows would be the reset robot: the run stops here
                     break
             axial[j] = (live.com_m - com0) @ axis / MM
-            angle = live.roll_angle(ref)
-            turned += (angle - prev_angle + math.pi) % (2 * math.pi) - math.pi
-            prev_angle = angle
-            roll[j] = math.degrees(turned)
-            if pull is not None:  # the tether's weight and twist, for the next period
-                data.xfrc_applied[live.base, :3] = pull
-                data.xfrc_applied[live.base, 3:] = -torsion * turned * axis
+            live.follow_roll()
+            roll[j] = math.degrees(live.turned)
             tension[j] = -data.actuator_force[live.act]
             tip[j] = data.site("tip").xpos / MM
             centres = live.sphere_centres_mm()

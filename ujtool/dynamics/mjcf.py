@@ -50,6 +50,11 @@ STOP_STIFFNESS = 50.0
 #: The contact force (N) at which an exported wall's Hertz stiffness is linearized
 #: (``locomote`` then follows each link's own force).
 NOMINAL_CONTACT_N = 1.0
+#: While the gait's ramp curls the robot, a hand holds its base along the tube's axis with
+#: up to this force (N): the tether's line then has this dry friction. It lets go (the
+#: line's friction becomes the tether's drag) when the gait reaches full amplitude; the
+#: base may roll meanwhile.
+HOLD_N = 100.0
 
 
 @dataclass(frozen=True)
@@ -69,17 +74,23 @@ class Numerics:
         return replace(self, timestep=self.timestep / 2)
 
 
+#: The default numerics (the module-level instance the signatures' defaults share).
+DEFAULT_NUMERICS = Numerics()
+
+
 @dataclass(frozen=True)
 class Placement:
     """Where the robot lies: in the tube's ``wall``, its base at ``start_mm`` (world frame),
-    ``pointing`` -1 tip first down the axis; the tether's entrance at ``entrance_mm`` on the
-    axis (None: no tether) with its drag ``tether_drag_n`` (the most its friction holds)."""
+    ``pointing`` -1 tip first down the axis; the tube's entrance, where the tether leaves
+    it, at ``entrance_mm`` on the axis, the tether's drag ``tether_drag_n`` (the most its
+    friction holds; 0 without a tether); ``tethered``: whether there is one."""
 
     wall: Wall
     pointing: int
     start_mm: Array
-    entrance_mm: float | None = None
+    entrance_mm: float = 0.0
     tether_drag_n: float = 0.0
+    tethered: bool = False
 
 
 @dataclass(frozen=True)
@@ -152,7 +163,8 @@ def _soft(element: ET.Element, c: SoftConstraint, ref: str, imp: str) -> None:
 
 def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *,
                placement: Placement | None = None, gravity: bool = True,
-               contact_centres: list[float] | None = None, numerics: Numerics = Numerics(),
+               contact_centres: list[float] | None = None,
+               numerics: Numerics = DEFAULT_NUMERICS,
                softness: Softness | None = None) -> str:
     """The MJCF text of the robot (and, with a ``placement``, of the tube it lies in, on a
     free base). ``contact_centres``: per body (base, links) the height (mm, its own frame) of
@@ -200,7 +212,7 @@ def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *,
         base = ET.SubElement(world, "body", name="base", pos=numbers(placement.start_mm, MM),
                              quat=numbers(q))
         ET.SubElement(base, "joint", name="base", type="free")
-        if placement.entrance_mm is not None:
+        if not ring:
             ET.SubElement(world, "site", name="tether_entrance",
                           pos=numbers(wall.tube.axis * placement.entrance_mm, MM))
             ET.SubElement(base, "site", name="tether", pos="0 0 0")
@@ -241,20 +253,22 @@ def build_mjcf(robot: Robot, bodies: Bodies, phys: Physical, *,
         for j in range(wp.shape[1]):
             if not np.isnan(wp[i, j]).any():
                 ET.SubElement(spatial, "site", site=f"{name}_{j}")
-    if placement is not None and placement.entrance_mm is not None:
+    if placement is not None and not ring:
         # the tether's drag: dry friction on its length, which grows as the base moves away
-        # from the entrance (docs/locomote.md, "The tether")
+        # from the entrance (docs/locomote.md, "The tether"). While the gait curls the
+        # robot a hand holds this line (``HOLD_N``; ``locomote`` lets go at the ramp's end)
+        # its dry friction near hard (impedance 0.9999: no creep while it holds), its
+        # reference decaying a slip within 20 steps
         tether = ET.SubElement(tendons, "spatial", name="tether", width=f"{0.5 * MM:g}",
-                               frictionloss=f"{placement.tether_drag_n:.10g}",
-                               rgba="0.3 0.3 0.3 1")
+                               frictionloss=f"{HOLD_N:.10g}", rgba="0.3 0.3 0.3 1",
+                               solreffriction=f"{20 * num.timestep:g} 1",
+                               solimpfriction="0.9999 0.9999 0.001 0.5 2")
         ET.SubElement(tether, "site", site="tether_entrance")
         ET.SubElement(tether, "site", site="tether")
     if placement is not None and not ring:
         _pairs(root, placement.wall.tube.friction, n + 1, contacts)
-        # a hand holds the base where it lies until the gait has curled the robot
-        # (``locomote`` lets go at the end of the ramp: data.eq_active)
-        hold = ET.SubElement(root, "equality")
-        ET.SubElement(hold, "weld", name="hold", body1="base")
+        ET.SubElement(custom, "numeric", name="tether_drag_n",
+                      data=f"{placement.tether_drag_n:.10g}")
     if phys.max_tension:
         actuators = ET.SubElement(root, "actuator")
         for name, force in phys.max_tension.items():
@@ -285,6 +299,8 @@ def _sphere(body: ET.Element, name: str, radius: float, z_mm: float, friction: f
                          pos=numbers((0.0, 0.0, z_mm), MM), mass="0")
     if friction is not None:
         geom.set("friction", f"{friction:.6g} 0.005 0.0001")
+        if friction == 0:
+            geom.set("condim", "1")
     if contact is not None:
         _soft(geom, contact, "solref", "solimp")
 
@@ -299,7 +315,7 @@ def _bore(world: ET.Element, wall: Wall, count: int, start_mm: Array) -> None:
     out = radial / np.linalg.norm(radial) if np.linalg.norm(radial) > 1e-9 else \
         np.array([math.sin(math.radians(tube.slope_deg)), 0.0,
                   -math.cos(math.radians(tube.slope_deg))])
-    pos, quat = plane_pose(tube, out, start_mm @ tube.axis)
+    pos, quat = plane_pose(tube, out, float(start_mm @ tube.axis))
     for k in range(count):
         body = ET.SubElement(world, "body", name=f"bore{k}", mocap="true", pos=numbers(pos, MM),
                              quat=numbers(quat))
@@ -330,8 +346,10 @@ def _pairs(root: ET.Element, friction: float, count: int,
     pairs = ET.SubElement(root, "contact")
     names = ["base"] + [f"link{k}" for k in range(1, count)]
     for k, name in enumerate(names):
+        # a frictionless wall is frictionless: MuJoCo holds friction coefficients of a
+        # frictional contact above 1e-5, which a gram-sized link would feel
         pair = ET.SubElement(pairs, "pair", name=f"wall_{name}", geom1=name, geom2=f"bore{k}",
-                             condim="3",
+                             condim="3" if friction > 0 else "1",
                              friction=f"{friction:.6g} {friction:.6g} 0.005 0.0001 0.0001")
         if contacts is not None:
             _soft(pair, contacts[k], "solref", "solimp")

@@ -48,6 +48,9 @@ FAST_SLIP = 1.02
 #: ``--check-numerics``: converged when halving the step changes the advance by at most
 #: this (%).
 CONVERGED_PCT = 5.0
+#: A steady wall force below this many times the robot's weight across the axis: it
+#: barely touches the wall (its weight alone puts it there).
+BARELY = 1.5
 #: A spool behind its goal by more than this (mm) is reported.
 LAG_TOL_MM = 0.5
 
@@ -312,7 +315,7 @@ def measure(setup: Setup, series: Series) -> Locomotion:
     speed_ok = bool(demand <= setup.speed_limit_mm_s.min() * 1.0001)
     torque_ok = all(tq <= lim * 1.0001 for tq, lim in zip(torques, limits, strict=True))
     weight = float(phys.bodies.total_mass_g) * 1e-3 * 9.81
-    tether = setup.tether if setup.placement.entrance_mm is not None else None
+    tether = setup.tether if setup.placement.tethered else None
     pull = (0.0 if tether is None else
             max(0.0, tether.along_slope_n(tube.slope_deg)) + tether.drag_n(tube.slope_deg))
     drag = mean(p.drag_sum) if tether is not None else 0.0
@@ -326,7 +329,8 @@ def measure(setup: Setup, series: Series) -> Locomotion:
                 "noslip_iterations": setup.numerics.noslip_iterations,
                 "masses": "the robot's own"}
     run = Locomotion(
-        robot=robot.name, tube=tube, wall=setup.wall, gait=gait, numerics_timestep=setup.numerics.timestep,
+        robot=robot.name, tube=tube, wall=setup.wall, gait=gait,
+        numerics_timestep=setup.numerics.timestep,
         numerics=numerics, time_s=t, commanded_mm=series.goal_mm, spool_mm=series.spool_mm,
         tension_n=series.tension_n, axial_mm=series.axial_mm, roll_deg=series.roll_deg,
         tip_mm=series.tip_mm, tendons=series_names(setup), snapshots=series.snapshots,
@@ -334,7 +338,7 @@ def measure(setup: Setup, series: Series) -> Locomotion:
         advance_per_cycle_mm=per_cycle, roll_deg_per_cycle=roll_cycle,
         no_slip_advance_per_cycle_mm=no_slip, no_slip_roll_deg_per_cycle=no_slip_roll,
         helix_pitch_deg=pitch, wall_normal_force_n=normal,
-        wall_normal_force_peak_n=float(p.normal_max[window].max(initial=nan))
+        wall_normal_force_peak_n=float(p.normal_max[window].max(initial=0.0))
         if window.any() else nan,
         wall_indentation_mm=indentation, wall_hertz_indentation_mm=hertz_depth,
         wall_contact_force_n=per_contact, weight_n=weight, tension_mean_n=tension_mean,
@@ -387,10 +391,10 @@ def warnings_of(run: Locomotion) -> list[str]:
         out.append(f"numerics: slip ratio {slip:.2f} is faster than rolling without slip "
                    f"(above {FAST_SLIP:g}); check the run with --check-numerics")
     across = run.weight_n * math.cos(math.radians(run.tube.slope_deg))
-    if math.isfinite(run.wall_normal_force_n) and run.wall_normal_force_n < across:
+    if math.isfinite(run.wall_normal_force_n) and run.wall_normal_force_n < BARELY * across:
         out.append(f"the robot barely touches the wall: the steady wall force "
-                   f"{run.wall_normal_force_n:.3g} N is less than its weight across the axis "
-                   f"({across:.3g} N); the helix does not press on the bore")
+                   f"{run.wall_normal_force_n:.3g} N is hardly more than its weight across "
+                   f"the axis ({across:.3g} N): the helix does not press on the bore")
     if run.at_bend_limit_fraction > 0:
         out.append(f"joints at their bend limit {100 * run.at_bend_limit_fraction:.1f} % of "
                    "the steady cycles: the pull bends the robot to its stops")
@@ -434,6 +438,7 @@ def write_run(run: Locomotion, folder: Any) -> None:
     """trajectory.csv, scene.xml and locomotion.json into ``folder`` (staged by the
     caller: all of them appear together or none)."""
     folder = Path(folder)
-    trajectory_table(run).to_csv(folder / "trajectory.csv", index=False, float_format="%.6g")
+    table = trajectory_table(run) + 0.0  # no "-0" in the file
+    table.to_csv(folder / "trajectory.csv", index=False, float_format="%.6g")
     (folder / "scene.xml").write_text(run.scene_xml)
     (folder / "locomotion.json").write_text(json.dumps(run.to_json(), indent=2) + "\n")

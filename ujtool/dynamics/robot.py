@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from ..design.parts import Design, build_design
 from ..io.description import Robot
 from .bodies import Bodies, bodies_of
-from .mjcf import Numerics, Physical, Placement, physical
+from .mjcf import DEFAULT_NUMERICS, Numerics, Physical, Placement, physical
 
 
 @dataclass(frozen=True)
@@ -27,7 +27,7 @@ class PhysicalRobot:
         return self.robot.outer_diameter / 2
 
     def mjcf(self, placement: Placement | None = None, *, gravity: bool = True,
-             numerics: Numerics = Numerics()) -> str:
+             numerics: Numerics = DEFAULT_NUMERICS) -> str:
         """The MJCF text (``scene.scene_xml``): fixed to the world, or placed in a tube."""
         from .scene import scene_xml
 

@@ -27,6 +27,7 @@ from .contact import (
     soft_constraint,
 )
 from .mjcf import (
+    DEFAULT_NUMERICS,
     NOMINAL_CONTACT_N,
     STOP_STIFFNESS,
     Numerics,
@@ -86,10 +87,10 @@ def placement_for(phys: PhysicalRobot, wall: Wall, pointing: int,
     rest = tube.radius - phys.contact_radius_mm - wall.radius_error_mm - 0.01
     offset = down * rest if math.cos(s) > 1e-2 else np.zeros(3)
     start = tube.axis * middle + offset
-    if tether is None or tether.is_inert:
-        return Placement(wall, pointing, start)
     entrance = 0.0 if sense > 0 else wall.length
-    return Placement(wall, pointing, start, entrance, tether.drag_n(tube.slope_deg))
+    if tether is None or tether.is_inert:
+        return Placement(wall, pointing, start, entrance)
+    return Placement(wall, pointing, start, entrance, tether.drag_n(tube.slope_deg), True)
 
 
 def tube_length(phys: PhysicalRobot, cycles: float) -> float:
@@ -125,7 +126,7 @@ def soft_parameters(phys: PhysicalRobot, model: Any, numerics: Numerics,
 
 
 def scene_xml(phys: PhysicalRobot, placement: Placement | None = None, *,
-              gravity: bool = True, numerics: Numerics = Numerics()) -> str:
+              gravity: bool = True, numerics: Numerics = DEFAULT_NUMERICS) -> str:
     """The MJCF of the robot (in its tube when placed) with physical stops and contacts."""
     import mujoco
 

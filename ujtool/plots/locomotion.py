@@ -13,7 +13,7 @@ from matplotlib.patches import Circle
 from .base import plt, save
 
 if TYPE_CHECKING:
-    from ..dynamics.locomote import Locomotion
+    from ..dynamics.report import Locomotion
 
 
 WALL = 1.6  # drawn thickness of the wall (mm)
@@ -71,7 +71,7 @@ def plot_locomotion(run: Locomotion, path: str | Path) -> Path:
     ax.set_yticks([])
     ax.set_title(f"{run.robot} in the {tube.inner_diameter:g} mm tube (cut away, grey: the "
                  f"wall) at {tube.slope_deg:g}\N{DEGREE SIGN}, friction "
-                 f"{tube.wall_friction:g}: backbone and links (discs of their radius) at "
+                 f"{tube.friction:g}: backbone and links (discs of their radius) at "
                  f"{len(shots)} instants", fontsize=10)
     period = 1.0 / run.gait.frequency_hz
     adv = fig.add_subplot(grid[1, 0])
@@ -80,7 +80,8 @@ def plot_locomotion(run: Locomotion, path: str | Path) -> Path:
     i0 = int(np.searchsorted(run.time_s, t0))
     if i0 < len(run.time_s) and math.isfinite(run.no_slip_advance_per_cycle_mm):
         ts = np.array([t0, t1])
-        adv.plot(ts, run.axial_mm[i0] + (ts - t0) / period * run.no_slip_advance_per_cycle_mm,
+        adv.plot(ts, run.axial_mm[i0] + (ts - t0) / period * run.gait.sense
+                 * run.no_slip_advance_per_cycle_mm,
                  "--", color="tab:orange", label="no slip")
     adv.axvspan(t0, t1, color="0.93", zorder=0, label="steady cycles")
     adv.set_xlabel("time (s)")

@@ -37,10 +37,12 @@ COLUMNS: dict[str, dict[str, str]] = {
     "buildable": {"ok": "bool", "check": "str", "first_failure": "str"},
     "helix": {"fits": "bool", "pitch_deg": "float", "radius_mm": "float",
               "envelope_mm": "float", "lead_mm": "float", "turns": "float", "note": "str"},
-    "locomotion": {"amplitude_mm": "float", "advance_per_cycle_mm": "float",
-                   "slip_ratio": "float", "roll_deg_per_cycle": "float",
-                   "wall_normal_force_n": "float", "max_tendon_tension_n": "float",
-                   "servo_feasible": "bool", "stable": "bool", "max_slope_deg": "float",
+    "locomotion": {"amplitude_mm": "float", "outcome": "str", "advance_per_cycle_mm": "float",
+                   "speed_mm_s": "float", "slip_ratio": "float", "roll_deg_per_cycle": "float",
+                   "wall_normal_force_n": "float", "grip_margin": "float",
+                   "max_tendon_tension_n": "float", "max_servo_torque_nm": "float",
+                   "servo_torque_limit_nm": "float", "servo_feasible": "bool",
+                   "servo_lag_mm": "float", "stable": "bool", "max_slope_deg": "float",
                    "note": "str"},
 }
 TIP_COLUMNS = {"x_mm": "float", "y_mm": "float", "z_mm": "float", "deviation_mm": "float",
@@ -160,45 +162,45 @@ def _helix_once(robot: Robot, tube_mm: float, design: dict[Any, Any]) -> dict[st
 
 def _locomotion(robot: Robot, settings: Mapping[str, Any], design: dict[Any, Any]
                 ) -> dict[str, Any]:
-    from ..dynamics.locomote import GaitRequest, check_tube, locomote, max_slope, tube_for
+    """``ujtool locomote``'s run (``dynamics.locomote.locomote``) at the helix's lead pull
+    times ``amplitude_scale``."""
+    from ..dynamics.locomote import GaitRequest, Options, check_request, locomote, max_slope
     from ..dynamics.robot import physical_robot
+    from ..dynamics.tube import Tube
 
-    tube_mm = float(settings["tube"])
-    names = ("amplitude_mm", "advance_per_cycle_mm", "slip_ratio", "roll_deg_per_cycle",
-             "wall_normal_force_n", "max_tendon_tension_n", "servo_feasible", "stable",
-             "max_slope_deg", "note")
+    names = tuple(COLUMNS["locomotion"])
 
     def row(note: str | None, **values: Any) -> dict[str, Any]:
         out = {f"locomotion.{n}": values.get(n, math.nan) for n in names}
         out["locomotion.servo_feasible"] = values.get("servo_feasible", False)
         out["locomotion.stable"] = values.get("stable", False)
+        out["locomotion.outcome"] = values.get("outcome")
         out["locomotion.note"] = note
         return out
 
+    tube_mm = float(settings["tube"])
     helix = _helix_once(robot, tube_mm, design)
     if not helix["helix.fits"]:
         return row(helix["helix.note"])
     amplitude = float(settings["amplitude_scale"]) * helix["helix.lead_mm"]
     try:
-        check_tube(robot, tube_mm, float(settings["slope"]), float(settings["wall_friction"]))
-        phys = physical_robot(robot, "<design>")
+        tube = Tube(tube_mm, float(settings["slope"]), str(settings["tube_material"]),
+                    settings["wall_friction"])
         gait = GaitRequest(float(settings["frequency"]), amplitude, float(settings["cycles"]))
-        tube = tube_for(robot, tube_mm, float(settings["slope"]),
-                        float(settings["wall_friction"]), gait)
-        run = locomote(phys, tube, gait, snapshots=0)
-        steepest = (max_slope(phys, tube_mm, float(settings["wall_friction"]), gait)
-                    if settings["max_slope"] else math.nan)
+        check_request(robot, tube, gait)
+        phys = physical_robot(robot, "<design>")
+        options = Options(tether=bool(settings["tether"]), snapshots=0)
+        run = locomote(phys, tube, gait, options)
+        steepest = max_slope(phys, tube, gait, options) if settings["max_slope"] else math.nan
     except UjtoolError as exc:
         return row(str(exc), amplitude_mm=amplitude)
-    return row(None if run.stable else f"unstable simulation ({run.instability})",
-               amplitude_mm=amplitude,
-               advance_per_cycle_mm=run.advance_per_cycle_mm,
-               slip_ratio=run.slip_ratio if run.slip_ratio is not None else math.nan,
-               roll_deg_per_cycle=run.roll_deg_per_cycle,
-               wall_normal_force_n=run.wall_normal_force_n,
-               max_tendon_tension_n=run.max_tendon_tension_n,
-               servo_feasible=bool(run.servo_feasible), stable=run.stable,
-               max_slope_deg=float(steepest))
+    j = run.to_json()
+    values = {n: (math.nan if j.get(n) is None else j[n]) for n in names if n in j}
+    return row(None if run.stable else f"{run.outcome} ({run.instability})",
+               **(values | {"amplitude_mm": amplitude, "max_slope_deg": float(steepest),
+                            "servo_feasible": bool(run.servo_feasible),
+                            "stable": run.stable, "outcome": run.outcome,
+                            "advance_per_cycle_mm": run.advance_per_cycle_mm}))
 
 
 def _tip_spread(robot: Robot, settings: Mapping[str, Any], nominal: Robot | None,

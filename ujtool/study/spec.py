@@ -46,8 +46,9 @@ MEASURE_SETTINGS: dict[str, dict[str, Any]] = {
     "buildable": {},
     "helix": {"tube": None},
     "tip_spread": {"commands": None, "quantile": 0.95},
-    "locomotion": {"tube": None, "slope": 0.0, "wall_friction": 0.8, "frequency": 0.33,
-                   "amplitude_scale": 1.28, "cycles": 2.0, "max_slope": False},
+    "locomotion": {"tube": None, "slope": 0.0, "tube_material": "rubber",
+                   "wall_friction": None, "frequency": 0.33, "amplitude_scale": 1.28,
+                   "cycles": 2.0, "tether": True, "max_slope": False},
 }
 #: Designs a sweep runs unless asked for more (``max_designs``): about a day of the light
 #: measures on one core; beyond, a study is a mistyped range more often than a plan.
@@ -411,12 +412,15 @@ def _settings(value: Any, measure: str, source: str) -> dict[str, Any]:
 
 def _locomotion_settings(out: dict[str, Any], source: str) -> None:
     """Check (in place) the locomotion measure's settings: numbers in their ranges."""
-    ranges = {"tube": (0.0, 1e4, True), "slope": (-90.0, 90.0, False),
-              "wall_friction": (0.0, 100.0, False), "frequency": (0.0, 10.0, True),
+    from ..dynamics.contact import MATERIALS
+    from ..dynamics.tube import MAX_BORE_MM, MAX_WALL_FRICTION
+
+    ranges = {"tube": (0.0, MAX_BORE_MM, True), "slope": (-90.0, 90.0, False),
+              "wall_friction": (0.0, MAX_WALL_FRICTION, False), "frequency": (0.0, 10.0, True),
               "amplitude_scale": (0.0, 10.0, True), "cycles": (0.0, 100.0, True)}
     for k, (low, high, open_low) in ranges.items():
         v = out[k]
-        if v is None and k == "tube":
+        if v is None and k in ("tube", "wall_friction"):
             continue
         ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
               and (v > low if open_low else v >= low) and v <= high)
@@ -425,9 +429,13 @@ def _locomotion_settings(out: dict[str, Any], source: str) -> None:
             raise SweepError(source, f"locomotion.{k}", f"expected a number {bound}, got "
                              f"{show(v)}")
         out[k] = float(v)
-    if not isinstance(out["max_slope"], bool):
-        raise SweepError(source, "locomotion.max_slope", f"expected true or false, got "
-                         f"{show(out['max_slope'])}")
+    for k in ("max_slope", "tether"):
+        if not isinstance(out[k], bool):
+            raise SweepError(source, f"locomotion.{k}", f"expected true or false, got "
+                             f"{show(out[k])}")
+    if out["tube_material"] not in MATERIALS:
+        raise SweepError(source, "locomotion.tube_material", f"expected one of "
+                         f"{', '.join(MATERIALS)}, got {show(out['tube_material'])}")
 
 
 def _too_many(total: int, max_designs: int) -> str:
