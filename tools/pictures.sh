@@ -19,8 +19,8 @@ cp parts/joint.png "$ROOT/docs/joint-geometry.png"
 run design routing designs/locomotion-helix.yaml --helix-pitch 75 --tube-inner-diameter 21 \
     --out loco-75.yaml --report report-75
 cp report-75/helix.png "$ROOT/docs/design-routing-helix.png"
-run locomote loco-75.yaml --tube-inner-diameter 21 --wall-friction 0.8 --frequency 0.33 \
-    --amplitude 30 --max-slope --out run-75 --plot roll.png
+run locomote loco-75.yaml --tube-inner-diameter 21 --frequency 0.33 --amplitude 30 \
+    --check-numerics --max-slope --out run-75 --plot roll.png
 cp roll.png "$ROOT/docs/locomote-roll.png"
 run actuate designs/ujtdcr-170.yaml --trajectory mixed --peak 4 --steps 3 --hold 1.2 \
     --dry-run --plot plan.png

@@ -191,7 +191,7 @@ def _pull_out(desc: Any, source: Path, tube: Any, amplitude: float, measured: fl
         return
     t = tube
     out.print(f"{desc.name} in a {t.inner_diameter:g} mm {t.material} tube at "
-              f"{t.slope_deg:g} deg, wall friction {test.tube.friction:g}: pull-out test, the "
+              f"{t.slope_deg:g} deg, wall friction {test.tube.friction:.3g}: pull-out test, the "
               f"gait's pose at {amplitude:g} mm")
     if test.slid:
         out.print(f"pull-out force {test.force_n:.2f} N while it slides (peak {test.peak_n:.2f}"
