@@ -19,19 +19,17 @@ from ujtool.design.helix import fit_helix
 from ujtool.dynamics.locomote import (
     GaitRequest,
     Options,
-    base_roll_per_cycle,
     check_numerics,
     check_request,
     gait_series,
-    helix_of,
     locomote,
-    no_slip_per_cycle,
+    measure,
     prepare,
     simulate,
-    spin_sense,
 )
 from ujtool.dynamics.mjcf import Numerics
-from ujtool.dynamics.report import Locomotion, measure
+from ujtool.dynamics.report import Locomotion
+from ujtool.dynamics.rolling import base_roll_per_cycle, helix_of, no_slip_per_cycle, spin_sense
 from ujtool.dynamics.tube import Tube
 from ujtool.errors import ArgumentError, InfeasibleArgumentError
 from ujtool.model.estimate import solve

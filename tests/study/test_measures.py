@@ -10,8 +10,8 @@ import pytest
 
 import ujtool
 from ujtool.dynamics.locomote import GaitRequest, Options, locomote
-from ujtool.dynamics.tube import Tube
 from ujtool.dynamics.robot import physical_robot
+from ujtool.dynamics.tube import Tube
 from ujtool.study.measures import COLUMNS, measure
 from ujtool.study.spec import SweepError, SweepSpec
 

@@ -133,3 +133,27 @@ def soft_constraint(stiffness: float, invweight: float, timestep: float,
     k = stiffness * slack * invweight
     b = 2.0 * damping_ratio * math.sqrt(k)
     return SoftConstraint((-k, -b), (d, d, 0.001, 0.5, 2.0), stiffness, capped)
+
+
+@dataclass(frozen=True)
+class Hertz:
+    """A wall's Hertz law for the robot's links: E* (Pa) and R_e (mm)."""
+
+    modulus_pa: float
+    radius_mm: float
+
+    @classmethod
+    def of(cls, wall: Material, bore_radius_mm: float, link_radius_mm: float) -> Hertz:
+        return cls(effective_modulus(wall), equivalent_radius_mm(link_radius_mm,
+                                                                 bore_radius_mm))
+
+    def secant(self, force_n: float) -> float:
+        return hertz_secant(force_n, self.modulus_pa, self.radius_mm)
+
+    def indentation_mm(self, force_n: float) -> float:
+        return hertz_indentation_mm(force_n, self.modulus_pa, self.radius_mm)
+
+    def contact(self, force_n: float, invweight: float, timestep: float) -> SoftConstraint:
+        """One body's wall contact: the secant at ``force_n`` (N), no stiffer than the
+        step resolves (``MIN_SLACK``)."""
+        return soft_constraint(self.secant(force_n), invweight, timestep, min_slack=MIN_SLACK)

@@ -12,9 +12,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .contact import Hertz
 from .mjcf import MM
 from .robot import PhysicalRobot
-from .scene import PLACE_EVERY, Bore, Hertz, contact_constraint, hertz_of
+from .scene import PLACE_EVERY, Bore
 from .stepping import Periods, StepMeter, divergence
 from .tube import Wall
 
@@ -73,7 +74,8 @@ class Live:
 
         self.meter = StepMeter(model, data, self.act, body_of_geom, len(self.bodies),
                                self.tether_row, before_step)
-        self.hertz: Hertz = hertz_of(wall.tube, phys.contact_radius_mm)
+        tube = wall.tube
+        self.hertz = Hertz.of(tube.wall, tube.radius, phys.contact_radius_mm)
         self.weight = self.mass * 9.81
         # the mean force per contact, smoothed: at least the links' mean weight
         self.floor = float(self.weight.mean())
@@ -142,7 +144,7 @@ class Live:
     def _set_contacts(self) -> None:
         dt = self.model.opt.timestep
         for i, pair in enumerate(self.pairs):
-            c = contact_constraint(self.hertz, self.force, float(self.invweight[i]), dt)
+            c = self.hertz.contact(self.force, float(self.invweight[i]), dt)
             self.model.pair_solref[pair] = c.solref
             self.model.pair_solimp[pair] = c.solimp
             self.stiffness[i] = c.stiffness

@@ -32,15 +32,17 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from ..actuate.plan import Plan, actuators_of, check_plan, gait_plan
+from ..actuate.plan import Plan, actuators_of, check_plan
 from ..actuate.profile import Follow, follow
 from ..errors import ArgumentError
-from ..io.description import Robot, tendon_way_points
-from ..model.estimate import solve
+from ..io.description import Robot
+from .contact import Hertz
+from .gait import MIN_CYCLES, GaitRequest, Steady, check_amplitude, gait_series
 from .live import Live
 from .mjcf import MM, Numerics, Placement
-from .report import Locomotion, NumericsCheck, Steady, measure
+from .report import SINK_TOL_MM, Locomotion, NumericsCheck, decide, warnings_of
 from .robot import PhysicalRobot
+from .rolling import base_roll_per_cycle, helix_of, no_slip_per_cycle, spin_sense
 from .scene import placement_for, wall_of
 from .stepping import Periods, caught_warnings
 from .tether import TetherLoad, tether_of
@@ -48,28 +50,8 @@ from .tube import Tube, Wall
 
 Array = NDArray[np.float64]
 
-#: Control rate of the simulated servos (Hz): `actuate`'s default.
-RATE_HZ = 50.0
-#: Fewest full-amplitude cycles a run has (the steady window is at least one).
-MIN_CYCLES = 1.0
 #: ``--max-slope``: the slope is found to this resolution (deg).
 SLOPE_STEP_DEG = 1.0
-
-
-@dataclass(frozen=True)
-class GaitRequest:
-    """The helical-roll gait to simulate: Hz, mm, full-amplitude cycles (plus half a cycle
-    of ramp in and out), reversed (the phase runs backwards)."""
-
-    frequency_hz: float
-    amplitude_mm: float
-    cycles: float = 3.0
-    reverse: bool = False
-
-    @property
-    def sense(self) -> int:
-        """+1 up the tube (the unreversed gait's forward sense), -1 down."""
-        return -1 if self.reverse else 1
 
 
 @dataclass(frozen=True)
@@ -85,27 +67,6 @@ class Options:
 
 # -- checks ---------------------------------------------------------------------------------
 
-def gait_series(robot: Robot, gait: GaitRequest) -> Plan:
-    """The displacements `actuate --gait helical-roll` sends (its refusals included)."""
-    plan = gait_plan(robot, "helical-roll", frequency_hz=gait.frequency_hz,
-                     amplitude_mm=gait.amplitude_mm, cycles=gait.cycles, rate_hz=RATE_HZ)
-    if gait.reverse:  # the phase runs backwards: the 2nd and 3rd tendons swap
-        plan = Plan(plan.time, plan.displacement[:, [0, 2, 1]], plan.tendons,
-                    plan.source + ", reversed", plan.rate_hz)
-    return plan
-
-
-def check_amplitude(robot: Robot, amplitude_mm: float) -> None:
-    """Refuse a pull the servos cannot send: beyond a servo's ``max_displacement``."""
-    for j, s in enumerate(actuators_of(robot).servos[:3]):
-        if amplitude_mm > s.max_displacement:
-            raise ArgumentError("amplitude_mm", f"must be at most {s.max_displacement:g} mm: "
-                                f"the gait pulls tendon {s.tendon} by its amplitude, and "
-                                f"actuators.servos[{j}].max_displacement allows "
-                                f"{s.max_displacement:g} mm (the servos could not send it); "
-                                f"got {amplitude_mm:g}")
-
-
 def check_request(robot: Robot, tube: Tube, gait: GaitRequest) -> Plan:
     """Everything a run refuses before its parts are built: the tube the robot does not fit
     in, a gait `actuate` refuses, a pull beyond the servos. Returns the gait's series."""
@@ -118,50 +79,6 @@ def check_request(robot: Robot, tube: Tube, gait: GaitRequest) -> Plan:
     check_plan(robot, plan, {s.tendon: s.zero for s in actuators_of(robot).servos},
                model=False, speed=False)
     return plan
-
-
-# -- the helix ------------------------------------------------------------------------------
-
-def spin_sense(robot: Robot, tendons: tuple[str, ...]) -> int:
-    """+1 when the gait's pull moves from the first tendon toward the second in the
-    positive azimuth sense (at the base way points), -1 otherwise."""
-    wp = tendon_way_points(robot)
-    index = {n: i for i, n in enumerate(robot.tendon_names)}
-    az = [math.atan2(wp[index[t], 0, 1], wp[index[t], 0, 0]) for t in tendons[:2]]
-    step = (az[1] - az[0] + math.pi) % (2 * math.pi) - math.pi
-    return 1 if step >= 0 else -1
-
-
-def helix_of(robot: Robot, amplitude_mm: float, tendons: tuple[str, ...]
-             ) -> tuple[int, float | None]:
-    """Handedness (+1 right) and pitch angle (deg) of the free helix the gait forms (the
-    model's frictionless estimate at a generic phase); pitch None for the straight robot
-    (amplitude 0), which forms none."""
-    from ..design.helix import fit_helix
-
-    if amplitude_mm == 0:
-        return 1, None
-    chain = robot.base_model().replace(friction=0.0)
-    index = [robot.tendon_names.index(t) for t in tendons]
-    d = np.zeros(len(robot.tendon_names))
-    d[index] = amplitude_mm * np.cos(0.8 - 2 * np.pi * np.arange(3) / 3)
-    eq = solve(chain, d)
-    fit = fit_helix(chain.backbone(eq.joint_angles))
-    return int(fit.handedness), float(fit.pitch_deg)
-
-
-def no_slip_per_cycle(radius_mm: float, pitch_deg: float | None) -> float:
-    """``2 pi r cos(phi)`` (mm per cycle), the magnitude of the no-slip advance; 0 without
-    a helix."""
-    if pitch_deg is None or not math.isfinite(pitch_deg):
-        return 0.0
-    return 2 * math.pi * radius_mm * math.cos(math.radians(pitch_deg))
-
-
-def base_roll_per_cycle(radius_mm: float, bore_radius_mm: float, pitch_deg: float) -> float:
-    """``360 (1 - (r / R) sin(phi))``: the base's roll per cycle without slip (deg, in the
-    sense of the helix's own turning)."""
-    return 360.0 * (1.0 - radius_mm / bore_radius_mm * math.sin(math.radians(pitch_deg)))
 
 
 # -- set-up ---------------------------------------------------------------------------------
@@ -346,6 +263,113 @@ def _pitch(points: Array) -> float:
         return float(fit_helix(points).pitch_deg)
     except (ValueError, np.linalg.LinAlgError):
         return math.nan
+
+
+# -- measures --------------------------------------------------------------------------
+
+def measure(setup: Setup, series: Series) -> Locomotion:
+    """The run's figures: the steady cycles' advance and roll (linear fits), every force and
+    tension over every physics step (the steady mean, the run's peak), its outcome and
+    warnings."""
+    import mujoco
+
+    phys, gait, tube = setup.phys, setup.gait, setup.tube
+    robot = phys.robot
+    p = series.periods
+    t = series.time_s
+    window_s = Steady.of(gait)
+    period = 1.0 / gait.frequency_hz
+    window = (t >= window_s.start) & (t <= window_s.end)
+    complete = series.divergence is None and not series.left_tube and window.sum() >= 3
+    nan = math.nan
+    if complete:
+        per_cycle = float(np.polyfit(t[window], series.axial_mm[window], 1)[0]) * period
+        roll_cycle = float(np.polyfit(t[window], series.roll_deg[window], 1)[0]) * period
+    else:
+        per_cycle = roll_cycle = nan
+    steps = float(p.steps[window].sum())
+
+    def mean(values: Array) -> float:
+        return float(values[window].sum() / steps) if steps else nan
+
+    normal = mean(p.normal_sum)
+    contacts = mean(p.contacts_sum)
+    per_contact = normal / contacts if contacts and math.isfinite(normal) else nan
+    indented = float(p.indented[window].sum())
+    indentation = float(p.indentation_sum[window].sum() / indented) if indented else nan
+    hertz = Hertz.of(tube.wall, tube.radius, phys.contact_radius_mm)
+    hertz_depth = (hertz.indentation_mm(per_contact)
+                   if math.isfinite(per_contact) else nan)
+    tension_mean = {name: (float(p.tension_sum[window, i].sum() / steps) if steps else nan)
+                    for i, name in enumerate(series_names(setup))}
+    peak_tension = p.tension_max.max(axis=0) if len(p.steps) else np.zeros(3)
+    fits = series.pitch_deg[np.isfinite(series.pitch_deg)]
+    pitch = float(fits.mean()) if len(fits) else setup.free_pitch
+    if gait.amplitude_mm == 0:
+        pitch = None
+    no_slip = no_slip_per_cycle(phys.contact_radius_mm, pitch)
+    no_slip_roll = (None if pitch is None else
+                    base_roll_per_cycle(phys.contact_radius_mm, tube.radius, pitch))
+    act = actuators_of(robot)
+    servos = {s.tendon: s for s in act.servos}
+    torques = [float(peak_tension[i]) * servos[n].spool_radius * 1e-3
+               for i, n in enumerate(series_names(setup))]
+    limits = [servos[n].torque_limit_nm for n in series_names(setup)]
+    demand = (np.abs(np.diff(setup.plan.displacement, axis=0)).max(initial=0.0)
+              * setup.plan.rate_hz)
+    speed_ok = bool(demand <= setup.speed_limit_mm_s.min() * 1.0001)
+    torque_ok = all(tq <= lim * 1.0001 for tq, lim in zip(torques, limits, strict=True))
+    weight = float(phys.bodies.total_mass_g) * 1e-3 * 9.81
+    tether = setup.tether if setup.placement.tethered else None
+    pull = (0.0 if tether is None else
+            max(0.0, tether.along_slope_n(tube.slope_deg)) + tether.drag_n(tube.slope_deg))
+    drag = mean(p.drag_sum) if tether is not None else 0.0
+    twist = float(series.roll_deg[-1]) / 360.0 if len(series.roll_deg) else 0.0
+    at_limit = float(p.at_limit[window].sum() / steps) if steps else 0.0
+    sunk = series.max_penetration_mm > SINK_TOL_MM
+    lag = float(setup.spools.max_lag_mm)
+    stiffness_source = "calibrated" if robot.physics.joint_stiffness is not None else "default"
+    outcome = decide(gait, diverged=series.divergence is not None, sunk=sunk,
+                     left_tube=series.left_tube,
+                     advance_mm=float(series.axial_mm[-1]) if len(series.axial_mm) else 0.0,
+                     per_cycle=per_cycle, no_slip=no_slip, robot_length_mm=robot.length_mm)
+    numerics = {"timestep_s": setup.numerics.timestep, "impratio": setup.numerics.impratio,
+                "noslip_iterations": setup.numerics.noslip_iterations,
+                "masses": "the robot's own"}
+    run = Locomotion(
+        robot=robot.name, tube=tube, wall=setup.wall, gait=gait,
+        numerics_timestep=setup.numerics.timestep,
+        numerics=numerics, time_s=t, commanded_mm=series.goal_mm, spool_mm=series.spool_mm,
+        tension_n=series.tension_n, axial_mm=series.axial_mm, roll_deg=series.roll_deg,
+        tip_mm=series.tip_mm, tendons=series_names(setup), snapshots=series.snapshots,
+        steady=(window_s.start, window_s.end), outcome=outcome, warnings=[],
+        advance_per_cycle_mm=per_cycle, roll_deg_per_cycle=roll_cycle,
+        no_slip_advance_per_cycle_mm=no_slip, no_slip_roll_deg_per_cycle=no_slip_roll,
+        helix_pitch_deg=pitch, wall_normal_force_n=normal,
+        wall_normal_force_peak_n=float(p.normal_max[window].max(initial=0.0))
+        if window.any() else nan,
+        wall_indentation_mm=indentation, wall_hertz_indentation_mm=hertz_depth,
+        wall_contact_force_n=per_contact, weight_n=weight, tension_mean_n=tension_mean,
+        max_tendon_tension_n=float(peak_tension.max(initial=0.0)),
+        max_servo_torque_nm=max(torques), servo_torque_limit_nm=min(limits),
+        servo_feasible=speed_ok and torque_ok, servo_speed_mm_s=float(demand),
+        servo_speed_limit_mm_s=float(setup.speed_limit_mm_s.min()), servo_lag_mm=lag,
+        at_bend_limit_fraction=at_limit, tether=tether, tether_drag_n=drag,
+        tether_pull_n=pull, tether_twist_turns=twist,
+        max_penetration_mm=series.max_penetration_mm, divergence=series.divergence,
+        left_tube=series.left_tube or outcome == "left_the_tube",
+        joint_stiffness_nmm=robot.joint_stiffness_nmm,
+        joint_stiffness_source=stiffness_source,
+        contacts_mean=contacts if math.isfinite(contacts) else 0.0,
+        realtime_factor=float(t[-1] / series.wall_s) if len(t) and series.wall_s > 0 else nan,
+        mujoco_version=mujoco.__version__, contact_radius_mm=phys.contact_radius_mm,
+        scene_xml=setup.scene_xml, frames=series.frames)
+    run.warnings.extend(warnings_of(run))
+    return run
+
+
+def series_names(setup: Setup) -> tuple[str, ...]:
+    return setup.plan.tendons
 
 
 # -- studies of a run -----------------------------------------------------------------------

@@ -26,10 +26,11 @@ from numpy.typing import NDArray
 from ..actuate.plan import Plan, actuators_of, speed_limit_mm_s
 from ..actuate.profile import follow
 from ..errors import ArgumentError, InfeasibleError
+from .gait import RATE_HZ, check_amplitude
 from .live import Live
-from .locomote import RATE_HZ, check_amplitude, helix_of, spin_sense
 from .mjcf import MM, Numerics
 from .robot import PhysicalRobot
+from .rolling import helix_of, spin_sense
 from .scene import placement_for, wall_of
 from .stepping import Periods, caught_warnings
 from .tube import MAX_WALL_FRICTION, Tube

@@ -24,12 +24,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..actuate.plan import actuators_of
-from .contact import hertz_indentation_mm
-from .scene import hertz_of
+from .gait import GaitRequest
 
 if TYPE_CHECKING:
-    from .locomote import GaitRequest, Series, Setup
     from .tether import TetherLoad
     from .tube import Tube, Wall
 
@@ -53,22 +50,6 @@ CONVERGED_PCT = 5.0
 BARELY = 1.5
 #: A spool behind its goal by more than this (mm) is reported.
 LAG_TOL_MM = 0.5
-
-
-@dataclass(frozen=True)
-class Steady:
-    """The steady window (s): from half a cycle after the ramp in (when the run has at least
-    two full cycles) to the ramp out."""
-
-    start: float
-    end: float
-
-    @classmethod
-    def of(cls, gait: GaitRequest) -> Steady:
-        period = 1.0 / gait.frequency_hz
-        ramp = 0.5 * period
-        return cls(ramp + (0.5 * period if gait.cycles >= 2 else 0.0),
-                   ramp + gait.cycles * period)
 
 
 @dataclass(frozen=True)
@@ -260,117 +241,14 @@ def _r(v: float | None, n: int = 4) -> float | None:
 
 # -- measuring a run ------------------------------------------------------------------------
 
-def measure(setup: Setup, series: Series) -> Locomotion:
-    """The run's figures: the steady cycles' advance and roll (linear fits), every force and
-    tension over every physics step (the steady mean, the run's peak), its outcome and
-    warnings."""
-    import mujoco
-
-    from .locomote import base_roll_per_cycle, no_slip_per_cycle
-
-    phys, gait, tube = setup.phys, setup.gait, setup.tube
-    robot = phys.robot
-    p = series.periods
-    t = series.time_s
-    window_s = Steady.of(gait)
-    period = 1.0 / gait.frequency_hz
-    window = (t >= window_s.start) & (t <= window_s.end)
-    complete = series.divergence is None and not series.left_tube and window.sum() >= 3
-    nan = math.nan
-    if complete:
-        per_cycle = float(np.polyfit(t[window], series.axial_mm[window], 1)[0]) * period
-        roll_cycle = float(np.polyfit(t[window], series.roll_deg[window], 1)[0]) * period
-    else:
-        per_cycle = roll_cycle = nan
-    steps = float(p.steps[window].sum())
-
-    def mean(values: Array) -> float:
-        return float(values[window].sum() / steps) if steps else nan
-
-    normal = mean(p.normal_sum)
-    contacts = mean(p.contacts_sum)
-    per_contact = normal / contacts if contacts and math.isfinite(normal) else nan
-    indented = float(p.indented[window].sum())
-    indentation = float(p.indentation_sum[window].sum() / indented) if indented else nan
-    hertz = hertz_of(tube, phys.contact_radius_mm)
-    hertz_depth = (hertz_indentation_mm(per_contact, hertz.modulus_pa, hertz.radius_mm)
-                   if math.isfinite(per_contact) else nan)
-    tension_mean = {name: (float(p.tension_sum[window, i].sum() / steps) if steps else nan)
-                    for i, name in enumerate(series_names(setup))}
-    peak_tension = p.tension_max.max(axis=0) if len(p.steps) else np.zeros(3)
-    fits = series.pitch_deg[np.isfinite(series.pitch_deg)]
-    pitch = float(fits.mean()) if len(fits) else setup.free_pitch
-    if gait.amplitude_mm == 0:
-        pitch = None
-    no_slip = no_slip_per_cycle(phys.contact_radius_mm, pitch)
-    no_slip_roll = (None if pitch is None else
-                    base_roll_per_cycle(phys.contact_radius_mm, tube.radius, pitch))
-    act = actuators_of(robot)
-    servos = {s.tendon: s for s in act.servos}
-    torques = [float(peak_tension[i]) * servos[n].spool_radius * 1e-3
-               for i, n in enumerate(series_names(setup))]
-    limits = [servos[n].torque_limit_nm for n in series_names(setup)]
-    demand = (np.abs(np.diff(setup.plan.displacement, axis=0)).max(initial=0.0)
-              * setup.plan.rate_hz)
-    speed_ok = bool(demand <= setup.speed_limit_mm_s.min() * 1.0001)
-    torque_ok = all(tq <= lim * 1.0001 for tq, lim in zip(torques, limits, strict=True))
-    weight = float(phys.bodies.total_mass_g) * 1e-3 * 9.81
-    tether = setup.tether if setup.placement.tethered else None
-    pull = (0.0 if tether is None else
-            max(0.0, tether.along_slope_n(tube.slope_deg)) + tether.drag_n(tube.slope_deg))
-    drag = mean(p.drag_sum) if tether is not None else 0.0
-    twist = float(series.roll_deg[-1]) / 360.0 if len(series.roll_deg) else 0.0
-    at_limit = float(p.at_limit[window].sum() / steps) if steps else 0.0
-    sunk = series.max_penetration_mm > SINK_TOL_MM
-    lag = float(setup.spools.max_lag_mm)
-    stiffness_source = "calibrated" if robot.physics.joint_stiffness is not None else "default"
-    outcome = decide(gait, series, per_cycle, no_slip, sunk, robot.length_mm)
-    numerics = {"timestep_s": setup.numerics.timestep, "impratio": setup.numerics.impratio,
-                "noslip_iterations": setup.numerics.noslip_iterations,
-                "masses": "the robot's own"}
-    run = Locomotion(
-        robot=robot.name, tube=tube, wall=setup.wall, gait=gait,
-        numerics_timestep=setup.numerics.timestep,
-        numerics=numerics, time_s=t, commanded_mm=series.goal_mm, spool_mm=series.spool_mm,
-        tension_n=series.tension_n, axial_mm=series.axial_mm, roll_deg=series.roll_deg,
-        tip_mm=series.tip_mm, tendons=series_names(setup), snapshots=series.snapshots,
-        steady=(window_s.start, window_s.end), outcome=outcome, warnings=[],
-        advance_per_cycle_mm=per_cycle, roll_deg_per_cycle=roll_cycle,
-        no_slip_advance_per_cycle_mm=no_slip, no_slip_roll_deg_per_cycle=no_slip_roll,
-        helix_pitch_deg=pitch, wall_normal_force_n=normal,
-        wall_normal_force_peak_n=float(p.normal_max[window].max(initial=0.0))
-        if window.any() else nan,
-        wall_indentation_mm=indentation, wall_hertz_indentation_mm=hertz_depth,
-        wall_contact_force_n=per_contact, weight_n=weight, tension_mean_n=tension_mean,
-        max_tendon_tension_n=float(peak_tension.max(initial=0.0)),
-        max_servo_torque_nm=max(torques), servo_torque_limit_nm=min(limits),
-        servo_feasible=speed_ok and torque_ok, servo_speed_mm_s=float(demand),
-        servo_speed_limit_mm_s=float(setup.speed_limit_mm_s.min()), servo_lag_mm=lag,
-        at_bend_limit_fraction=at_limit, tether=tether, tether_drag_n=drag,
-        tether_pull_n=pull, tether_twist_turns=twist,
-        max_penetration_mm=series.max_penetration_mm, divergence=series.divergence,
-        left_tube=series.left_tube or outcome == "left_the_tube",
-        joint_stiffness_nmm=robot.joint_stiffness_nmm,
-        joint_stiffness_source=stiffness_source,
-        contacts_mean=contacts if math.isfinite(contacts) else 0.0,
-        realtime_factor=float(t[-1] / series.wall_s) if len(t) and series.wall_s > 0 else nan,
-        mujoco_version=mujoco.__version__, contact_radius_mm=phys.contact_radius_mm,
-        scene_xml=setup.scene_xml, frames=series.frames)
-    run.warnings.extend(warnings_of(run))
-    return run
-
-
-def series_names(setup: Setup) -> tuple[str, ...]:
-    return setup.plan.tendons
-
-
-def decide(gait: GaitRequest, series: Series, per_cycle: float, no_slip: float, sunk: bool,
-           robot_length_mm: float) -> str:
-    """The run's outcome (the module's docstring gives the rules)."""
-    if series.divergence is not None or sunk:
+def decide(gait: GaitRequest, *, diverged: bool, sunk: bool, left_tube: bool,
+           advance_mm: float, per_cycle: float, no_slip: float, robot_length_mm: float) -> str:
+    """The run's outcome (the module's docstring gives the rules): ``advance_mm`` the whole
+    run's, ``per_cycle`` the steady cycles' (both along the axis)."""
+    if diverged or sunk:
         return "unstable"
-    net = gait.sense * (float(series.axial_mm[-1]) if len(series.axial_mm) else 0.0)
-    if series.left_tube or net < -robot_length_mm:
+    net = gait.sense * advance_mm
+    if left_tube or net < -robot_length_mm:
         return "left_the_tube"
     if not math.isfinite(per_cycle):
         return "unstable"

@@ -1,48 +1,22 @@
-"""A locomotion run made ready: the robot laid in its tube, the MuJoCo scene written with
-physical contacts and stops, and what every physics step will command.
-
-MuJoCo's soft constraints are specified per unit of their degree of freedom's inverse
-inertia (``contact.soft_constraint``), which MuJoCo computes when it compiles the model
-(``body_invweight0``, ``dof_invweight0``). So the scene is compiled twice: once with
-MuJoCo's default parameters to read the inverse weights, then with the stops' and
-contacts' physical stiffnesses mapped through them (``scene_xml``). The file that runs, and
-that ``--out`` writes as scene.xml, is the second.
+"""Where a locomotion run's robot lies: the tube's length for the run, the robot laid in it
+(``placement_for``), and the exact bore a running scene keeps under its links (``Bore``).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .contact import (
-    MIN_SLACK,
-    SoftConstraint,
-    effective_modulus,
-    equivalent_radius_mm,
-    hertz_secant,
-    soft_constraint,
-)
-from .mjcf import (
-    DEFAULT_NUMERICS,
-    NOMINAL_CONTACT_N,
-    STOP_STIFFNESS,
-    Numerics,
-    Placement,
-    Softness,
-    build_mjcf,
-)
+from .mjcf import Placement
 from .tube import MARGIN_MM, Wall, wall_for
 
 #: The bore's planes are put under their spheres every this many physics steps (2 ms at
 #: the default step: a rolling link moves a few microns in that time).
 PLACE_EVERY = 4
-#: A joint stop's mode turns at most this many radians per step (half the contacts'
-#: bound: the stops are the stiffest constraints of the chain).
-STOP_OMEGA_STEPS = 0.25
+
 
 if TYPE_CHECKING:
     from .robot import PhysicalRobot
@@ -50,28 +24,6 @@ if TYPE_CHECKING:
     from .tube import Tube
 
 Array = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class Hertz:
-    """The wall's Hertz law for the robot's links: E* (Pa) and R_e (mm)."""
-
-    modulus_pa: float
-    radius_mm: float
-
-    def secant(self, force_n: float) -> float:
-        return hertz_secant(force_n, self.modulus_pa, self.radius_mm)
-
-
-def hertz_of(tube: Tube, contact_radius_mm: float) -> Hertz:
-    return Hertz(effective_modulus(tube.wall), equivalent_radius_mm(contact_radius_mm,
-                                                                    tube.radius))
-
-
-def contact_constraint(hertz: Hertz, force_n: float, invweight: float,
-                       timestep: float) -> SoftConstraint:
-    """One body's wall contact, Hertz's secant at ``force_n`` (N)."""
-    return soft_constraint(hertz.secant(force_n), invweight, timestep, min_slack=MIN_SLACK)
 
 
 def placement_for(phys: PhysicalRobot, wall: Wall, pointing: int,
@@ -101,45 +53,6 @@ def tube_length(phys: PhysicalRobot, cycles: float) -> float:
 
 def wall_of(phys: PhysicalRobot, tube: Tube, cycles: float) -> Wall:
     return wall_for(tube, phys.contact_radius_mm, tube_length(phys, cycles))
-
-
-def soft_parameters(phys: PhysicalRobot, model: Any, numerics: Numerics,
-                    tube: Tube | None) -> Softness:
-    """The stops' and contacts' MuJoCo parameters for a compiled first pass ``model``."""
-    n = phys.robot.n_joints
-    stops = []
-    for k in range(n):
-        for label in ("alpha", "beta"):
-            dof = model.jnt_dofadr[model.joint(f"{label}{k + 1}").id]
-            stops.append(soft_constraint(STOP_STIFFNESS * float(phys.physical.stiffness[k]),
-                                         float(model.dof_invweight0[dof]), numerics.timestep,
-                                         omega_steps=STOP_OMEGA_STEPS))
-    contacts = None
-    if tube is not None:
-        hertz = hertz_of(tube, phys.contact_radius_mm)
-        names = ["base"] + [f"link{k + 1}" for k in range(n)]
-        contacts = [contact_constraint(
-            hertz, NOMINAL_CONTACT_N,
-            float(model.body_invweight0[model.body(b).id, 0]), numerics.timestep)
-            for b in names]
-    return Softness(stops, contacts)
-
-
-def scene_xml(phys: PhysicalRobot, placement: Placement | None = None, *,
-              gravity: bool = True, numerics: Numerics = DEFAULT_NUMERICS) -> str:
-    """The MJCF of the robot (in its tube when placed) with physical stops and contacts."""
-    import mujoco
-
-    from .stepping import caught_warnings
-
-    args: dict[str, Any] = {"placement": placement, "gravity": gravity,
-                            "contact_centres": phys.contact_centres, "numerics": numerics}
-    first = build_mjcf(phys.robot, phys.bodies, phys.physical, **args)
-    with caught_warnings():
-        model = mujoco.MjModel.from_xml_string(first)
-    tube = None if placement is None else placement.wall.tube
-    soft = soft_parameters(phys, model, numerics, tube)
-    return build_mjcf(phys.robot, phys.bodies, phys.physical, softness=soft, **args)
 
 
 class Bore:
