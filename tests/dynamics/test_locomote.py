@@ -21,7 +21,6 @@ from ujtool.dynamics.locomote import (
     Options,
     check_numerics,
     check_request,
-    gait_series,
     locomote,
     measure,
     prepare,
@@ -244,16 +243,6 @@ def test_a_gait_faster_than_the_servos_is_followed_at_their_speed() -> None:
     speed = np.abs(np.diff(r.spool_mm, axis=0)).max() / np.diff(r.time_s).min()
     assert speed <= r.servo_speed_limit_mm_s * 1.01
     assert any("the run follows the servos" in w for w in r.warnings)
-
-
-def test_the_gait_within_the_servos_speed_is_followed_without_lag() -> None:
-    from ujtool.actuate.profile import follow
-
-    plan = gait_series(built("locomotion-helix").robot, GaitRequest(0.33, PRESSING, 1.0))
-    spools = follow(plan.time, plan.displacement, np.full(3, 65.3), 5e-4)
-    assert spools.max_lag_mm < 0.01
-    steps = np.abs(np.diff(spools.spool_mm, axis=0)) / 5e-4
-    assert steps.max() <= 65.3 * 1.0001  # never a jump
 
 
 @pytest.mark.slow

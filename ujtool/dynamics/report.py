@@ -48,8 +48,6 @@ CONVERGED_PCT = 5.0
 #: A steady wall force below this many times the robot's weight across the axis: it
 #: barely touches the wall (its weight alone puts it there).
 BARELY = 1.5
-#: A spool behind its goal by more than this (mm) is reported.
-LAG_TOL_MM = 0.5
 
 
 @dataclass(frozen=True)
