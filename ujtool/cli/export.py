@@ -35,9 +35,9 @@ def mjcf(
     """Write the robot as MJCF: a body per link with the parts' masses, two hinges per
     universal joint, spatial tendons through every way point, pull-only servo actuators;
     with a tube, the robot lies free in it, on a ring of wall capsules."""
+    from ..dynamics.locomote import exported_scene
     from ..dynamics.robot import physical_robot
-    from ..dynamics.scene import placement_for, tube_length
-    from ..dynamics.tube import Tube, wall_for
+    from ..dynamics.tube import Tube
     from ..errors import InputError
 
     check_output_file(out_file, "--out", [robot], suffixes=(".xml",))
@@ -53,17 +53,14 @@ def mjcf(
         tube.check_fits(desc.outer_diameter)
     with err.status("building parts", spinner="dots"):
         phys = physical_robot(desc, str(robot))
-    placement = None
-    if tube is not None:
-        wall = wall_for(tube, phys.contact_radius_mm, tube_length(phys, 3.0), capsules=True)
-        placement = placement_for(phys, wall, 1, None, 1)
-    atomic_write_text(out_file, phys.mjcf(placement))
+    xml, wall = exported_scene(phys, tube)
+    atomic_write_text(out_file, xml)
     out.print(f"{out_file}  {desc.n_joints} links, {2 * desc.n_joints} hinges, "
               f"{len(desc.tendons)} tendons, {len(phys.physical.max_tension)} actuators, "
               f"{phys.bodies.total_mass_g:.3f} g"
-              + ("" if placement is None else f"; in a {tube.inner_diameter:g} mm "  # type: ignore[union-attr]
-                 f"{tube.material} tube of {placement.wall.segments} capsules at "  # type: ignore[union-attr]
-                 f"{tube.slope_deg:g} deg"))  # type: ignore[union-attr]
+              + ("" if wall is None else f"; in a {wall.tube.inner_diameter:g} mm "
+                 f"{wall.tube.material} tube of {wall.segments} capsules at "
+                 f"{wall.tube.slope_deg:g} deg"))
 
 
 def urdf(

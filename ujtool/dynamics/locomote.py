@@ -43,10 +43,10 @@ from .mjcf import MM, Numerics, Placement
 from .report import SINK_TOL_MM, Locomotion, NumericsCheck, decide, warnings_of
 from .robot import PhysicalRobot
 from .rolling import base_roll_per_cycle, helix_of, no_slip_per_cycle, spin_sense
-from .scene import placement_for, wall_of
+from .scene import placement_for, tube_length, wall_of
 from .stepping import Periods, caught_warnings
 from .tether import TetherLoad, tether_of
-from .tube import Tube, Wall
+from .tube import Tube, Wall, wall_for
 
 Array = NDArray[np.float64]
 
@@ -131,6 +131,17 @@ def prepare(phys: PhysicalRobot, tube: Tube, gait: GaitRequest,
     xml = phys.mjcf(placement, numerics=options.numerics)
     return Setup(phys, tube, gait, options, plan, wall, placement, tether, hand, free_pitch,
                  spools, limits, xml)
+
+
+def exported_scene(phys: PhysicalRobot, tube: Tube | None = None) -> tuple[str, Wall | None]:
+    """What `export mjcf` writes: the robot fixed to the world, or free in ``tube`` (which
+    it must fit in), lying on a ring of wall capsules, a scene that stands on its own
+    (``locomote``'s exact bore needs its stepping loop). Returns the MJCF and the wall."""
+    if tube is None:
+        return phys.mjcf(), None
+    tube.check_fits(phys.robot.outer_diameter)
+    wall = wall_for(tube, phys.contact_radius_mm, tube_length(phys, 3.0), capsules=True)
+    return phys.mjcf(placement_for(phys, wall, 1, None, 1)), wall
 
 
 # -- the run --------------------------------------------------------------------------------
