@@ -246,6 +246,17 @@ def test_a_gait_faster_than_the_servos_is_followed_at_their_speed() -> None:
 
 
 @pytest.mark.slow
+def test_a_pull_that_bends_the_joints_to_their_stops_says_so() -> None:
+    """At 40 mm the joints rest on their stops for half the steady cycles (at 30 mm never):
+    the run says so, with the share."""
+    hard = run(amplitude=40.0, cycles=1.0)
+    assert hard.at_bend_limit_fraction > 0.2
+    assert any(w.startswith("joints at their bend limit") for w in hard.warnings)
+    assert run().at_bend_limit_fraction == 0.0
+    assert not any(w.startswith("joints at their bend limit") for w in run().warnings)
+
+
+@pytest.mark.slow
 def test_the_same_inputs_give_the_same_numbers() -> None:
     a = run(friction=0.0).to_json()
     phys = _PHYS()
