@@ -32,6 +32,40 @@ def test_a_signal_inside_the_import_machinery_comes_back_once_out_of_it():
         signal.signal(signal.SIGTERM, before)
 
 
+def test_a_signal_raised_where_python_cannot_raise_it_comes_back_without_a_traceback(capsys):
+    """In a ctypes callback (numba writing its cache after a first compilation) a signal's
+    exception cannot be raised: Python would print "Exception ignored ..." and a traceback,
+    and go on. The hook puts the signal back instead; it ends the program in the next line
+    of ordinary code, and nothing is printed. Any other unraisable exception is left to
+    Python's own hook."""
+    from ujtool.cli import signals
+
+    before = signal.signal(signal.SIGTERM, _raise_interrupted)
+    signals.PENDING[:] = [signal.SIGTERM]
+    lost = SimpleNamespace(exc_type=Interrupted, exc_value=Interrupted(signal.SIGTERM),
+                           exc_traceback=None, err_msg="Exception ignored on calling ctypes "
+                           "callback function", object=None)
+    try:
+        with pytest.raises(Interrupted) as info:
+            signals._unraisable(lost)                   # not raised here: put back ...
+            deadline = time.monotonic() + 5
+            while time.monotonic() < deadline:          # ... to the next line of code
+                pass
+        assert info.value.signum == signal.SIGTERM
+    finally:
+        signal.signal(signal.SIGTERM, before)
+        signals.PENDING.clear()
+    assert capsys.readouterr().err == ""
+    seen = []
+    previous, signals._PREVIOUS_UNRAISABLE = signals._PREVIOUS_UNRAISABLE, seen.append
+    try:
+        other = SimpleNamespace(exc_value=ValueError("not a signal"))
+        signals._unraisable(other)
+        assert seen == [other]
+    finally:
+        signals._PREVIOUS_UNRAISABLE = previous
+
+
 def test_a_signal_inside_compiled_code_ends_the_command_like_any_other(capsys):
     """A signal that lands inside a numba-compiled function comes back as a SystemError
     ("returned a result with an exception set") caused by the KeyboardInterrupt: the command

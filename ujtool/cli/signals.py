@@ -75,13 +75,32 @@ def _raise_ctrl_c(signum: int, frame: Any) -> None:
     _raise(signum, frame, KeyboardInterrupt())
 
 
+def _unraisable(hook: Any) -> None:
+    """Python's hook for an exception it cannot raise (one from a ctypes callback, such as
+    numba's cache writing a first compilation, or from a finalizer): a stop signal raised
+    there would be printed as "Exception ignored ..." with a traceback, and the program
+    would go on. Instead the signal is put back, to end the command in the next line of
+    ordinary code; anything else goes to the hook that was there before."""
+    if isinstance(hook.exc_value, KeyboardInterrupt) and PENDING:
+        import _thread
+
+        _thread.interrupt_main(signal.Signals(PENDING[-1]))
+        return
+    _PREVIOUS_UNRAISABLE(hook)
+
+
+_PREVIOUS_UNRAISABLE = sys.unraisablehook
+
+
 def install_signal_handlers() -> None:
     """SIGTERM and SIGHUP end a command like Ctrl-C (see ``Interrupted``); Ctrl-C is noted
-    too (unless it is ignored, as in a script's background job: it stays ignored)."""
+    too (unless it is ignored, as in a script's background job: it stays ignored); a stop
+    signal raised where Python cannot raise it comes back (``_unraisable``)."""
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _raise_interrupted)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _raise_ctrl_c)
+    sys.unraisablehook = _unraisable
 
 
 def last_interrupt() -> KeyboardInterrupt | None:
