@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .contact import Hertz
+from .gait import RATE_HZ
 from .mjcf import MM
 from .robot import PhysicalRobot
 from .scene import PLACE_EVERY, Bore
@@ -81,9 +82,8 @@ class Live:
         self.floor = float(self.weight.mean())
         self.force = self.floor
         self.stiffness = np.zeros(len(self.bodies))  # each contact's, as simulated (N/m)
-        self.capped = False
         self._set_contacts()
-        self.per = max(1, int(round(1.0 / 50.0 / model.opt.timestep)))
+        self.per = max(1, int(round(1.0 / RATE_HZ / model.opt.timestep)))
         self.held = True
 
     def release(self) -> None:
@@ -148,7 +148,6 @@ class Live:
             self.model.pair_solref[pair] = c.solref
             self.model.pair_solimp[pair] = c.solimp
             self.stiffness[i] = c.stiffness
-            self.capped = self.capped or c.capped
 
     def excess_mm(self) -> float:
         """How far the deepest contact sinks beyond what its spring explains at its force

@@ -175,9 +175,6 @@ class Series:
     divergence: str | None
     left_tube: bool
     wall_s: float
-    contact_force_n: float   # the force per contact the wall's stiffness was set at (N)
-    wall_stiffness_n_m: Array  # (bodies,) each contact's stiffness as simulated (N/m)
-    wall_capped: bool        # the wall is stiffer than the time step resolves
 
 
 def simulate(setup: Setup, progress: Callable[[float, float], None] | None = None
@@ -252,7 +249,7 @@ def simulate(setup: Setup, progress: Callable[[float, float], None] | None = Non
     spool = setup.spools.spool_mm[::per][:n]
     return Series(plan.time[:n], goal, spool, tension[:n], axial[:n], roll[:n], tip[:n],
                   periods.cut(n), pitch[:n], shots, film, max(0.0, sunk), diverged, left,
-                  wall_s, live.force, live.stiffness.copy(), live.capped)
+                  wall_s)
 
 
 def _tether_loads(setup: Setup) -> tuple[Array, float]:

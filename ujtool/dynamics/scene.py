@@ -83,11 +83,6 @@ class Bore:
         self.a_dot_q = float(self.axis @ self.q0[1:])
         self.a_q_sum = self.q0[0] * self.axis + np.cross(self.axis, self.q0[1:])
 
-    def before_step(self, step: int) -> None:
-        """Placed every ``PLACE_EVERY`` physics steps."""
-        if step % PLACE_EVERY == 0:
-            self.place()
-
     def place(self) -> None:
         """Each plane under where its sphere will be, on average, over the steps until the
         next placing: ``geom_xpos`` is the state the last step started from, so the
