@@ -8,6 +8,12 @@ along the tube. Amplitude ramps in and out over half a period so nothing starts 
 
 from __future__ import annotations
 
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -50,3 +56,54 @@ def helical_roll(time_s: NDArray[np.float64] | None = None, *, frequency_hz: flo
         envelope = 0.5 * (1 - np.cos(np.pi * np.minimum(rise, fall)))
     phase = 2 * np.pi * frequency_hz * t[:, None] - 2 * np.pi * np.arange(tendons) / tendons
     return t, offset_mm + amplitude_mm * envelope[:, None] * np.cos(phase)
+
+
+@dataclass(frozen=True)
+class GaitFile:
+    """A gait written beside a description (``gait.json``, as `design for-tube` writes it):
+    `actuate --gait-from` and `locomote --gait-from` read its amplitude (mm) and frequency
+    (Hz); ``cycles``: the full-amplitude cycles it was judged over (`locomote` runs as many
+    unless told ``--cycles``)."""
+
+    name: str
+    amplitude_mm: float
+    frequency_hz: float
+    cycles: float | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"name": self.name, "amplitude_mm": self.amplitude_mm,
+                "frequency_hz": self.frequency_hz, "cycles": self.cycles,
+                # the key `--amplitude-from` reads in a `design routing` result
+                "gait_amplitude_mm": self.amplitude_mm}
+
+
+def read_gait_file(path: str | Path) -> GaitFile:
+    """``gait.json``, checked: one-line InputError naming the file and the key."""
+    from ..errors import InputError
+
+    try:
+        data = json.loads(Path(path).read_text())
+    except OSError:
+        raise InputError(f"{path}: cannot read file") from None
+    except ValueError:
+        raise InputError(f"{path}: not JSON; expected a gait file (name, amplitude_mm, "
+                         "frequency_hz), as `ujtool design for-tube` writes") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: expected a JSON object (name, amplitude_mm, frequency_hz)")
+    if data.get("name") not in GAITS:
+        raise InputError(f"{path}: name: expected one of {', '.join(GAITS)}, got "
+                         f"{data.get('name')!r}")
+    values: dict[str, float] = {}
+    for key, what in (("amplitude_mm", "mm >= 0"), ("frequency_hz", "Hz > 0"),
+                      ("cycles", "cycles > 0")):
+        value = data.get(key)
+        if key == "cycles" and value is None:
+            continue
+        ok = (isinstance(value, (int, float)) and not isinstance(value, bool)
+              and math.isfinite(value) and (value >= 0 if key == "amplitude_mm" else value > 0))
+        if not ok:
+            raise InputError(f"{path}: {key}: expected a number of {what}, got {value!r}")
+        assert isinstance(value, (int, float))
+        values[key] = float(value)
+    return GaitFile(str(data["name"]), values["amplitude_mm"], values["frequency_hz"],
+                    values.get("cycles"))

@@ -13,7 +13,7 @@ from .signals import exit_interrupted, install_signal_handlers, interrupt_of, la
 #: The module(s) that register each command: a run of one command loads only its own (and
 #: what they import), so `ujtool estimate` does not load pandas or Dask first.
 MODULES = {"actuate": ("actuate",), "calibrate": ("calibrate",), "dataset": ("dataset",),
-           "design": ("design", "design_routing"), "diagnose": ("diagnose",),
+           "design": ("design", "design_routing", "design_fortube"), "diagnose": ("diagnose",),
            "estimate": ("estimate",), "inverse": ("inverse",), "workspace": ("inverse",),
            "simulate": ("simulate",), "sweep": ("sweep",), "export": ("export",),
            "evaluate": ("evaluate",), "locomote": ("locomote",)}

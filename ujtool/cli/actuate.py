@@ -40,11 +40,15 @@ def actuate(
         "--dry-run", help="Check and print the plan; open no port.")] = False,
     gait: Annotated[str | None, typer.Option(
         help="Run a gait instead of a sequence: helical-roll.")] = None,
-    frequency: Annotated[float, typer.Option(help="Gait frequency, Hz.")] = 0.33,
+    frequency: Annotated[float | None, typer.Option(
+        help="Gait frequency, Hz (default 0.33).")] = None,
     amplitude: Annotated[float | None, typer.Option(help="Gait amplitude, mm.")] = None,
     amplitude_from: Annotated[Path | None, typer.Option(
         help="Take the gait amplitude from a `design routing` result (routing.json of its "
              "--report folder, or its --json output saved to a file).")] = None,
+    gait_from: Annotated[Path | None, typer.Option(
+        help="Run the gait of a gait file (its amplitude and frequency): the gait.json "
+             "`design for-tube` writes.")] = None,
     cycles: Annotated[float, typer.Option(
         help="Gait cycles at full amplitude (plus half a cycle of ramp in and out).")] = 1.0,
     offset: Annotated[float, typer.Option(
@@ -83,10 +87,11 @@ def actuate(
         raise InputError("--json goes with --dry-run (a run prints its progress and summary)")
     desc = load(robot)
     act = actuators_of(desc, str(robot))
-    if sum([sequence is not None, gait is not None, trajectory is not None,
-            tip_path is not None, zero]) != 1:
-        raise InputError("give exactly one of SEQUENCE.csv, --gait helical-roll, "
-                         "--trajectory PRESET, --tip-path PATH.csv or --zero")
+    if sum([sequence is not None, gait is not None or gait_from is not None,
+            trajectory is not None, tip_path is not None, zero]) != 1:
+        raise InputError("give exactly one of SEQUENCE.csv, --gait helical-roll (or "
+                         "--gait-from gait.json), --trajectory PRESET, --tip-path PATH.csv or "
+                         "--zero")
     if zero:
         _zero(desc, robot, port, take_up_slack, dry_run)
         return
@@ -96,6 +101,9 @@ def actuate(
     if log is not None or not dry_run:  # refused before anything is computed or opened
         check_log_folder(folder, force=force, label="--log", force_flag="--force",
                          inputs=[robot, *(p for p in (sequence, tip_path) if p is not None)])
+    if gait_from is not None:
+        gait, amplitude, frequency = _gait_from(gait_from, gait, amplitude, amplitude_from,
+                                                frequency)
     if gait is not None:
         if amplitude_from is not None:
             if amplitude is not None:
@@ -105,7 +113,8 @@ def actuate(
             amplitude = gait_amplitude_of(amplitude_from)
         if amplitude is None:
             raise InputError("--gait needs --amplitude MM (or --amplitude-from routing.json)")
-        plan = gait_plan(desc, gait, frequency_hz=frequency, amplitude_mm=amplitude,
+        plan = gait_plan(desc, gait, frequency_hz=0.33 if frequency is None else frequency,
+                         amplitude_mm=amplitude,
                          cycles=cycles, rate_hz=rate, offset_mm=offset)
     elif trajectory is not None:
         plan = hold_plan(desc, trajectory, peak_mm=peak, hold_s=hold, rate_hz=rate,
@@ -171,6 +180,24 @@ def _on_the_servos() -> Iterator[None]:
             with contextlib.suppress(OSError):  # stderr may be gone (SIGHUP: terminal closed)
                 print_error(user_message(exc))
             raise typer.Exit(exc.exit_code) from None
+
+
+def _gait_from(path: Path, gait: str | None, amplitude: float | None,
+               amplitude_from: Path | None, frequency: float | None
+               ) -> tuple[str, float, float]:
+    """The gait file's gait, amplitude and frequency; given twice is refused."""
+    from ..actuate.gaits import read_gait_file
+
+    given = [name for name, v in (("--amplitude", amplitude), ("--amplitude-from",
+                                                                amplitude_from),
+                                  ("--frequency", frequency)) if v is not None]
+    if given:
+        raise InputError(f"--gait-from {path}: sets the amplitude and frequency; not with "
+                         f"{' or '.join(given)}")
+    file = read_gait_file(path)
+    if gait is not None and gait != file.name:
+        raise InputError(f"--gait {gait}: --gait-from {path} is a {file.name} gait")
+    return file.name, file.amplitude_mm, file.frequency_hz
 
 
 def _zero(desc, robot: Path, port: str | None, take_up: float | None, dry_run: bool) -> None:  # noqa: ANN001

@@ -34,8 +34,12 @@ def locomote(
     amplitude: Annotated[float | None, typer.Option(help="Gait amplitude, mm.")] = None,
     amplitude_from: Annotated[Path | None, typer.Option(
         help="Take the gait amplitude from a `design routing` result (routing.json).")] = None,
-    cycles: Annotated[float, typer.Option(
-        help="Gait cycles at full amplitude (after half a cycle of ramp in).")] = 3.0,
+    gait_from: Annotated[Path | None, typer.Option(
+        help="Take the gait (amplitude, frequency, cycles) from a gait file: the gait.json "
+             "`design for-tube` writes.")] = None,
+    cycles: Annotated[float | None, typer.Option(
+        help="Gait cycles at full amplitude (after half a cycle of ramp in; default 3, or "
+             "the --gait-from file's).")] = None,
     reverse: Annotated[bool, typer.Option("--reverse", help="Run the gait backwards.")] = False,
     no_tether: Annotated[bool, typer.Option(
         "--no-tether", help="Leave the tether out (its weight, drag and twist).")] = False,
@@ -64,14 +68,19 @@ def locomote(
     from ..dynamics.tube import Tube
     from ..io.description import load
 
-    inputs = [robot] + ([amplitude_from] if amplitude_from else [])
+    inputs = [robot] + [p for p in (amplitude_from, gait_from) if p is not None]
     _check_outputs(out_dir, plot, animation, inputs)
+    if gait_from is not None:
+        amplitude, frequency, cycles = _gait_from(gait_from, amplitude, amplitude_from,
+                                                  frequency, cycles)
     amplitude = _amplitude(amplitude, amplitude_from)
+    cycles = 3.0 if cycles is None else cycles
     tube = Tube(tube_inner_diameter, slope, tube_material, wall_friction)
     desc = load(robot)
     if pull_out or pull_out_measured is not None:
         _pull_out(desc, robot, tube, amplitude, pull_out_measured, json_out,
-                  [frequency, out_dir, plot, animation, max_slope or check_numerics or None])
+                  [None if gait_from else frequency, out_dir, plot, animation,
+                   max_slope or check_numerics or None])
         return
     from ..dynamics.locomote import GaitRequest, Options, check_request
 
@@ -100,6 +109,22 @@ def _check_outputs(out_dir: Path | None, plot: Path | None, animation: Path | No
     check_picture(plot, "--plot", inputs)
     if animation is not None:
         check_output_file(animation, "--animation", inputs, suffixes=(".gif",))
+
+
+def _gait_from(path: Path, amplitude: float | None, amplitude_from: Path | None,
+               frequency: float | None, cycles: float | None
+               ) -> tuple[float, float, float | None]:
+    """The gait file's amplitude, frequency and cycles (``--cycles`` over the file's)."""
+    from ..actuate.gaits import read_gait_file
+
+    given = [name for name, v in (("--amplitude", amplitude), ("--amplitude-from",
+                                                                amplitude_from),
+                                  ("--frequency", frequency)) if v is not None]
+    if given:
+        raise InputError(f"--gait-from {path}: sets the amplitude and frequency; not with "
+                         f"{' or '.join(given)}")
+    gait = read_gait_file(path)
+    return gait.amplitude_mm, gait.frequency_hz, cycles if cycles is not None else gait.cycles
 
 
 def _amplitude(amplitude: float | None, amplitude_from: Path | None) -> float:

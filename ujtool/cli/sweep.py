@@ -4,8 +4,6 @@
 
 from __future__ import annotations
 
-import os
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -15,8 +13,8 @@ import typer
 from ..errors import InputError
 from ..io.files import check_output_file
 from ..study.spec import DEFAULT_MAX_DESIGNS
-from ._app import check_picture, command, err, out, print_error, print_json, print_warning
-from .signals import exit_code, signal_name
+from ._app import check_picture, command, err, out, print_json, print_warning
+from .cluster import check_workers, dask_client
 
 
 @command()
@@ -50,48 +48,20 @@ def sweep(
     from ..study import SweepSpec
     from ..study import sweep as run_sweep
     from ..study.results import pareto_measures
-    from ..study.run import end_children, schema
+    from ..study.run import schema
 
     check_output_file(out_file, "--out", [spec_file], suffixes=(".parquet",))
     check_picture(plot, "--plot", [spec_file, out_file])
-    if workers is not None and not 0 <= workers <= 512:
-        raise InputError(f"--workers: expected 0..512 processes, got {workers}")
-    if scheduler is not None and workers is not None:
-        raise InputError("--workers: not with --scheduler (the cluster has its workers)")
+    check_workers(scheduler, workers)
     spec = SweepSpec.from_file(spec_file, max_designs=max_designs)
     numeric = [n for n in schema(spec).names if n.split(".")[0] in spec.measures]
     chosen = pareto_measures(pareto, numeric) if plot is not None or pareto else None
     if plot is not None and chosen is None:
         raise InputError("--plot: name two measures with --pareto X,Y")
-    local = scheduler is None and workers != 0
-    client = None
-    try:
-        client, where = _client(scheduler, workers)
+    with dask_client(scheduler, workers) as (client, where):
         start = time.perf_counter()
         result = _run(run_sweep, spec, client, out_file, batch)
-    except KeyboardInterrupt as exc:
-        if not local:
-            raise
-        # A local cluster stopped part way (even while it starts): close it and end its
-        # processes here; distributed's own exit handlers would trip on a half-started one,
-        # and the start's abandoned tasks would be logged as "never retrieved" tracebacks.
-        import logging
-
-        for name in ("asyncio", "distributed", "tornado"):
-            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
-        _close(client, True, quietly=True)
-        end_children()
-        print_error(f"interrupted ({signal_name(exc)}); files not finished were removed, "
-                    "finished ones kept")
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(exit_code(exc))
-    finally:
-        if client is not None:
-            _close(client, local)
-        if local:
-            end_children()
-    seconds = time.perf_counter() - start
+        seconds = time.perf_counter() - start
     frame = result.frame
     report = _report(result, out_file, where, seconds)
     if chosen is not None:
@@ -111,41 +81,6 @@ def sweep(
     if report["failed"]:
         print_warning(f"{report['failed']} of {len(frame)} designs failed; the first: design "
                       f"{report['failures'][0]['design']}: {report['failures'][0]['error']}")
-
-
-def _client(scheduler: str | None, workers: int | None) -> tuple[Any, str]:
-    if scheduler is not None:
-        from dask.distributed import Client
-
-        try:
-            client = Client(scheduler, timeout="15s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError(f"--scheduler {scheduler}: cannot connect ({exc}); start one "
-                             "with 'dask scheduler' and workers with 'dask worker "
-                             f"{scheduler}'") from None
-        return client, f"scheduler {scheduler}"
-    count = (os.cpu_count() or 1) if workers is None else workers
-    if count == 0:
-        return None, "this process"
-    from ..study import local_client
-
-    err.print(f"starting a local Dask cluster of {count} worker processes")
-    return local_client(count), f"local cluster, {count} workers"
-
-
-def _close(client: Any, local: bool, quietly: bool = False) -> None:
-    """Close the client (and the local cluster it runs); ``quietly``: whatever state it is
-    left in (a stop signal part way through)."""
-    if client is None:
-        return
-    try:
-        cluster = client.cluster if local else None
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    except Exception:  # noqa: BLE001 - stopping: its processes are ended next either way
-        if not quietly:
-            raise
 
 
 def _run(run_sweep: Any, spec: Any, client: Any, out_file: Path, batch: int | None) -> Any:

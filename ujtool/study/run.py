@@ -499,9 +499,17 @@ def _tracker(proc: Any) -> bool:
 def _no_restarts() -> None:
     """Tell this process's dask nannies not to start their worker again when it ends (what
     a cluster's own shutdown does first)."""
+    import logging
+
     nanny = sys.modules.get("distributed.nanny")
     if nanny is None:
         return
-    for one in list(nanny.Nanny._instances):
-        with contextlib.suppress(Exception):
-            one.close_gracefully(reason="ujtool: the sweep is ending")
+    log = logging.getLogger("distributed.nanny")
+    level = log.level
+    log.setLevel(logging.WARNING)  # ("closing gracefully": this process's own doing)
+    try:
+        for one in list(nanny.Nanny._instances):
+            with contextlib.suppress(Exception):
+                one.close_gracefully(reason="ujtool: the command is ending")
+    finally:
+        log.setLevel(level)

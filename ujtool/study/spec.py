@@ -227,7 +227,7 @@ class SweepSpec:
                 try:            # one that clashes with another key is that design's error
                     self.robot({axis.key: value}, source=f"{source}: {where} = {show(value)}")
                 except DescriptionError as exc:
-                    if _same_key(exc.key, axis.key):
+                    if same_key(exc.key, axis.key):
                         said = (exc.message if exc.message.startswith("unknown key")
                                 else f"{show(value)} is not valid: {exc.message}")
                         raise SweepError(source, where, said) from None
@@ -556,7 +556,7 @@ def _check_twice(axes: tuple[Axis, ...], data: Any, source: str) -> None:
             seen[concrete] = axis.key
 
 
-def _same_key(error_key: str, key: str) -> bool:
+def same_key(error_key: str, key: str) -> bool:
     """Whether a description error's key (``tendons[1].radius``) is the varied key
     (``tendons.h1.radius``, ``tendons.*.radius``): the same first and last part."""
     parts = error_key.replace("[", ".").replace("]", "").split(".")
