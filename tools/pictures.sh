@@ -22,6 +22,9 @@ cp report-75/helix.png "$ROOT/docs/design-routing-helix.png"
 run locomote loco-75.yaml --tube-inner-diameter 21 --frequency 0.33 --amplitude 30 \
     --check-numerics --max-slope --out run-75 --plot roll.png
 cp roll.png "$ROOT/docs/locomote-roll.png"
+run design for-tube designs/locomotion-helix.yaml --tube-inner-diameter 21 --slope 30 \
+    --trials 48 --out studies/for-tube-21mm-30deg --plot for-tube.png
+cp for-tube.png "$ROOT/docs/for-tube-pareto.png"
 run actuate designs/ujtdcr-170.yaml --trajectory mixed --peak 4 --steps 3 --hold 1.2 \
     --dry-run --plot plan.png
 cp plan.png "$ROOT/docs/actuate-plan.png"

@@ -62,7 +62,7 @@ def for_tube(
     from ..errors import check_seed
     from ..io.description import load
     from ..io.files import check_output_dir
-    from ..study.climb.space import default_space, narrowed
+    from ..study.climb_space import default_space, narrowed
     from .cluster import check_workers
 
     check_output_dir(out_dir, "--out", [robot], force=True)
@@ -106,8 +106,11 @@ def _search(base: Any, tube: Any, space: Any, out_dir: Path, trials: int, seed: 
     import time
 
     from ..study.climb import run_search
+    from ..study.climb_search import finished_trials
     from .cluster import dask_client
 
+    if scheduler is None and finished_trials(out_dir) >= trials:
+        workers = 0  # every trial is in the journal: nothing to run on a cluster
     started = time.perf_counter()
     with Status("design for-tube", every=15.0) as status, \
             dask_client(scheduler, workers) as (client, where):

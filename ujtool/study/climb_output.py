@@ -9,10 +9,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ...actuate.gaits import GaitFile
-from ...io.description import Robot
-from .search import Done
-from .trial import CHECKS, COLUMNS, Built, ClimbTrial
+from ..actuate.gaits import GaitFile
+from ..io.description import Robot
+from .climb_search import Done
+from .climb_trial import CHECKS, COLUMNS, Built, ClimbTrial
 
 GAIT_FILE = "gait.json"
 
@@ -74,12 +74,12 @@ def write_chosen(folder: Path, trial: ClimbTrial, done: Done, *, head: str) -> W
     """robot.yaml, gait.json, parts/ and locomotion.json of the chosen trial into
     ``folder`` (staged by the caller). The design is rebuilt from the trial's values (the
     routing is deterministic), written, and read back; `locomote` runs on what was read."""
-    from ...design.parts_output import write_parts
-    from ...dynamics.locomote import GaitRequest, Options, locomote
-    from ...dynamics.robot import physical_robot
-    from ...io.description import parse_description
-    from ...io.description_text import dump_description
-    from ...io.yamlio import load_yaml_text
+    from ..design.parts_output import write_parts
+    from ..dynamics.locomote import GaitRequest, Options, locomote
+    from ..dynamics.robot import physical_robot
+    from ..io.description import parse_description
+    from ..io.description_text import dump_description
+    from ..io.yamlio import load_yaml_text
 
     built = trial.build(done.values)
     text = head + dump_description(built.robot)

@@ -22,8 +22,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
-from ...errors import DescriptionError, InputError
-from ...io.description import Robot
+from ..errors import DescriptionError, InputError
+from ..io.description import Robot
 
 #: The search's own keys: the valid range of each (exclusive ends marked by the check).
 OWN_KEYS: dict[str, tuple[float, float]] = {
@@ -199,7 +199,7 @@ def _integer(base: Robot, key: str) -> bool:
 
 
 def _lookup(data: Any, key: str) -> Any:
-    from ...io.keys import select
+    from ..io.keys import select
 
     node = data
     for part in key.split("."):
@@ -227,7 +227,7 @@ def _check_value(base: Robot, key: str, value: Any, where: str) -> None:
             raise InputError(f"{where}: helix_pitch must be between 0 and 90 deg (0 a flat "
                              f"circle, 90 straight), got {value:g}")
         return
-    from ..spec import same_key
+    from .spec import same_key
 
     try:
         base.with_updates({key: value})

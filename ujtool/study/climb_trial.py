@@ -33,9 +33,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ...errors import UjtoolError
-from ...io.description import Robot
-from .space import OWN_KEYS
+from ..errors import UjtoolError
+from ..io.description import Robot
+from .climb_space import OWN_KEYS
 
 CHECKS = ("robot_length", "fits_tube", "buildable", "servo_range", "servo_speed",
           "servo_torque", "advances", "grip", "numerics")
@@ -143,7 +143,7 @@ class ClimbTrial:
     def build(self, values: Mapping[str, Any], result: TrialResult | None = None) -> Built:
         """Route the trial's robot for the tube at its pitch (``design_routing``) and size
         its gait. Raises the routing's InfeasibleError when no helix of that pitch fits."""
-        from ...design.routing import Request, design_routing, pitch_window
+        from ..design.routing import Request, design_routing, pitch_window
 
         result = result if result is not None else TrialResult()
         robot = self.robot_of(values)
@@ -161,7 +161,7 @@ class ClimbTrial:
         return Built(routed.robot, routed, amplitude, float(values.get("frequency", 0.33)))
 
     def _run(self, values: Mapping[str, Any], result: TrialResult) -> None:
-        from ...errors import DescriptionError, InfeasibleError
+        from ..errors import DescriptionError, InfeasibleError
 
         try:
             robot = self.robot_of(values)
@@ -198,8 +198,8 @@ class ClimbTrial:
 
     def _servos(self, built: Built, result: TrialResult) -> bool:
         """The servos' range and speed, before anything is simulated."""
-        from ...actuate.plan import actuators_of, speed_limit_mm_s
-        from ...dynamics.gait import GaitRequest, gait_series
+        from ..actuate.plan import actuators_of, speed_limit_mm_s
+        from ..dynamics.gait import GaitRequest, gait_series
 
         act = actuators_of(built.robot)
         reach = min(s.max_displacement for s in act.servos[:3])
@@ -220,8 +220,8 @@ class ClimbTrial:
     def _climb(self, built: Built, result: TrialResult) -> None:
         """The run at the slope (with the tether), then, for a design that passes every
         other check, the same run at half the time step."""
-        from ...dynamics.locomote import GaitRequest, Options, check_numerics, locomote
-        from ...dynamics.robot import physical_robot
+        from ..dynamics.locomote import GaitRequest, Options, check_numerics, locomote
+        from ..dynamics.robot import physical_robot
 
         phys = physical_robot(built.robot, "<design>")
         gait = GaitRequest(built.frequency_hz, built.amplitude_mm, self.cycles)
@@ -258,10 +258,10 @@ class ClimbTrial:
 
 def buildable(robot: Robot) -> str | None:
     """The first of `design parts`' checks that fails (``key: message``), or None."""
-    from ...design.checks import check_design
-    from ...design.joint import JointGeometry
-    from ...design.links import link_specs
-    from ...errors import DescriptionError
+    from ..design.checks import check_design
+    from ..design.joint import JointGeometry
+    from ..design.links import link_specs
+    from ..errors import DescriptionError
 
     try:
         geom = JointGeometry.from_robot(robot)

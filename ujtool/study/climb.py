@@ -1,4 +1,8 @@
-"""The outcome of a `design for-tube` search: the chosen design (the rule: the fastest
+"""`ujtool design for-tube`: the search for the robot that climbs a tube (docs/for-tube.md).
+Its parts: ``climb_space`` (the variables and the user's bounds), ``climb_trial`` (one
+design made, routed, checked and simulated), ``climb_search`` (Optuna's TPE over the
+trials, on Dask, resumable), ``climb_output`` (the files); here, ``run_search`` and its
+outcome: the chosen design (the rule: the fastest
 feasible trial with at least ``TORQUE_MARGIN`` of its servos' torque in reserve), the base
 design's best for comparison, the Pareto front, the counts by reason; written, summarized,
 drawn."""
@@ -11,10 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ...io.description import Robot
-from .search import TORQUE_MARGIN, Done, Search, chosen, counts, front
-from .space import SPOOL, Space
-from .trial import ClimbTrial
+from ..io.description import Robot
+from .climb_search import TORQUE_MARGIN, Done, Search, chosen, counts, front
+from .climb_space import SPOOL, Space
+from .climb_trial import ClimbTrial
 
 #: The share of a search's trials that hold the base design's links and spools.
 BASE_SHARE = 0.2
@@ -79,8 +83,8 @@ class ClimbResult:
     def write(self, folder: Path, *, command: str) -> ClimbResult:
         """trials.parquet, and for the chosen design robot.yaml, gait.json, parts/ and
         locomotion.json, into ``folder`` together (beside the study's journal)."""
-        from ...io.files import output_folder
-        from .output import description_head, trials_table, write_chosen
+        from ..io.files import output_folder
+        from .climb_output import description_head, trials_table, write_chosen
 
         self.frame = trials_table(self.done, self.space.keys)
         pick = self.chosen
@@ -97,8 +101,8 @@ class ClimbResult:
         return self
 
     def plot(self, path: Path) -> Path:
-        from ...plots.climb import plot_climb_search
-        from .output import trials_table
+        from ..plots.climb import plot_climb_search
+        from .climb_output import trials_table
 
         frame = self.frame if self.frame is not None else trials_table(self.done,
                                                                        self.space.keys)
@@ -138,7 +142,7 @@ class ClimbResult:
                 "feasible": d.result.feasible, "reason": d.result.reason}
 
     def to_json(self) -> dict[str, Any]:
-        from .output import reproduction_pct
+        from .climb_output import reproduction_pct
 
         pick = self.chosen
         data: dict[str, Any] = {
@@ -194,8 +198,8 @@ class ClimbResult:
     def _counts_line(self, data: dict[str, Any]) -> str:
         failed = {k: n for k, n in data["counts"].items() if k != "feasible"}
         per = data["trials_per_minute"]
-        return (f"{data['trials']} trials ({data['computed']} now on {data['ran_on']}, "
-                f"{data['resumed']} from before) in {data['seconds']:.0f} s"
+        return (f"{data['trials']} trials ({data['computed']} computed now, on "
+                f"{data['ran_on']}; {data['resumed']} from before) in {data['seconds']:.0f} s"
                 + (f" ({per:.1f} per minute)" if per else "")
                 + f": {data['feasible']} feasible, {len(data['front'])} on the Pareto front"
                 + ("; failed: " + ", ".join(f"{k} {n}" for k, n in failed.items())
@@ -204,7 +208,8 @@ class ClimbResult:
     def none_message(self, folder: Path) -> str:
         data = self.to_json()
         failed = ", ".join(f"{k} {n}" for k, n in data["counts"].items() if k != "feasible")
-        return (f"no design of the {data['trials']} trials meets the rule ({RULE}); "
+        return (f"no design of the {data['trials']} trials ({data['computed']} computed now, "
+                f"{data['resumed']} from before) meets the rule ({RULE}); "
                 f"{data['feasible']} feasible; failed: {failed or 'none'}; every trial is in "
                 f"{folder}/trials.parquet: run more --trials with the same --out to go on, or "
                 "--vary other bounds")

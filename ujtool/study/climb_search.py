@@ -35,9 +35,9 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import OutputError
-from .space import Space
-from .trial import CHECKS, TrialResult
+from ..errors import OutputError
+from .climb_space import Space
+from .climb_trial import CHECKS, TrialResult
 
 #: Trials asked together (see the module's docstring).
 BATCH = 4
@@ -90,7 +90,7 @@ def quiet_optuna() -> Iterator[None]:
 
 def fingerprint(request: Mapping[str, Any]) -> str:
     """A hash of what decides the search's trials: another request is not resumed."""
-    from ... import __version__
+    from .. import __version__
 
     blob = json.dumps({"version": __version__, **request}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
@@ -233,6 +233,27 @@ class Search:
         progress(len(done), self.trials, len(feasible), max(feasible, default=math.nan))
 
 
+def finished_trials(folder: Path) -> int:
+    """How many trials the journal in ``folder`` holds finished (0 without one): a search
+    that has them all needs no cluster."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend, JournalFileOpenLock
+    from optuna.trial import TrialState
+
+    path = Path(folder) / JOURNAL
+    if not path.is_file():
+        return 0
+    with quiet_optuna():
+        try:
+            storage = JournalStorage(JournalFileBackend(
+                str(path), lock_obj=JournalFileOpenLock(str(path))))
+            study = optuna.load_study(study_name=STUDY, storage=storage)
+        except (KeyError, ValueError, OSError):  # not a journal of ours: open() will say
+            return 0
+        return sum(t.state == TrialState.COMPLETE for t in study.get_trials(deepcopy=False))
+
+
 def _call(evaluate: Callable[[Mapping[str, Any]], TrialResult], values: Mapping[str, Any]
           ) -> TrialResult:
     return evaluate(values)
@@ -256,15 +277,17 @@ def _jsonable(value: Any) -> Any:
 
 def chosen(done: list[Done], margin: float = TORQUE_MARGIN) -> Done | None:
     """The fastest feasible trial that keeps ``margin`` of its servos' torque in reserve
-    (torque fraction at most 1 - margin); ties to the lower trial number."""
+    (torque fraction at most 1 - margin); of equally fast ones the one with less torque,
+    then the first."""
     ok = [d for d in done if d.result.feasible and d.result.torque_fraction <= 1 - margin]
-    return max(ok, key=lambda d: (d.result.speed_mm_s, -d.number), default=None)
+    return max(ok, key=lambda d: (d.result.speed_mm_s, -d.result.torque_fraction, -d.number),
+               default=None)
 
 
 def front(done: list[Done]) -> list[Done]:
     """The feasible trials no other feasible trial beats in both speed (more) and torque
     fraction (less), by speed."""
-    from ..measures import pareto_front
+    from .measures import pareto_front
 
     ok = [d for d in done if d.result.feasible]
     if not ok:
