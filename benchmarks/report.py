@@ -21,9 +21,9 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "performance.md"
 BENCHES = ["bench_estimate.py", "bench_cli.py", "bench_calibrate.py", "bench_diagnose.py",
            "bench_real.py", "bench_recording.py", "bench_design.py", "bench_dataset.py",
-           "bench_inverse.py", "bench_sweep.py", "bench_locomote.py"]
+           "bench_inverse.py", "bench_sweep.py", "bench_locomote.py", "bench_fortube.py"]
 PACKAGES = ["numpy", "scipy", "pandas", "manifold3d", "trimesh", "typer", "pydantic", "dask",
-            "distributed", "pyarrow", "mujoco"]
+            "distributed", "pyarrow", "mujoco", "optuna"]
 
 
 def _docstring(path: Path) -> str:

@@ -112,3 +112,17 @@ def test_the_pareto_plot_reads():
     fig = pareto_figure(frame, "helix.turns", "helix.lead_mm", front, maximize=(True, False),
                         label_columns=["routing.twist", "links.count"])
     assert problems(fig) == []
+
+
+def test_the_for_tube_search_plot_reads(tmp_path):
+    from tests.study.test_climb import SPACE, standin
+    from ujtool.plots.climb import climb_search_figure
+    from ujtool.study.climb_output import trials_table
+    from ujtool.study.climb_search import Search, chosen, front
+
+    done = Search(SPACE, standin, tmp_path, trials=24, seed=1, request={}).run()
+    frame = trials_table(done, list(SPACE.keys))
+    fig = climb_search_figure(frame, chosen=chosen(done).number, base=0,
+                              front=[d.number for d in front(done)], margin=0.3,
+                              title="a stand-in: 24 trials")
+    assert problems(fig) == []
