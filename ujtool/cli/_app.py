@@ -15,7 +15,7 @@ import typer
 from rich.console import Console
 from rich.text import Text
 
-from ..errors import UjtoolError, UjtoolWarning
+from ..errors import InputError, UjtoolError, UjtoolWarning
 from ..io.files import (
     PICTURE_SUFFIXES,
     atomic_write_text,
@@ -270,6 +270,18 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version, is
                                        help="Print the version and exit.")) -> None:
     """Design, estimate, calibrate and run universal-jointed tendon-driven continuum robots
     from one YAML robot description (docs/ describes every command and file format)."""
+
+
+def gait_file(path: Path, given: dict[str, object]) -> Any:
+    """``--gait-from``'s file (``actuate.gaits.read_gait_file``); an option it sets, given
+    too (``given``: option -> value, None when not given), is refused."""
+    from ..actuate.gaits import read_gait_file
+
+    twice = [name for name, value in given.items() if value is not None]
+    if twice:
+        raise InputError(f"--gait-from {path}: sets the amplitude and frequency; not with "
+                         f"{' or '.join(twice)}")
+    return read_gait_file(path)
 
 
 def check_picture(path: Path | None, label: str, inputs: Iterable[Path | None] = ()) -> None:

@@ -186,15 +186,10 @@ def _gait_from(path: Path, gait: str | None, amplitude: float | None,
                amplitude_from: Path | None, frequency: float | None
                ) -> tuple[str, float, float]:
     """The gait file's gait, amplitude and frequency; given twice is refused."""
-    from ..actuate.gaits import read_gait_file
+    from ._app import gait_file
 
-    given = [name for name, v in (("--amplitude", amplitude), ("--amplitude-from",
-                                                                amplitude_from),
-                                  ("--frequency", frequency)) if v is not None]
-    if given:
-        raise InputError(f"--gait-from {path}: sets the amplitude and frequency; not with "
-                         f"{' or '.join(given)}")
-    file = read_gait_file(path)
+    file = gait_file(path, {"--amplitude": amplitude, "--amplitude-from": amplitude_from,
+                            "--frequency": frequency})
     if gait is not None and gait != file.name:
         raise InputError(f"--gait {gait}: --gait-from {path} is a {file.name} gait")
     return file.name, file.amplitude_mm, file.frequency_hz

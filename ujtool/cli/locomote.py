@@ -115,15 +115,10 @@ def _gait_from(path: Path, amplitude: float | None, amplitude_from: Path | None,
                frequency: float | None, cycles: float | None
                ) -> tuple[float, float, float | None]:
     """The gait file's amplitude, frequency and cycles (``--cycles`` over the file's)."""
-    from ..actuate.gaits import read_gait_file
+    from ._app import gait_file
 
-    given = [name for name, v in (("--amplitude", amplitude), ("--amplitude-from",
-                                                                amplitude_from),
-                                  ("--frequency", frequency)) if v is not None]
-    if given:
-        raise InputError(f"--gait-from {path}: sets the amplitude and frequency; not with "
-                         f"{' or '.join(given)}")
-    gait = read_gait_file(path)
+    gait = gait_file(path, {"--amplitude": amplitude, "--amplitude-from": amplitude_from,
+                            "--frequency": frequency})
     return gait.amplitude_mm, gait.frequency_hz, cycles if cycles is not None else gait.cycles
 
 
