@@ -68,6 +68,8 @@ def print_tables(result: CalibrationResult) -> None:
         out.print(line)
     if result.repeatability is not None:
         out.print(repeatability_line(result.repeatability))
+    for part in ("train", "test"):
+        out.print(f"{part} " + result.after[part].history.line())
     k = result.stiffness
     if k is not None:
         out.print(f"joint stiffness from the servos' currents: {k.joint_stiffness_nmm:.1f} ± "

@@ -54,7 +54,8 @@ def score_dataset(desc: Robot, dataset: Path) -> tuple[dict[str, object], list[s
         f"{length:g} mm); with the mean offset removed {scores.tip_rmse_centred_mm:.2f} mm "
         f"({100 * scores.tip_rmse_centred_mm / length:.2f} %)",
         f"mean offset ({off[0]:.2f}, {off[1]:.2f}, {off[2]:.2f}) mm; tip error mean "
-        f"{scores.tip_mm.mean():.2f}, max {scores.tip_mm.max():.2f} mm"]
+        f"{scores.tip_mm.mean():.2f}, max {scores.tip_mm.max():.2f} mm",
+        scores.history.line()]
 
 
 def measured_beside(actuation: Path) -> Path | None:

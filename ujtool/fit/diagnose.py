@@ -185,6 +185,8 @@ class DiagnoseResult:
                               else self.repeatability.to_json()),
             "unexplained": self.unexplained,
             "floor_verdict": self.floor_verdict,
+            "history": {"before": self.steps[0].before.history.to_json(),
+                        "after": self.final_scores.history.to_json()},
             "test_tip_rmse": {k: v for k, v in self.final_scores.summary(
                 self.final_scores_length).items() if k.startswith("tip_rmse") or k ==
                 "mean_offset_mm"} if self.final_scores_length else None,

@@ -11,6 +11,7 @@ recorded sequence, each warm-started from the one before it at the same paramete
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -47,6 +48,7 @@ from ..model.kinematics import (
 )
 from ..model.loads import load_torques
 from ..model.solve import sensitivities
+from .repeatability import History, history
 
 if TYPE_CHECKING:
     from ..io.dataset import Dataset
@@ -143,6 +145,15 @@ class Scores:
     arc_mm: Array = field(default_factory=lambda: np.zeros(0))
     arc_error_mm: Array = field(default_factory=lambda: np.zeros(0))
     tip_vec_mm: Array = field(default_factory=lambda: np.zeros((0, 3)))  # measured - model
+    model_tip_mm: Array = field(default_factory=lambda: np.zeros((0, 3)))  # base frame
+    commanded_mm: Array = field(default_factory=lambda: np.zeros((0, 0)))  # (N, m)
+
+    @functools.cached_property
+    def history(self) -> History:
+        """How much of the robot's history the model reproduces on these samples
+        (``fit.repeatability.history``: their pairs of equal commands)."""
+        return history(self.commanded_mm, self.model_tip_mm + self.tip_vec_mm,
+                       self.model_tip_mm)
 
     @property
     def tip_rmse_mm(self) -> float:
@@ -174,7 +185,8 @@ class Scores:
                 "tip_rmse_offset_removed_mm": self.tip_rmse_centred_mm,
                 "tip_rmse_offset_removed_pct": 100 * self.tip_rmse_centred_mm / length,
                 "mean_offset_mm": [float(v) for v in self.mean_offset_mm],
-                "shape_rms_mm": self.shape_rms_mm, "samples": int(len(self.samples))}
+                "shape_rms_mm": self.shape_rms_mm, "samples": int(len(self.samples)),
+                "history": self.history.to_json()}
 
 
 class CalibrationProblem:
@@ -543,6 +555,7 @@ class CalibrationProblem:
         rot = euler_xyz(np.radians(theta[ROTATION]))
         pos, arc_off = theta[POSITION], theta[ARC_OFFSET]
         tips, vecs, sq, count = [], [], 0.0, 0
+        model_tips: list[Array] = []
         bins = np.linspace(0, self.length, 11)
         bin_sum, bin_n = np.zeros(10), np.zeros(10)
         previous, last = None, -2
@@ -571,12 +584,14 @@ class CalibrationProblem:
                 np.add.at(bin_n, which, 1)
             tips.append(np.linalg.norm(meas_tip - tip))
             vecs.append(meas_tip - tip)
+            model_tips.append(tip)
         centres = 0.5 * (bins[1:] + bins[:-1])
         with np.errstate(invalid="ignore", divide="ignore"):
             along = bin_sum / bin_n
         return Scores(self.dataset.samples[idx], np.array(tips),
                       math.sqrt(sq / count) if count else float("nan"), centres, along,
-                      np.array(vecs).reshape(-1, 3))
+                      np.array(vecs).reshape(-1, 3), np.array(model_tips).reshape(-1, 3),
+                      np.asarray(self.dataset.actuation.displacement, float)[idx])
 
 
 def _euler_derivatives(angles: Array) -> list[Array]:

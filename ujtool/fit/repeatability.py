@@ -15,6 +15,14 @@ sigma per coordinate and no history the floor is sigma sqrt(3).
 The pairs are also split by whether the two samples were reached moving the same way (every
 tendon's last move in the same sense: the model's friction direction) or not. History shows
 as a gap between the two.
+
+**How much of the history a model reproduces** (``history``): over the same pairs, the
+measured tips' differences (in the model frame, after the sensor pose), the model's own
+estimates' differences (the dataset estimated in its recorded order, each shape from the one
+before, so the model's friction history is there), and what is left of the one after the
+other: ``fraction_explained = 1 - (unexplained / measured)^2``. A model without history
+explains none of the part that is history, and none explains the noise: with tracker noise
+sigma per axis, the pairs' noise alone is sqrt(6) sigma RMS.
 """
 
 from __future__ import annotations
@@ -95,20 +103,29 @@ def measured_tips(dataset: Dataset) -> Array:
     return np.array(out, dtype=float)
 
 
-def repeatability(dataset: Dataset, tolerance_mm: float = TOLERANCE_MM) -> Repeatability:
-    """The dataset's repeatability floor (see the module doc)."""
-    commanded = np.asarray(dataset.actuation.displacement, dtype=float)
-    gamma = motion_direction(commanded)
-    tips = measured_tips(dataset)
+def command_pairs(commanded: Array, tolerance_mm: float = TOLERANCE_MM
+                  ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Indices (i, j), i < j, of every two samples whose commands agree within
+    ``tolerance_mm`` on every tendon (of at most ``MAX_SAMPLES`` samples, evenly spaced)."""
+    commanded = np.asarray(commanded, dtype=float)
     keep = np.arange(len(commanded))
     if len(keep) > MAX_SAMPLES:
         keep = np.unique(np.linspace(0, len(keep) - 1, MAX_SAMPLES).astype(int))
-    c, g, t = np.nan_to_num(commanded[keep], nan=1e9), gamma[keep], tips[keep]
+    c = np.nan_to_num(commanded[keep], nan=1e9)
     i, j = np.triu_indices(len(keep), k=1)
     close = np.ones(len(i), dtype=bool)
     for col in range(c.shape[1]):  # tendon by tendon: no (pairs, m) array at once
         close &= np.abs(c[i, col] - c[j, col]) <= tolerance_mm
-    i, j = i[close], j[close]
+    return keep[i[close]], keep[j[close]]
+
+
+def repeatability(dataset: Dataset, tolerance_mm: float = TOLERANCE_MM) -> Repeatability:
+    """The dataset's repeatability floor (see the module doc)."""
+    commanded = np.asarray(dataset.actuation.displacement, dtype=float)
+    gamma = motion_direction(commanded)
+    t = measured_tips(dataset)
+    i, j = command_pairs(commanded, tolerance_mm)
+    c, g = np.nan_to_num(commanded, nan=1e9), gamma
     dist = np.linalg.norm(t[i] - t[j], axis=1)
     delta = np.linalg.norm(c[i] - c[j], axis=1)
     same = np.all(g[i] == g[j], axis=1)
@@ -121,3 +138,62 @@ def repeatability(dataset: Dataset, tolerance_mm: float = TOLERANCE_MM) -> Repea
             at_zero = math.sqrt(max(float(intercept), 0.0))
     return Repeatability(float(tolerance_mm), everything, _stats(dist[ok & same]),
                          _stats(dist[ok & ~same]), at_zero)
+
+
+@dataclass(frozen=True)
+class History:
+    """How much of the robot's history a model reproduces, over the pairs of samples with
+    equal commands (see the module doc); RMS distances in mm."""
+
+    tolerance_mm: float
+    pairs: int
+    measured_pair_diff_rms_mm: float
+    model_pair_diff_rms_mm: float
+    unexplained_pair_diff_rms_mm: float
+
+    @property
+    def fraction_explained(self) -> float:
+        m = self.measured_pair_diff_rms_mm
+        if not self.pairs or not math.isfinite(m) or m <= 0:
+            return math.nan
+        return 1.0 - (self.unexplained_pair_diff_rms_mm / m) ** 2
+
+    def to_json(self) -> dict[str, Any]:
+        def r(v: float) -> float | None:
+            return None if not math.isfinite(v) else round(v, 4)
+
+        return {"tolerance_mm": self.tolerance_mm, "pairs": self.pairs,
+                "measured_pair_diff_rms_mm": r(self.measured_pair_diff_rms_mm),
+                "model_pair_diff_rms_mm": r(self.model_pair_diff_rms_mm),
+                "unexplained_pair_diff_rms_mm": r(self.unexplained_pair_diff_rms_mm),
+                "fraction_explained": r(self.fraction_explained)}
+
+    def line(self) -> str:
+        """The report's one line."""
+        if not self.pairs:
+            return (f"history: no two samples with equal commands (within "
+                    f"{self.tolerance_mm:g} mm): nothing to compare")
+        return (f"history: {self.pairs} pairs of equal commands (within "
+                f"{self.tolerance_mm:g} mm) are {self.measured_pair_diff_rms_mm:.2f} mm apart "
+                f"(RMS), the model's {self.model_pair_diff_rms_mm:.2f} mm; unexplained "
+                f"{self.unexplained_pair_diff_rms_mm:.2f} mm: the model reproduces "
+                f"{100 * self.fraction_explained:.0f} % of the robot's history")
+
+
+def history(commanded: Array, measured: Array, estimated: Array,
+            tolerance_mm: float = TOLERANCE_MM) -> History:
+    """``commanded`` (N, m) mm, ``measured`` and ``estimated`` tips (N, 3) in one frame,
+    in the recorded order: the pairs' measured, model and unexplained differences."""
+    i, j = command_pairs(commanded, tolerance_mm)
+    measured, estimated = np.asarray(measured, float), np.asarray(estimated, float)
+    ok = np.isfinite(measured[i]).all(1) & np.isfinite(measured[j]).all(1)
+    i, j = i[ok], j[ok]
+    if not len(i):
+        return History(float(tolerance_mm), 0, math.nan, math.nan, math.nan)
+    dm = measured[i] - measured[j]
+    de = estimated[i] - estimated[j]
+
+    def rms(v: Array) -> float:
+        return float(np.sqrt(np.mean((v ** 2).sum(axis=1))))
+
+    return History(float(tolerance_mm), int(len(i)), rms(dm), rms(de), rms(dm - de))

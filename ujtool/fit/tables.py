@@ -95,6 +95,11 @@ def calibration_markdown(result: CalibrationResult, robot: Path | str, dataset: 
              f"Robot `{robot}`, dataset `{dataset}`; {split}.", ""]
     for table in calibration_tables(result):
         lines += [f"## {table.title[0].upper()}{table.title[1:]}", "", *table.markdown(), ""]
+    lines += ["## History", "", "Pairs of samples with equal commands (within 0.3 mm on every "
+              "tendon): how far apart their tips are, measured and in the model (each split "
+              "estimated in its recorded order), and what the model leaves unexplained.", "",
+              *[f"- {part}: {result.after[part].history.line().removeprefix('history: ')}"
+                for part in ("train", "test")], ""]
     if result.notes:
         lines += ["## Warnings", "", *[f"- {w}" for w in result.notes], ""]
     lines += ["## Pictures", "", *[f"![{p.stem}]({p.name})" for p in pictures]]
@@ -222,6 +227,7 @@ def diagnose_summary(result: DiagnoseResult) -> list[str]:
         lines.append(f"held-out tip RMSE {raw:.2f} mm ({100 * raw / length:.2f} % of length); "
                      f"with the mean offset removed {centred:.2f} mm "
                      f"({100 * centred / length:.2f} %)")
+    lines.append("held-out " + result.final_scores.history.line())
     line = _diagnose_refit_line(result)
     if line:
         lines.append(line)
