@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -46,6 +46,7 @@ from .calibrate import (
     refit_all,
     settling_summary,
 )
+from .patterns import Patterns, motion_patterns
 from .problem import BASE_GROUPS, CalibrationProblem, Scores
 from .repeatability import Repeatability, repeatability
 from .residuals import noise_floor, per_sample_ss, residual_summary, where_it_sits
@@ -70,8 +71,44 @@ UNEXPLAINED = 2.0          # held-out tip error this many noise floors up is str
 AT_FLOOR = 1.2             # a held-out tip RMSE within this of the repeatability floor
 REFIT_EVALUATIONS = 30     # least-squares evaluations of a candidate's refit, at most ...
 REFIT_TOLERANCE = 1e-6     # ... to this relative change (a verdict needs no tighter fit)
+# Held out by motion pattern (``fit.patterns``): a candidate that passes the blocks' tests
+# is fitted again without each of the largest patterns (at most MAX_FOLDS), and must help
+# on the pattern left out: in at least MIN_FOLD_SHARE of the folds, with the per-sample
+# gains over every fold together at least MIN_PATTERN_T standard errors.
+MAX_FOLDS = 4
+MIN_FOLD_SHARE = 2 / 3
+MIN_PATTERN_T = 2.0
+PATTERN_EVALUATIONS = 12   # least-squares evaluations of a fold's fit, from the train fit
 #: What can be left out of the base calibration to become a candidate.
 LEFT_OUT = (*BASE_GROUPS, "tip_marker")
+
+
+@dataclass(frozen=True)
+class PatternCheck:
+    """A candidate fitted without each motion pattern and judged on it: per fold the
+    pattern, its samples and their mean tip error without and with the candidate."""
+
+    folds: tuple[tuple[str, int, float, float], ...]
+    paired_t: float
+
+    @property
+    def improved(self) -> int:
+        return sum(1 for _, _, before, after in self.folds if after < before)
+
+    @property
+    def passed(self) -> bool:
+        return (self.improved >= MIN_FOLD_SHARE * len(self.folds)
+                and self.paired_t >= MIN_PATTERN_T)
+
+    def text(self) -> str:
+        each = ", ".join(f"{k} {b:.2f} -> {a:.2f}" for k, _, b, a in self.folds)
+        return (f"held-out patterns: {self.improved} of {len(self.folds)} improve ({each} mm), "
+                f"paired t {self.paired_t:.1f}")
+
+    def to_json(self) -> dict[str, object]:
+        return {"folds": [{"pattern": k, "samples": n, "before_mm": b, "after_mm": a}
+                          for k, n, b, a in self.folds],
+                "improved": self.improved, "paired_t": self.paired_t, "passed": self.passed}
 
 
 @dataclass(frozen=True)
@@ -92,9 +129,12 @@ class Candidate:
     plausible: bool = False
     accepted: bool = False
     reason: str = ""
+    patterns: PatternCheck | None = None  # held out by motion pattern (None: not made)
 
     def evidence(self) -> dict[str, object]:
         return {"score": round(self.score, 3), "params": self.params,
+                "held_out_patterns": None if self.patterns is None
+                else self.patterns.to_json(),
                 "test_tip_error_mm": {"before": self.test_before, "after": self.test_after},
                 "paired_t": self.paired_t, "tip_paired_t": self.tip_t,
                 "delta_bic": self.delta_bic, "trades_off": list(self.trades_off),
@@ -137,6 +177,19 @@ class DiagnoseResult:
     #: The chosen model refitted on every sample (what ``updates`` holds): its in-sample
     #: scores and evaluations; None when the description keeps the training blocks' fit.
     refit: dict[str, object] | None = None
+    #: The training samples by motion pattern (``fit.patterns``); held out when enough.
+    patterns: Patterns | None = None
+
+    @property
+    def patterns_line(self) -> str | None:
+        p = self.patterns
+        if p is None:
+            return None
+        if p.enough:
+            return ("held out by motion pattern too (the largest "
+                    f"{min(MAX_FOLDS, len(p.groups))} of: {p.describe()})")
+        return (f"too few motion patterns to hold out ({p.describe()}): the held-out blocks "
+                "decided")
 
     @property
     def test_before(self) -> float:
@@ -198,6 +251,11 @@ class DiagnoseResult:
             "refit": self.refit,
             "split": {"blocks": len(self.split.blocks),
                       "test_blocks": [i + 1 for i in self.split.test_blocks]},
+            "held_out_patterns": None if self.patterns is None else {
+                "patterns": {k: int(len(v)) for k, v in self.patterns.groups.items()},
+                "used": self.patterns.enough,
+                "folds": min(MAX_FOLDS, len(self.patterns.groups))
+                if self.patterns.enough else 0},
         }
 
 
@@ -389,6 +447,37 @@ def _refit(name: str, spec: EffectSpec, score: float, base: _Baseline, split: Sp
                      signature, snr, tip_t, trades, plausible, accepted, reason), trial
 
 
+def _pattern_check(name: str, spec: EffectSpec, fitted: Calibrator, base: _Baseline,
+                   split: Split, effects: list[EffectSpec], fixed: set[str], loss: str,
+                   patterns: Patterns, cache: dict[str, Array]) -> PatternCheck:
+    """The candidate (``fitted`` on all of train) and the round's model without it, each
+    fitted again without one motion pattern (from their train fits), scored on it; for
+    each of the largest patterns. The model's fold fits are kept in ``cache`` for the
+    round's other candidates."""
+    robot, dataset = base.cal.problem_.robot, base.cal.problem_.dataset
+    folds, gains = [], []
+    for key, held in list(patterns.groups.items())[:MAX_FOLDS]:
+        rest = np.setdiff1d(split.train, held)
+        if key not in cache:
+            model = Calibrator(loss=loss, effects=effects, fixed=fixed,
+                               max_nfev=PATTERN_EVALUATIONS, tolerance=REFIT_TOLERANCE)
+            cache[key] = model.fit(robot, dataset, rest, start=base.cal.params_
+                                   ).score(held).tip_mm
+        before = cache[key]
+        trial = (Calibrator(loss=loss, effects=effects, fixed=fixed - {name},
+                            max_nfev=PATTERN_EVALUATIONS, tolerance=REFIT_TOLERANCE)
+                 if name in BASE_GROUPS else
+                 Calibrator(loss=loss, effects=[*effects, spec], fixed=fixed,
+                            max_nfev=PATTERN_EVALUATIONS, tolerance=REFIT_TOLERANCE))
+        try:
+            after = trial.fit(robot, dataset, rest, start=fitted.params_).score(held).tip_mm
+        except (UjtoolError, ValueError, np.linalg.LinAlgError):  # no fit: no help
+            after = before
+        folds.append((key, len(held), float(before.mean()), float(after.mean())))
+        gains.append(before - after)
+    return PatternCheck(tuple(folds), paired_t(np.concatenate(gains)))
+
+
 def _ranked(scores: dict[str, float]) -> list[str]:
     """The candidates worth a refit: the best SCREEN_KEEP, each at least SCREEN_FLOOR of
     the best score."""
@@ -407,9 +496,13 @@ def _alike(results: list[tuple[Candidate, Calibrator | None]], best: Candidate) 
 
 def _round(cal: Calibrator, split: Split, remaining: dict[str, EffectSpec],
            effects: list[EffectSpec], fixed: set[str], loss: str,
-           say: Callable[[str], None], number: int = 1) -> tuple[Step, Calibrator | None]:
+           say: Callable[[str], None], number: int = 1,
+           patterns: Patterns | None = None) -> tuple[Step, Calibrator | None]:
     """Screen the remaining candidates, refit the promising ones and pick the best that
-    passes every test: the round and the calibrator with it (None when nothing passes)."""
+    passes every test: the round and the calibrator with it (None when nothing passes).
+    With ``patterns`` (enough of them), a candidate that passes the held-out blocks' tests
+    must also help on the motion patterns it is fitted without (``_pattern_check``); the
+    best by BIC that does is named."""
     base = _baseline(cal, split)
     residuals = residual_summary(cal.problem_, cal.params_, split.test)
     say(f"round {number}: screening {len(remaining)} candidates")
@@ -424,6 +517,9 @@ def _round(cal: Calibrator, split: Split, remaining: dict[str, EffectSpec],
         say(f"round {number}: refitting with {name} ({i + 1} of {len(ranked)}{left})")
         results.append(_refit(name, remaining[name], scores[name], base, split, effects, fixed,
                               loss))
+    if patterns is not None and patterns.enough:
+        results = _by_pattern(results, base, split, remaining, effects, fixed, loss,
+                              patterns, say, number)
     candidates = tuple(c for c, _ in results)
     passing = [(c, t) for c, t in results if c.accepted and t is not None]
     if not passing:
@@ -434,6 +530,30 @@ def _round(cal: Calibrator, split: Split, remaining: dict[str, EffectSpec],
         f"{best.test_after:.2f} mm")
     return Step(scores, candidates, best, _alike(results, best), residuals, base.before,
                 best_cal.score(split.test)), best_cal
+
+
+def _by_pattern(results: list[tuple[Candidate, Calibrator | None]], base: _Baseline,
+                split: Split, remaining: dict[str, EffectSpec], effects: list[EffectSpec],
+                fixed: set[str], loss: str, patterns: Patterns, say: Callable[[str], None],
+                number: int) -> list[tuple[Candidate, Calibrator | None]]:
+    """``results`` with the candidates that passed the blocks' tests judged by motion
+    pattern too, the best by BIC first, until one passes (the rest are not needed)."""
+    cache: dict[str, Array] = {}
+    out = list(results)
+    order = sorted((i for i, (c, t) in enumerate(results) if c.accepted and t is not None),
+                   key=lambda i: results[i][0].delta_bic)
+    for i in order:
+        c, t = out[i]
+        assert t is not None
+        say(f"round {number}: {c.name} on the motion patterns it is fitted without")
+        check = _pattern_check(c.name, remaining[c.name], t, base, split, effects, fixed,
+                               loss, patterns, cache)
+        verdict = ("" if check.passed else "FAILS ") + check.text()
+        out[i] = (replace(c, accepted=check.passed, patterns=check,
+                          reason=f"{c.reason}; {verdict}"), t)
+        if check.passed:
+            break
+    return out
 
 
 # -- the workflow -------------------------------------------------------------------------------
@@ -492,15 +612,22 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
     training blocks' fit, the one the held-out figures score."""
     say = progress or (lambda msg: None)
     split = block_split(len(dataset.samples), test_fraction, seed)
-    # the base fit, then per round each refit (least-squares steps, at most)
+    patterns = motion_patterns(robot, np.asarray(dataset.actuation.displacement, float),
+                               split.train)
+    # the base fit, then per round each refit and the pattern folds of the candidates that
+    # pass the blocks (least-squares steps, at most)
+    folds = 2 * MAX_FOLDS * PATTERN_EVALUATIONS * SCREEN_KEEP if patterns.enough else 0
     most = project_fit(robot, dataset, split.train, CALIBRATION_EVALUATIONS + (max_effects + 1)
-                       * SCREEN_KEEP * REFIT_EVALUATIONS + REFIT_ALL_EVALUATIONS * refit,
-                       max_minutes, "diagnosing")
+                       * (SCREEN_KEEP * REFIT_EVALUATIONS + folds)
+                       + REFIT_ALL_EVALUATIONS * refit, max_minutes, "diagnosing")
     lib = _candidates(robot, dataset, without)
     fixed = set(without)
     say(f"calibrating the base model (the whole diagnosis: at most about {duration(most)} "
         "on this machine)")
     cal = Calibrator(loss=loss, fixed=fixed).fit(robot, dataset, split.train)
+    say("held out by motion pattern too: " + patterns.describe() if patterns.enough else
+        f"too few motion patterns to hold out ({patterns.describe()}): the held-out blocks "
+        "decide")
     steps: list[Step] = []
     named: list[str] = []
     effects: list[EffectSpec] = []
@@ -511,7 +638,8 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
                      and not set(REGISTRY[k].excludes) & set(named)}
         if not remaining:
             break
-        step, best = _round(cal, split, remaining, effects, fixed, loss, say, len(steps) + 1)
+        step, best = _round(cal, split, remaining, effects, fixed, loss, say, len(steps) + 1,
+                            patterns)
         steps.append(step)
         if best is None or step.accepted is None:
             break
@@ -534,7 +662,7 @@ def diagnose(robot: Robot, dataset: Dataset, *, test_fraction: float = 0.3, seed
     rep = repeatability(dataset)
     return DiagnoseResult(robot.name, dataset.samples, split, tuple(named), tuple(steps), floor,
                           _unexplained(steps, floor, rep), settling_summary(dataset), found,
-                          updates, rep, cal.problem_.length, refitted)
+                          updates, rep, cal.problem_.length, refitted, patterns)
 
 
 def _unexplained(steps: list[Step], floor: float, rep: Repeatability | None = None

@@ -228,6 +228,8 @@ def diagnose_summary(result: DiagnoseResult) -> list[str]:
                      f"with the mean offset removed {centred:.2f} mm "
                      f"({100 * centred / length:.2f} %)")
     lines.append("held-out " + result.final_scores.history.line())
+    if result.patterns_line:
+        lines.append(result.patterns_line)
     line = _diagnose_refit_line(result)
     if line:
         lines.append(line)
