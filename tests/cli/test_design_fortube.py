@@ -72,21 +72,10 @@ QUICK = [ROBOT, *TUBE, "--fix", "frequency=5", "--trials", "8", "--seed", "4"]
 
 
 def _completed(out) -> int:
-    import optuna
-    from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend, JournalFileOpenLock
+    """Trials the search's journal holds finished, read while the search writes it."""
+    from ujtool.study.climb_search import finished_trials
 
-    path = out / "study.journal"
-    if not path.exists():
-        return 0
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    try:
-        storage = JournalStorage(JournalFileBackend(str(path),
-                                                    lock_obj=JournalFileOpenLock(str(path))))
-        study = optuna.load_study(study_name="for-tube", storage=storage)
-    except (KeyError, ValueError):  # the study not created yet
-        return 0
-    return sum(t.state.name == "COMPLETE" for t in study.get_trials(deepcopy=False))
+    return finished_trials(out)
 
 
 @pytest.fixture(scope="module")

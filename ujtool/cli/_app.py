@@ -22,6 +22,7 @@ from ..io.files import (
     check_output_dir,
     check_output_file,
     output_folder,
+    strict_json,
 )
 from .signals import PENDING, exit_code, interrupt_of, raise_if_lost, reported, signal_name
 
@@ -235,20 +236,6 @@ def command(*args: Any, **kwargs: Any) -> Callable[[F], F]:
 def _show_warning(message: Warning | str, category: type[Warning], *args: Any, **kw: Any) -> None:
     print_warning(message.render(flag_of) if isinstance(message, UjtoolWarning)
                   else str(message))
-
-
-def strict_json(obj: Any) -> Any:
-    """``obj`` with every non-finite float replaced by None (JSON null): --json output is
-    strict JSON, which has no NaN or Infinity."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: strict_json(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [strict_json(v) for v in obj]
-    if hasattr(obj, "tolist") and hasattr(obj, "dtype"):  # numpy scalars and arrays
-        return strict_json(obj.tolist())
-    return obj
 
 
 def print_json(obj: Any) -> None:

@@ -75,8 +75,7 @@ def for_tube(
     base = load(robot)
     space = narrowed(base, default_space(base), vary or [], fix or [])
     _check_fits(base, space, tube)
-    request = _request(robot, base, tube, space)
-    report = _search(base, tube, space, out_dir, trials, seed, scheduler, workers, request)
+    report = _search(base, tube, space, out_dir, trials, seed, scheduler, workers)
     _finish(report, out_dir, plot, json_out)
 
 
@@ -96,13 +95,8 @@ def _check_fits(base: Any, space: Any, tube: Any) -> None:
                          "give a wider tube, or --vary manufacturing.link_outer_diameter")
 
 
-def _request(source: Path, base: Any, tube: Any, space: Any) -> dict[str, Any]:
-    return {"base": base.model_dump(mode="json", exclude_none=True), "tube": tube.to_json(),
-            "command": "ujtool " + " ".join(shlex.quote(a) for a in sys.argv[1:])}
-
-
 def _search(base: Any, tube: Any, space: Any, out_dir: Path, trials: int, seed: int,
-            scheduler: str | None, workers: int | None, request: dict[str, Any]) -> Any:
+            scheduler: str | None, workers: int | None) -> Any:
     import time
 
     from ..study.climb import run_search
@@ -120,11 +114,14 @@ def _search(base: Any, tube: Any, space: Any, out_dir: Path, trials: int, seed: 
             status.count(done, total, "trials", stage="searching",
                          note=f"{feasible} feasible, best {best_text}")
 
+        # what decides the trials (the journal of another request is refused)
+        request = {"base": base.model_dump(mode="json", exclude_none=True),
+                   "tube": tube.to_json()}
         result = run_search(base, tube, space, out_dir, trials=trials, seed=seed,
-                            request={k: v for k, v in request.items() if k != "command"},
-                            client=client, progress=progress)
+                            request=request, client=client, progress=progress)
         status.update("writing the chosen design", "writing")
-        report = result.write(out_dir, command=request["command"])
+        command = "ujtool " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+        report = result.write(out_dir, command=command)
     report.where = where
     report.seconds = time.perf_counter() - started
     return report
@@ -133,11 +130,10 @@ def _search(base: Any, tube: Any, space: Any, out_dir: Path, trials: int, seed: 
 def _finish(report: Any, out_dir: Path, plot: Path | None, json_out: bool) -> None:
     if plot is not None:
         report.plot(plot)
-    data = report.to_json()
     if report.chosen is None:
         raise InfeasibleError(report.none_message(out_dir))
     if json_out:
-        print_json(data)
+        print_json(report.to_json())
         return
     for line in report.summary_lines():
         out.print(line)

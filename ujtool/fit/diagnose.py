@@ -383,6 +383,17 @@ def _baseline(cal: Calibrator, split: Split) -> _Baseline:
                      np.maximum(problem.point_counts(split.test, test_masks), 1))
 
 
+def _with(name: str, spec: EffectSpec, effects: list[EffectSpec], fixed: set[str], loss: str,
+          evaluations: int) -> Calibrator:
+    """The round's model with the candidate: a base group left out freed again, or the
+    effect added; fitted to at most ``evaluations`` least-squares steps."""
+    if name in BASE_GROUPS:
+        return Calibrator(loss=loss, effects=effects, fixed=fixed - {name},
+                          max_nfev=evaluations, tolerance=REFIT_TOLERANCE)
+    return Calibrator(loss=loss, effects=[*effects, spec], fixed=fixed, max_nfev=evaluations,
+                      tolerance=REFIT_TOLERANCE)
+
+
 def _refit(name: str, spec: EffectSpec, score: float, base: _Baseline, split: Split,
            effects: list[EffectSpec], fixed: set[str], loss: str
            ) -> tuple[Candidate, Calibrator | None]:
@@ -390,14 +401,9 @@ def _refit(name: str, spec: EffectSpec, score: float, base: _Baseline, split: Sp
     the evidence; the candidate and its fitted calibrator (None when it cannot be fitted)."""
     problem, theta = base.cal.problem_, base.cal.params_
     robot, dataset = problem.robot, problem.dataset
-    if name in BASE_GROUPS:
-        trial = Calibrator(loss=loss, effects=effects, fixed=fixed - {name},
-                           max_nfev=REFIT_EVALUATIONS, tolerance=REFIT_TOLERANCE)
-        start = theta.copy()
-    else:
-        trial = Calibrator(loss=loss, effects=[*effects, spec], fixed=fixed,
-                           max_nfev=REFIT_EVALUATIONS, tolerance=REFIT_TOLERANCE)
-        start = np.concatenate([theta, np.clip(spec.typical, spec.lower, spec.upper)])
+    trial = _with(name, spec, effects, fixed, loss, REFIT_EVALUATIONS)
+    start = (theta.copy() if name in BASE_GROUPS else
+             np.concatenate([theta, np.clip(spec.typical, spec.lower, spec.upper)]))
     try:
         trial.fit(robot, dataset, split.train, start=start)
     except (UjtoolError, ValueError, np.linalg.LinAlgError) as exc:  # cannot be fitted
@@ -464,11 +470,7 @@ def _pattern_check(name: str, spec: EffectSpec, fitted: Calibrator, base: _Basel
             cache[key] = model.fit(robot, dataset, rest, start=base.cal.params_
                                    ).score(held).tip_mm
         before = cache[key]
-        trial = (Calibrator(loss=loss, effects=effects, fixed=fixed - {name},
-                            max_nfev=PATTERN_EVALUATIONS, tolerance=REFIT_TOLERANCE)
-                 if name in BASE_GROUPS else
-                 Calibrator(loss=loss, effects=[*effects, spec], fixed=fixed,
-                            max_nfev=PATTERN_EVALUATIONS, tolerance=REFIT_TOLERANCE))
+        trial = _with(name, spec, effects, fixed, loss, PATTERN_EVALUATIONS)
         try:
             after = trial.fit(robot, dataset, rest, start=fitted.params_).score(held).tip_mm
         except (UjtoolError, ValueError, np.linalg.LinAlgError):  # no fit: no help

@@ -17,7 +17,7 @@ from typing import Any
 
 from ..io.description import Robot
 from .climb_search import TORQUE_MARGIN, Done, Search, chosen, counts, front
-from .climb_space import SPOOL, Space
+from .climb_space import SPOOL, Space, spool_radius
 from .climb_trial import ClimbTrial
 
 #: The share of a search's trials that hold the base design's links and spools.
@@ -29,11 +29,9 @@ RULE = (f"the fastest feasible design with at least {round(TORQUE_MARGIN * 100)}
 def base_values(base: Robot, space: Space) -> dict[str, Any]:
     """The base design's own values of the searched description keys."""
     own: dict[str, Any] = {"links.count": len(base.link_lengths),
-                           "links.length": float(base.link_lengths.mean())}
-    servos = base.actuators.servos if base.actuators is not None else []
-    if servos:
-        own[SPOOL] = float(servos[0].spool_radius)
-    return {k: v for k, v in own.items() if k in space.keys}
+                           "links.length": float(base.link_lengths.mean()),
+                           SPOOL: spool_radius(base)}
+    return {k: v for k, v in own.items() if k in space.keys and v is not None}
 
 
 def run_search(base: Robot, tube: Any, space: Space, folder: Path, *, trials: int, seed: int,

@@ -28,15 +28,12 @@ def trials_table(done: list[Done], keys: list[str]) -> Any:
         row: dict[str, Any] = {"trial": d.number, "base_design": d.base}
         row.update({k: d.values.get(k) for k in keys})
         row.update(d.result.row())
-        row["seconds"] = d.result.measures.get("seconds")
         row.update({f"check.{c}": d.result.violations.get(c) for c in CHECKS})
         rows.append(row)
     frame = pd.DataFrame(rows, columns=["trial", "base_design", *keys, *COLUMNS,
                                         *(f"check.{c}" for c in CHECKS)])
-    for col, kind in COLUMNS.items():
-        if kind == "float" or col.startswith("check."):
-            frame[col] = pd.to_numeric(frame[col], errors="coerce").astype(float)
-    for col in (f"check.{c}" for c in CHECKS):
+    floats = [c for c, kind in COLUMNS.items() if kind == "float"]
+    for col in [*floats, *(f"check.{c}" for c in CHECKS)]:
         frame[col] = pd.to_numeric(frame[col], errors="coerce").astype(float)
     frame["feasible"] = frame["feasible"].astype(bool)
     return frame

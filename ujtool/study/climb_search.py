@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import OutputError
+from ..io.files import strict_json
 from .climb_space import Space
 from .climb_trial import CHECKS, TrialResult
 
@@ -117,15 +118,11 @@ class Search:
     # -- the study ---------------------------------------------------------------------------
     def open(self) -> Any:
         import optuna
-        from optuna.storages import JournalStorage
-        from optuna.storages.journal import JournalFileBackend, JournalFileOpenLock
 
         path = self.folder / JOURNAL
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            storage = JournalStorage(JournalFileBackend(str(path),
-                                                        lock_obj=JournalFileOpenLock(str(path))))
-            study = optuna.create_study(study_name=STUDY, storage=storage,
+            study = optuna.create_study(study_name=STUDY, storage=journal(self.folder),
                                         directions=["maximize", "minimize"],
                                         load_if_exists=True)
         except OSError as exc:
@@ -209,7 +206,7 @@ class Search:
         for check in CHECKS:  # a check not reached counts as passed: the first failing
             v = result.violations.get(check, 0.0)  # one ranks the trial
             trial.set_constraint(check, max(-1.0, min(1e6, v)) if math.isfinite(v) else 1.0)
-        trial.set_user_attr("result", _jsonable({"measures": result.measures,
+        trial.set_user_attr("result", strict_json({"measures": result.measures,
                                                  "violations": result.violations,
                                                  "reason": result.reason,
                                                  "detail": result.detail}))
@@ -233,22 +230,27 @@ class Search:
         progress(len(done), self.trials, len(feasible), max(feasible, default=math.nan))
 
 
+def journal(folder: Path) -> Any:
+    """The search's storage: Optuna's journal file ``folder/study.journal``, locked by a
+    lock file (readers and the writer may be separate processes)."""
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend, JournalFileOpenLock
+
+    path = str(Path(folder) / JOURNAL)
+    return JournalStorage(JournalFileBackend(path, lock_obj=JournalFileOpenLock(path)))
+
+
 def finished_trials(folder: Path) -> int:
     """How many trials the journal in ``folder`` holds finished (0 without one): a search
     that has them all needs no cluster."""
     import optuna
-    from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend, JournalFileOpenLock
     from optuna.trial import TrialState
 
-    path = Path(folder) / JOURNAL
-    if not path.is_file():
+    if not (Path(folder) / JOURNAL).is_file():
         return 0
     with quiet_optuna():
         try:
-            storage = JournalStorage(JournalFileBackend(
-                str(path), lock_obj=JournalFileOpenLock(str(path))))
-            study = optuna.load_study(study_name=STUDY, storage=storage)
+            study = optuna.load_study(study_name=STUDY, storage=journal(folder))
         except (KeyError, ValueError, OSError):  # not a journal of ours: open() will say
             return 0
         return sum(t.state == TrialState.COMPLETE for t in study.get_trials(deepcopy=False))
@@ -257,20 +259,6 @@ def finished_trials(folder: Path) -> int:
 def _call(evaluate: Callable[[Mapping[str, Any]], TrialResult], values: Mapping[str, Any]
           ) -> TrialResult:
     return evaluate(values)
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
 
 
 # -- the result -----------------------------------------------------------------------------

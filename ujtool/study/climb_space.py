@@ -95,7 +95,7 @@ def default_space(base: Robot) -> Space:
     bundled robot's helix on the wall) and the frequency 0.1..1 Hz (log scale)."""
     count = base.links.count if base.links.count is not None else len(base.link_lengths)
     length = float(base.link_lengths.mean())
-    spool = _spool(base)
+    spool = spool_radius(base)
     variables = [
         Variable("links.count", max(2, math.floor(count * 0.5)), math.ceil(count * 1.5),
                  integer=True),
@@ -110,7 +110,8 @@ def default_space(base: Robot) -> Space:
     return Space(tuple(variables), {}, (base.length_mm * lo, base.length_mm * hi))
 
 
-def _spool(base: Robot) -> float | None:
+def spool_radius(base: Robot) -> float | None:
+    """The base's spool radius (mm; its first servo's), or None without servos."""
     servos = base.actuators.servos if base.actuators is not None else []
     return float(servos[0].spool_radius) if servos else None
 

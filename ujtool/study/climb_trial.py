@@ -140,13 +140,15 @@ class ClimbTrial:
         updates = {k: v for k, v in values.items() if k not in OWN_KEYS}
         return self.base.with_updates(updates) if updates else self.base
 
-    def build(self, values: Mapping[str, Any], result: TrialResult | None = None) -> Built:
-        """Route the trial's robot for the tube at its pitch (``design_routing``) and size
-        its gait. Raises the routing's InfeasibleError when no helix of that pitch fits."""
+    def build(self, values: Mapping[str, Any], result: TrialResult | None = None,
+              robot: Robot | None = None) -> Built:
+        """Route the trial's robot (``robot``, default ``robot_of(values)``) for the tube at
+        its pitch (``design_routing``) and size its gait. Raises the routing's
+        InfeasibleError when no helix of that pitch fits."""
         from ..design.routing import Request, design_routing, pitch_window
 
         result = result if result is not None else TrialResult()
-        robot = self.robot_of(values)
+        robot = robot if robot is not None else self.robot_of(values)
         k = len(robot.tendons)
         request = Request(45.0, self.tube.inner_diameter, k)
         low, high = pitch_window(robot, request.helix_radius(robot), request.min_turns)
@@ -161,7 +163,7 @@ class ClimbTrial:
         return Built(routed.robot, routed, amplitude, float(values.get("frequency", 0.33)))
 
     def _run(self, values: Mapping[str, Any], result: TrialResult) -> None:
-        from ..errors import DescriptionError, InfeasibleError
+        from ..errors import DescriptionError
 
         try:
             robot = self.robot_of(values)
@@ -180,8 +182,8 @@ class ClimbTrial:
         else:
             result.check("robot_length", -1.0)
         try:
-            built = self.build(values, result)
-        except (InfeasibleError, UjtoolError) as exc:
+            built = self.build(values, result, robot)
+        except UjtoolError as exc:  # the routing's InfeasibleError, or a refused request
             result.fail("fits_tube", str(exc))
             return
         result.check("fits_tube", -1.0)
@@ -198,7 +200,7 @@ class ClimbTrial:
 
     def _servos(self, built: Built, result: TrialResult) -> bool:
         """The servos' range and speed, before anything is simulated."""
-        from ..actuate.plan import actuators_of, speed_limit_mm_s
+        from ..actuate.plan import actuators_of, check_plan
         from ..dynamics.gait import GaitRequest, gait_series
 
         act = actuators_of(built.robot)
@@ -209,9 +211,11 @@ class ClimbTrial:
             return False
         plan = gait_series(built.robot, GaitRequest(built.frequency_hz, built.amplitude_mm,
                                                     self.cycles))
-        limit = min(speed_limit_mm_s(s, act.profile_velocity) for s in act.servos[:3])
-        demand = float(abs(plan.displacement[1:] - plan.displacement[:-1]).max(initial=0.0)
-                       * plan.rate_hz)
+        # what `locomote` itself checks before it runs (speeds recorded, not refused)
+        report = check_plan(built.robot, plan, {s.tendon: s.zero for s in act.servos},
+                            model=False, speed=False)
+        demand = max(report.max_speed_mm_s[t] for t in plan.tendons)
+        limit = min(report.speed_limit_mm_s[t] for t in plan.tendons)
         result.measures.update(servo_speed_mm_s=demand, servo_speed_limit_mm_s=limit)
         return result.check("servo_speed", demand / limit - 1.0,
                             f"the gait asks {demand:.0f} mm/s of a spool, the servo turns it "
@@ -257,15 +261,9 @@ class ClimbTrial:
 
 
 def buildable(robot: Robot) -> str | None:
-    """The first of `design parts`' checks that fails (``key: message``), or None."""
-    from ..design.checks import check_design
-    from ..design.joint import JointGeometry
-    from ..design.links import link_specs
-    from ..errors import DescriptionError
+    """The first of `design parts`' checks that fails (``key: message``), or None: the
+    sweep's ``buildable`` measure's check."""
+    from .measures import design_failure
 
-    try:
-        geom = JointGeometry.from_robot(robot)
-        check_design(robot, geom, link_specs(robot, geom), "<design>")
-    except DescriptionError as exc:
-        return f"{exc.key}: {exc.message}"
-    return None
+    exc = design_failure(robot)
+    return None if exc is None else f"{exc.key}: {exc.message}"

@@ -92,7 +92,8 @@ def _workspace(robot: Robot, settings: Mapping[str, Any]) -> dict[str, Any]:
             "workspace.on_stop_fraction": ws.on_stop_fraction, "workspace.samples": ws.samples}
 
 
-def _buildable(robot: Robot) -> dict[str, Any]:
+def design_failure(robot: Robot) -> Any:
+    """The first of `design parts`' checks that fails (its ``DescriptionError``), or None."""
     from ..design.checks import check_design
     from ..design.joint import JointGeometry
     from ..design.links import link_specs
@@ -102,6 +103,13 @@ def _buildable(robot: Robot) -> dict[str, Any]:
         geom = JointGeometry.from_robot(robot)
         check_design(robot, geom, link_specs(robot, geom), "<design>")
     except DescriptionError as exc:
+        return exc
+    return None
+
+
+def _buildable(robot: Robot) -> dict[str, Any]:
+    exc = design_failure(robot)
+    if exc is not None:
         # the check is the function that raised (a key alone is shared by several checks)
         frames = [f.name for f in traceback.extract_tb(exc.__traceback__)
                   if f.name not in ("fail", "_fail")]
